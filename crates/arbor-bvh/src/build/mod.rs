@@ -1,0 +1,158 @@
+//! Builders. Each sees only primitive boxes and centroids ([`BuildInput`]) and produces the
+//! same [`Bvh`], so one tree type serves triangles, spheres and any later primitive.
+
+mod midpoint;
+mod topdown;
+
+use std::fmt;
+use std::str::FromStr;
+
+use glam::Vec3;
+
+use crate::{Aabb, Bvh, Primitives};
+
+/// What builders see of the primitives.
+#[derive(Clone, Debug, Default)]
+pub struct BuildInput {
+    pub boxes: Vec<Aabb>,
+    pub centroids: Vec<Vec3>,
+}
+
+/// Why a tree could not be built.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum BuildError {
+    #[error("primitive {index} has a non-finite bounding box ({bounds:?}): NaN or infinite coordinates cannot be placed in a tree")]
+    NonFiniteBox { index: usize, bounds: Aabb },
+    #[error("primitive {index} has an empty bounding box ({bounds:?})")]
+    EmptyBox { index: usize, bounds: Aabb },
+    #[error("{boxes} boxes but {centroids} centroids")]
+    LengthMismatch { boxes: usize, centroids: usize },
+    #[error("{0} primitives is more than a tree indexes (u32)")]
+    TooMany(usize),
+}
+
+impl BuildInput {
+    /// Checked input: every box finite and non-empty, one centroid per box.
+    pub fn new(boxes: Vec<Aabb>, centroids: Vec<Vec3>) -> Result<Self, BuildError> {
+        if boxes.len() != centroids.len() {
+            return Err(BuildError::LengthMismatch {
+                boxes: boxes.len(),
+                centroids: centroids.len(),
+            });
+        }
+        if boxes.len() >= u32::MAX as usize {
+            return Err(BuildError::TooMany(boxes.len()));
+        }
+        for (index, (b, c)) in boxes.iter().zip(&centroids).enumerate() {
+            if !b.is_finite() || !c.is_finite() {
+                return Err(BuildError::NonFiniteBox { index, bounds: *b });
+            }
+            if b.is_empty() {
+                return Err(BuildError::EmptyBox { index, bounds: *b });
+            }
+        }
+        Ok(Self { boxes, centroids })
+    }
+
+    /// The boxes and centroids of a primitive set.
+    pub fn from_primitives<P: Primitives + ?Sized>(prims: &P) -> Result<Self, BuildError> {
+        let n = prims.len();
+        Self::new(
+            (0..n).map(|i| prims.bounds(i)).collect(),
+            (0..n).map(|i| prims.centroid(i)).collect(),
+        )
+    }
+
+    pub fn len(&self) -> usize {
+        self.boxes.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.boxes.is_empty()
+    }
+}
+
+/// The construction methods.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum BuilderKind {
+    /// Split at the midpoint of the centroid bounds on their longest axis, leaves of at most
+    /// `max_leaf_size` primitives: the method of the reference tracer, with its faults fixed.
+    Midpoint,
+}
+
+impl BuilderKind {
+    /// Every builder, in the order tables list them.
+    pub const ALL: &'static [BuilderKind] = &[BuilderKind::Midpoint];
+
+    pub fn name(self) -> &'static str {
+        match self {
+            BuilderKind::Midpoint => "midpoint",
+        }
+    }
+}
+
+impl fmt::Display for BuilderKind {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+impl FromStr for BuilderKind {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        Self::ALL
+            .iter()
+            .copied()
+            .find(|b| b.name() == s)
+            .ok_or_else(|| {
+                let names: Vec<_> = Self::ALL.iter().map(|b| b.name()).collect();
+                format!("unknown builder `{s}`; known: {}", names.join(", "))
+            })
+    }
+}
+
+/// A build preset: which builder and its parameters, as plain data.
+#[derive(Clone, Debug, PartialEq)]
+pub struct BuildOptions {
+    pub builder: BuilderKind,
+    /// Largest leaf the builder makes.
+    pub max_leaf_size: usize,
+}
+
+impl Default for BuildOptions {
+    fn default() -> Self {
+        Self::new(BuilderKind::Midpoint)
+    }
+}
+
+impl BuildOptions {
+    /// The default preset of a builder.
+    pub fn new(builder: BuilderKind) -> Self {
+        Self {
+            builder,
+            max_leaf_size: match builder {
+                BuilderKind::Midpoint => 3,
+            },
+        }
+    }
+}
+
+impl Bvh {
+    /// Build a tree over checked input.
+    pub fn build(input: &BuildInput, options: &BuildOptions) -> Bvh {
+        match options.builder {
+            BuilderKind::Midpoint => topdown::build(input, &midpoint::Midpoint { options }),
+        }
+    }
+
+    /// Build a tree over a primitive set, refusing non-finite boxes.
+    pub fn build_primitives<P: Primitives + ?Sized>(
+        prims: &P,
+        options: &BuildOptions,
+    ) -> Result<Bvh, BuildError> {
+        Ok(Self::build(&BuildInput::from_primitives(prims)?, options))
+    }
+}
+
+#[cfg(test)]
+mod tests;

@@ -1,0 +1,103 @@
+use glam::Vec3;
+
+use crate::{Aabb, BuildError, BuildInput, BuildOptions, BuilderKind, Bvh, SahCosts};
+
+fn input_of_points(points: &[Vec3], half: f32) -> BuildInput {
+    BuildInput::new(
+        points.iter().map(|&p| Aabb::new(p - half, p + half)).collect(),
+        points.to_vec(),
+    )
+    .unwrap()
+}
+
+fn check(input: &BuildInput, builder: BuilderKind) -> Bvh {
+    let bvh = Bvh::build(input, &BuildOptions::new(builder));
+    bvh.validate(&input.boxes).unwrap();
+    bvh
+}
+
+#[test]
+fn zero_and_one_primitive() {
+    for &b in BuilderKind::ALL {
+        let empty = check(&BuildInput::default(), b);
+        assert!(empty.nodes.is_empty());
+        let one = check(&input_of_points(&[Vec3::ONE], 0.5), b);
+        assert_eq!(one.nodes.len(), 1);
+        assert!(one.nodes[0].is_leaf());
+    }
+}
+
+#[test]
+fn coincident_centroids_terminate_with_small_leaves() {
+    // The reference tracer recursed forever when all centroids coincide.
+    let pts = vec![Vec3::new(1.0, 2.0, 3.0); 1000];
+    for &b in BuilderKind::ALL {
+        let bvh = check(&input_of_points(&pts, 0.5), b);
+        let s = bvh.stats(SahCosts::default());
+        assert!(s.max_leaf <= 8, "{b}: leaf of {}", s.max_leaf);
+        assert!(s.depth <= 20, "{b}: depth {}", s.depth);
+    }
+}
+
+#[test]
+fn tied_axes_and_flat_scenes() {
+    // Points on a square grid in the z = 0 plane: x and y extents tie, z is flat.
+    let pts: Vec<Vec3> = (0..32)
+        .flat_map(|i| (0..32).map(move |j| Vec3::new(i as f32, j as f32, 0.0)))
+        .collect();
+    for &b in BuilderKind::ALL {
+        let flat = input_of_points(&pts, 0.0);
+        let bvh = check(&flat, b);
+        assert!(bvh.stats(SahCosts::default()).max_leaf <= 8);
+    }
+}
+
+#[test]
+fn huge_and_tiny_coordinates() {
+    let mut pts: Vec<Vec3> = (0..200).map(|i| Vec3::splat(i as f32 * 1e-30)).collect();
+    pts.extend((0..200).map(|i| Vec3::new(1e30 - i as f32 * 1e24, -1e30, 3.0)));
+    for &b in BuilderKind::ALL {
+        check(&input_of_points(&pts, 0.0), b);
+    }
+}
+
+#[test]
+fn same_tree_whatever_the_thread_count() {
+    let pts: Vec<Vec3> = (0..20000)
+        .map(|i| {
+            let f = i as f32;
+            Vec3::new((f * 0.618).fract(), (f * 0.414).fract(), (f * 0.732).fract())
+        })
+        .collect();
+    let input = input_of_points(&pts, 0.001);
+    for &b in BuilderKind::ALL {
+        let one = rayon::ThreadPoolBuilder::new()
+            .num_threads(1)
+            .build()
+            .unwrap()
+            .install(|| Bvh::build(&input, &BuildOptions::new(b)));
+        let four = rayon::ThreadPoolBuilder::new()
+            .num_threads(4)
+            .build()
+            .unwrap()
+            .install(|| Bvh::build(&input, &BuildOptions::new(b)));
+        assert_eq!(one, four, "{b}");
+    }
+}
+
+#[test]
+fn non_finite_boxes_are_refused() {
+    let nan = Aabb::new(Vec3::new(f32::NAN, 0.0, 0.0), Vec3::ONE);
+    let err = BuildInput::new(vec![Aabb::from_point(Vec3::ZERO), nan], vec![Vec3::ZERO; 2]);
+    assert!(matches!(err, Err(BuildError::NonFiniteBox { index: 1, .. })));
+    let inf = Aabb::new(Vec3::ZERO, Vec3::splat(f32::INFINITY));
+    assert!(BuildInput::new(vec![inf], vec![Vec3::ZERO]).is_err());
+    assert!(BuildInput::new(vec![Aabb::EMPTY], vec![Vec3::ZERO]).is_err());
+}
+
+#[test]
+fn unknown_builder_names_the_known_ones() {
+    let e = "fast".parse::<BuilderKind>().unwrap_err();
+    assert!(e.contains("midpoint"), "{e}");
+    assert_eq!("midpoint".parse::<BuilderKind>(), Ok(BuilderKind::Midpoint));
+}

@@ -1,0 +1,128 @@
+use super::{Bvh, MAX_DEPTH};
+use crate::Aabb;
+
+/// A broken invariant of a tree, as [`Bvh::validate`] finds it.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum ValidationError {
+    #[error("the tree orders {order} primitives but {expected} were given")]
+    OrderLength { order: usize, expected: usize },
+    #[error("primitive {0} appears in the order more than once or is out of range")]
+    OrderNotPermutation(u32),
+    #[error("an empty tree must have no nodes, and a non-empty one a root")]
+    EmptyMismatch,
+    #[error("node {node} refers to child {child}, outside the {len} nodes")]
+    ChildOutOfRange { node: usize, child: usize, len: usize },
+    #[error("node {0} is reached twice (a cycle or shared child)")]
+    NodeReachedTwice(usize),
+    #[error("{reached} of {len} nodes are reachable from the root")]
+    UnreachableNodes { reached: usize, len: usize },
+    #[error("leaf {node} covers order slots {first}..{end}, outside the {len} slots")]
+    LeafOutOfRange {
+        node: usize,
+        first: usize,
+        end: usize,
+        len: usize,
+    },
+    #[error("order slot {0} is covered by two leaves")]
+    SlotCoveredTwice(usize),
+    #[error("{covered} of {len} order slots are covered by leaves")]
+    SlotsUncovered { covered: usize, len: usize },
+    #[error("the box of node {parent} does not enclose its child {child}")]
+    ChildNotEnclosed { parent: usize, child: usize },
+    #[error("the box of leaf {node} does not enclose primitive {prim}")]
+    PrimitiveNotEnclosed { node: usize, prim: u32 },
+    #[error("depth {0} exceeds the traversal stack's limit")]
+    TooDeep(usize),
+}
+
+impl Bvh {
+    /// Check every invariant the queries rely on, given the primitive boxes the tree was built
+    /// over: `order` is a permutation, each primitive is in exactly one leaf, every node is
+    /// reached exactly once, every parent box encloses its children's boxes, every leaf box
+    /// encloses its primitives' boxes, and the depth fits traversal's stack.
+    pub fn validate(&self, boxes: &[Aabb]) -> Result<(), ValidationError> {
+        let n = boxes.len();
+        if self.order.len() != n {
+            return Err(ValidationError::OrderLength {
+                order: self.order.len(),
+                expected: n,
+            });
+        }
+        let mut seen = vec![false; n];
+        for &p in &self.order {
+            let slot = seen
+                .get_mut(p as usize)
+                .ok_or(ValidationError::OrderNotPermutation(p))?;
+            if *slot {
+                return Err(ValidationError::OrderNotPermutation(p));
+            }
+            *slot = true;
+        }
+        if (n == 0) != self.nodes.is_empty() {
+            return Err(ValidationError::EmptyMismatch);
+        }
+        if n == 0 {
+            return Ok(());
+        }
+        let len = self.nodes.len();
+        let mut reached = vec![false; len];
+        let mut covered = vec![false; n];
+        let (mut n_reached, mut n_covered) = (0, 0);
+        let mut stack = vec![(0usize, 1usize)];
+        while let Some((i, depth)) = stack.pop() {
+            if depth > MAX_DEPTH {
+                return Err(ValidationError::TooDeep(depth));
+            }
+            if std::mem::replace(&mut reached[i], true) {
+                return Err(ValidationError::NodeReachedTwice(i));
+            }
+            n_reached += 1;
+            let node = &self.nodes[i];
+            let b = node.bounds();
+            if node.is_leaf() {
+                let (first, end) = (node.first as usize, node.first as usize + node.count as usize);
+                if end > n {
+                    return Err(ValidationError::LeafOutOfRange {
+                        node: i,
+                        first,
+                        end,
+                        len: n,
+                    });
+                }
+                for s in first..end {
+                    if std::mem::replace(&mut covered[s], true) {
+                        return Err(ValidationError::SlotCoveredTwice(s));
+                    }
+                    n_covered += 1;
+                    let p = self.order[s];
+                    if !b.contains(&boxes[p as usize]) {
+                        return Err(ValidationError::PrimitiveNotEnclosed { node: i, prim: p });
+                    }
+                }
+            } else {
+                for child in [node.first as usize, node.first as usize + 1] {
+                    if child >= len {
+                        return Err(ValidationError::ChildOutOfRange { node: i, child, len });
+                    }
+                    if !b.contains(&self.nodes[child].bounds()) {
+                        return Err(ValidationError::ChildNotEnclosed { parent: i, child });
+                    }
+                    stack.push((child, depth + 1));
+                }
+            }
+        }
+        if n_reached != len {
+            return Err(ValidationError::UnreachableNodes {
+                reached: n_reached,
+                len,
+            });
+        }
+        if n_covered != n {
+            return Err(ValidationError::SlotsUncovered {
+                covered: n_covered,
+                len: n,
+            });
+        }
+        Ok(())
+    }
+}

@@ -1,0 +1,11 @@
+//! Geometric primitives and the ray-box and ray-primitive tests.
+
+mod aabb;
+mod ray;
+mod sphere;
+mod triangle;
+
+pub use aabb::Aabb;
+pub use ray::{Hit, PreparedRay, Ray};
+pub use sphere::Sphere;
+pub use triangle::Triangle;

@@ -1,0 +1,135 @@
+use glam::Vec3;
+
+/// A ray segment: the points `origin + t * dir` for `tmin <= t <= tmax`.
+///
+/// The direction need not be normalised; `t` is measured in units of `dir`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Ray {
+    pub origin: Vec3,
+    pub dir: Vec3,
+    pub tmin: f32,
+    pub tmax: f32,
+}
+
+impl Ray {
+    /// A ray from `origin` along `dir` for `0 <= t <= +inf`.
+    pub fn new(origin: Vec3, dir: Vec3) -> Self {
+        Self::segment(origin, dir, 0.0, f32::INFINITY)
+    }
+
+    /// A ray limited to `tmin <= t <= tmax`.
+    pub fn segment(origin: Vec3, dir: Vec3, tmin: f32, tmax: f32) -> Self {
+        Self {
+            origin,
+            dir,
+            tmin,
+            tmax,
+        }
+    }
+
+    /// The point at parameter `t`.
+    pub fn at(&self, t: f32) -> Vec3 {
+        self.origin + self.dir * t
+    }
+
+    /// Whether queries with this ray can have an answer: a finite origin, a finite non-zero
+    /// direction and a non-empty `[tmin, tmax]` interval. Queries with other rays find nothing.
+    pub fn is_valid(&self) -> bool {
+        self.origin.is_finite()
+            && self.dir.is_finite()
+            && self.dir != Vec3::ZERO
+            && !self.tmin.is_nan()
+            && !self.tmax.is_nan()
+            && self.tmin <= self.tmax
+    }
+}
+
+/// The closest (or any) hit found so far.
+///
+/// `prim` is the caller's primitive index, `u32::MAX` while nothing is hit; `u` and `v` are the
+/// primitive's surface parameters (barycentrics of vertices 1 and 2 for a triangle).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Hit {
+    pub t: f32,
+    pub prim: u32,
+    pub u: f32,
+    pub v: f32,
+}
+
+impl Hit {
+    /// No hit yet, searching up to `tmax`.
+    pub fn none(tmax: f32) -> Self {
+        Self {
+            t: tmax,
+            prim: u32::MAX,
+            u: 0.0,
+            v: 0.0,
+        }
+    }
+
+    /// Whether a primitive has been hit.
+    pub fn is_hit(&self) -> bool {
+        self.prim != u32::MAX
+    }
+
+    /// Whether a hit at `t` on primitive `prim` should replace this one.
+    ///
+    /// Nearer wins; at exactly the same distance the lower primitive index wins. Because the
+    /// order of testing does not matter, every accelerator (brute force included) returns the
+    /// same primitive for a ray, so images are bit-identical between them.
+    #[inline(always)]
+    pub fn accepts(&self, t: f32, prim: u32) -> bool {
+        t < self.t || (t == self.t && prim < self.prim)
+    }
+}
+
+/// A ray with the values every box and triangle test of one query needs, computed once.
+#[derive(Clone, Copy, Debug)]
+pub struct PreparedRay {
+    pub ray: Ray,
+    /// `1 / dir`, with `+-inf` for zero components (IEEE division does this).
+    pub inv_dir: Vec3,
+    /// Watertight triangle test: the axis along which the ray mostly travels, and the other two.
+    pub kx: usize,
+    pub ky: usize,
+    pub kz: usize,
+    /// Shear constants that map the ray direction onto +z (Woop, Benthin and Wald 2013).
+    pub sx: f32,
+    pub sy: f32,
+    pub sz: f32,
+}
+
+impl PreparedRay {
+    /// Precompute for `ray`. Returns `None` for a ray that cannot hit anything
+    /// (see [`Ray::is_valid`]).
+    pub fn new(ray: &Ray) -> Option<Self> {
+        if !ray.is_valid() {
+            return None;
+        }
+        let d = ray.dir;
+        let a = d.abs();
+        let kz = if a.x >= a.y && a.x >= a.z {
+            0
+        } else if a.y >= a.z {
+            1
+        } else {
+            2
+        };
+        let mut kx = (kz + 1) % 3;
+        let mut ky = (kx + 1) % 3;
+        // Keep the winding of the projected triangle when the dominant component is negative.
+        if d[kz] < 0.0 {
+            std::mem::swap(&mut kx, &mut ky);
+        }
+        Some(Self {
+            ray: *ray,
+            inv_dir: Vec3::ONE / d,
+            kx,
+            ky,
+            kz,
+            sx: d[kx] / d[kz],
+            sy: d[ky] / d[kz],
+            sz: 1.0 / d[kz],
+        })
+    }
+}

@@ -1,0 +1,148 @@
+use glam::Vec3;
+
+use super::{Aabb, Hit, PreparedRay};
+
+/// A triangle by its three corners.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Triangle {
+    pub v: [Vec3; 3],
+}
+
+impl Triangle {
+    pub fn new(a: Vec3, b: Vec3, c: Vec3) -> Self {
+        Self { v: [a, b, c] }
+    }
+
+    pub fn bounds(&self) -> Aabb {
+        Aabb::from_points(self.v)
+    }
+
+    pub fn centroid(&self) -> Vec3 {
+        (self.v[0] + self.v[1] + self.v[2]) / 3.0
+    }
+
+    /// The geometric normal (not normalised), by the winding `v0, v1, v2`.
+    pub fn normal(&self) -> Vec3 {
+        (self.v[1] - self.v[0]).cross(self.v[2] - self.v[0])
+    }
+
+    /// Whether the triangle has zero area (repeated or collinear corners). Such triangles are
+    /// kept, as the user gave them, and are never hit.
+    pub fn is_degenerate(&self) -> bool {
+        self.normal() == Vec3::ZERO
+    }
+
+    /// Watertight ray-triangle intersection (Woop, Benthin and Wald 2013, "Watertight
+    /// Ray/Triangle Intersection"). The corners are translated to the ray origin, sheared so the
+    /// ray runs along +z, and tested by 2D edge functions; an edge function that is exactly zero
+    /// is recomputed in double precision, so a ray through a shared edge or vertex is never
+    /// missed by both neighbours.
+    ///
+    /// Returns `(t, u, v)` with `u`, `v` the barycentric weights of `v1` and `v2`, when the hit
+    /// lies within `[tmin, tmax]` of the ray.
+    #[inline(always)]
+    pub fn intersect(&self, r: &PreparedRay, tmax: f32) -> Option<(f32, f32, f32)> {
+        let o = r.ray.origin;
+        let a = self.v[0] - o;
+        let b = self.v[1] - o;
+        let c = self.v[2] - o;
+        let (kx, ky, kz) = (r.kx, r.ky, r.kz);
+        let ax = a[kx] - r.sx * a[kz];
+        let ay = a[ky] - r.sy * a[kz];
+        let bx = b[kx] - r.sx * b[kz];
+        let by = b[ky] - r.sy * b[kz];
+        let cx = c[kx] - r.sx * c[kz];
+        let cy = c[ky] - r.sy * c[kz];
+        let mut u = cx * by - cy * bx;
+        let mut v = ax * cy - ay * cx;
+        let mut w = bx * ay - by * ax;
+        if u == 0.0 || v == 0.0 || w == 0.0 {
+            let (ax, ay, bx, by, cx, cy) = (
+                ax as f64, ay as f64, bx as f64, by as f64, cx as f64, cy as f64,
+            );
+            u = (cx * by - cy * bx) as f32;
+            v = (ax * cy - ay * cx) as f32;
+            w = (bx * ay - by * ax) as f32;
+        }
+        if (u < 0.0 || v < 0.0 || w < 0.0) && (u > 0.0 || v > 0.0 || w > 0.0) {
+            return None;
+        }
+        let det = u + v + w;
+        if det == 0.0 || det.is_nan() {
+            return None;
+        }
+        let az = r.sz * a[kz];
+        let bz = r.sz * b[kz];
+        let cz = r.sz * c[kz];
+        let t = (u * az + v * bz + w * cz) / det;
+        if t >= r.ray.tmin && t <= tmax {
+            Some((t, v / det, w / det))
+        } else {
+            None
+        }
+    }
+
+    /// [`Triangle::intersect`] as a [`Hit`] update for primitive `prim`: returns whether `hit`
+    /// was replaced.
+    #[inline(always)]
+    pub fn intersect_hit(&self, r: &PreparedRay, prim: u32, hit: &mut Hit) -> bool {
+        match self.intersect(r, hit.t) {
+            Some((t, u, v)) if hit.accepts(t, prim) => {
+                *hit = Hit { t, prim, u, v };
+                true
+            }
+            _ => false,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::Ray;
+
+    fn hit(tri: &Triangle, o: Vec3, d: Vec3) -> Option<(f32, f32, f32)> {
+        tri.intersect(&PreparedRay::new(&Ray::new(o, d)).unwrap(), f32::INFINITY)
+    }
+
+    #[test]
+    fn hits_the_inside_and_misses_the_outside() {
+        let t = Triangle::new(Vec3::ZERO, Vec3::X, Vec3::Y);
+        let (t0, u, v) = hit(&t, Vec3::new(0.25, 0.25, 1.0), -Vec3::Z).unwrap();
+        assert!((t0 - 1.0).abs() < 1e-6);
+        assert!((u - 0.25).abs() < 1e-6 && (v - 0.25).abs() < 1e-6);
+        // Both windings are hit (no back-face culling).
+        assert!(hit(&t, Vec3::new(0.25, 0.25, -1.0), Vec3::Z).is_some());
+        assert!(hit(&t, Vec3::new(0.75, 0.75, 1.0), -Vec3::Z).is_none());
+        // Behind the origin: the segment starts at t = 0.
+        assert!(hit(&t, Vec3::new(0.25, 0.25, -1.0), -Vec3::Z).is_none());
+    }
+
+    #[test]
+    fn degenerate_and_nan_triangles_are_never_hit() {
+        let line = Triangle::new(Vec3::ZERO, Vec3::X, Vec3::X * 2.0);
+        assert!(line.is_degenerate());
+        assert!(hit(&line, Vec3::new(1.0, 0.0, 1.0), -Vec3::Z).is_none());
+        let point = Triangle::new(Vec3::ONE, Vec3::ONE, Vec3::ONE);
+        assert!(hit(&point, Vec3::new(1.0, 1.0, 2.0), -Vec3::Z).is_none());
+        let nan = Triangle::new(Vec3::new(f32::NAN, 0.0, 0.0), Vec3::X, Vec3::Y);
+        assert!(hit(&nan, Vec3::new(0.2, 0.2, 1.0), -Vec3::Z).is_none());
+    }
+
+    #[test]
+    fn shared_edge_of_two_triangles_is_hit_by_one() {
+        // Two triangles sharing the diagonal of the unit square; rays exactly on the diagonal.
+        let a = Triangle::new(Vec3::ZERO, Vec3::X, Vec3::ONE.with_z(0.0));
+        let b = Triangle::new(Vec3::ZERO, Vec3::ONE.with_z(0.0), Vec3::Y);
+        for i in 1..100 {
+            let s = i as f32 / 100.0;
+            let target = Vec3::new(s, s, 0.0);
+            let d = Vec3::new(0.001 * i as f32, -0.0007, -1.0);
+            let o = target - d * 3.0; // aim so that the ray crosses the diagonal
+            assert!(
+                hit(&a, o, d).is_some() || hit(&b, o, d).is_some(),
+                "ray {i} slipped through the shared edge"
+            );
+        }
+    }
+}
