@@ -1,0 +1,5 @@
+//! The library behind the `arbor` command: the benchmark workloads and the trace loop, shared
+//! by the commands and by the tests that check them against the reference answers.
+
+pub mod trace;
+pub mod workloads;

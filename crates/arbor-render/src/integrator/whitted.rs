@@ -1,0 +1,197 @@
+//! Whitted-style ray tracing (Whitted 1980): direct light from point, directional and area
+//! lights with shadow rays, mirror reflection, and Fresnel-weighted reflection and refraction
+//! for glass, recursively up to a depth limit.
+
+use arbor_bvh::{Accel, Hit, Ray, Vec3};
+
+use super::offset_ray_origin;
+use crate::rng::SplitMix64;
+use crate::{Light, Material, Scene};
+
+/// The Whitted integrator over a scene and its acceleration structure.
+pub struct Whitted<'a> {
+    pub scene: &'a Scene,
+    pub accel: &'a Accel,
+    pub max_depth: u32,
+}
+
+/// What shading needs to know of a hit.
+struct Surface<'a> {
+    /// The hit point, computed from the primitive (not from `o + t d`, which loses precision).
+    p: Vec3,
+    /// Unit geometric normal, facing the side the ray came from.
+    n: Vec3,
+    /// Whether the ray hit the side the primitive's own normal faces (outside).
+    front: bool,
+    material: &'a Material,
+}
+
+impl Whitted<'_> {
+    /// The light arriving along `ray`. `rng` supplies the area-light samples.
+    pub fn radiance(&self, ray: &Ray, depth: u32, rng: &mut SplitMix64) -> Vec3 {
+        let g = &self.scene.geometry;
+        let Some(hit) = self.accel.closest_hit(g, ray) else {
+            return self.scene.settings.background;
+        };
+        let s = self.surface(ray, &hit);
+        let m = s.material;
+        let mut color = m.emission;
+        if m.diffuse != Vec3::ZERO {
+            let light = self.scene.settings.ambient + self.direct(&s, rng);
+            color += m.diffuse * light;
+        }
+        if depth >= self.max_depth {
+            return color;
+        }
+        let d = ray.dir;
+        if m.mirror != Vec3::ZERO {
+            color += m.mirror * self.radiance(&spawn(s.p, s.n, reflect(d, s.n)), depth + 1, rng);
+        }
+        if let Some(ior) = m.ior {
+            let (n1, n2) = if s.front { (1.0, ior) } else { (ior, 1.0) };
+            let cos_i = -d.dot(s.n);
+            let (r, refracted) = fresnel(d, s.n, cos_i, n1 / n2);
+            color += r * self.radiance(&spawn(s.p, s.n, reflect(d, s.n)), depth + 1, rng);
+            if let Some(t) = refracted {
+                let through = self.radiance(&spawn(s.p, -s.n, t), depth + 1, rng);
+                color += (1.0 - r) * m.transmission * through;
+            }
+        }
+        color
+    }
+
+    fn surface(&self, ray: &Ray, hit: &Hit) -> Surface<'_> {
+        let g = &self.scene.geometry;
+        let i = hit.prim as usize;
+        let (p, outward) = match g.triangles.get(i) {
+            Some(t) => {
+                let [a, b, c] = t.v;
+                let p = a * (1.0 - hit.u - hit.v) + b * hit.u + c * hit.v;
+                (p, t.normal().normalize())
+            }
+            None => {
+                let sph = &g.spheres[i - g.triangles.len()];
+                let n = (ray.at(hit.t) - sph.center).normalize();
+                (sph.center + n * sph.radius, n)
+            }
+        };
+        let front = outward.dot(ray.dir) < 0.0;
+        Surface {
+            p,
+            n: if front { outward } else { -outward },
+            front,
+            material: &self.scene.materials[self.scene.material[i] as usize],
+        }
+    }
+
+    /// Diffuse light arriving at a surface from every light, with shadow rays. Lambertian:
+    /// irradiance over pi is the radiance a white diffuse surface reflects.
+    fn direct(&self, s: &Surface, rng: &mut SplitMix64) -> Vec3 {
+        let g = &self.scene.geometry;
+        let origin = offset_ray_origin(s.p, s.n);
+        let visible = |dir: Vec3, tmax: f32| {
+            !self
+                .accel
+                .any_hit(g, &Ray::segment(origin, dir, 0.0, tmax))
+        };
+        let mut sum = Vec3::ZERO;
+        for light in &self.scene.lights {
+            match *light {
+                Light::Point {
+                    position,
+                    intensity,
+                } => {
+                    let to = position - s.p;
+                    let cos = s.n.dot(to);
+                    if cos > 0.0 && visible(to, 1.0) {
+                        let r2 = to.length_squared();
+                        sum += intensity * (cos / r2.sqrt()) / r2;
+                    }
+                }
+                Light::Directional {
+                    direction,
+                    radiance,
+                } => {
+                    let cos = -s.n.dot(direction);
+                    if cos > 0.0 && visible(-direction, f32::INFINITY) {
+                        sum += radiance * cos;
+                    }
+                }
+                Light::Area {
+                    corner,
+                    u,
+                    v,
+                    radiance,
+                    samples,
+                } => {
+                    let area_n = u.cross(v);
+                    let area = area_n.length();
+                    let ln = area_n / area;
+                    let k = samples as f32;
+                    let mut e = Vec3::ZERO;
+                    for i in 0..samples {
+                        for j in 0..samples {
+                            let a = (i as f32 + rng.next_f32()) / k;
+                            let b = (j as f32 + rng.next_f32()) / k;
+                            let to = corner + u * a + v * b - s.p;
+                            let r2 = to.length_squared();
+                            let r = r2.sqrt();
+                            let cos_s = s.n.dot(to) / r;
+                            let cos_l = -ln.dot(to) / r;
+                            // Stop short of the light's own surface, where a lamp panel may be.
+                            if cos_s > 0.0 && cos_l > 0.0 && visible(to, 1.0 - 1e-4) {
+                                e += radiance * (cos_s * cos_l / r2);
+                            }
+                        }
+                    }
+                    sum += e * (area / (k * k));
+                }
+            }
+        }
+        sum / std::f32::consts::PI
+    }
+}
+
+/// A ray leaving a surface at `p` towards the side of `n`.
+fn spawn(p: Vec3, n: Vec3, dir: Vec3) -> Ray {
+    let n = if n.dot(dir) >= 0.0 { n } else { -n };
+    Ray::new(offset_ray_origin(p, n), dir)
+}
+
+fn reflect(d: Vec3, n: Vec3) -> Vec3 {
+    d - n * (2.0 * d.dot(n))
+}
+
+/// Fresnel reflectance of a dielectric boundary for unpolarised light, and the refracted
+/// direction (`None` on total internal reflection). `n` faces the incoming side,
+/// `cos_i = -d.n`, `eta = n1 / n2`.
+fn fresnel(d: Vec3, n: Vec3, cos_i: f32, eta: f32) -> (f32, Option<Vec3>) {
+    let sin2_t = eta * eta * (1.0 - cos_i * cos_i).max(0.0);
+    if sin2_t >= 1.0 {
+        return (1.0, None);
+    }
+    let cos_t = (1.0 - sin2_t).sqrt();
+    let rs = (eta * cos_i - cos_t) / (eta * cos_i + cos_t);
+    let rp = (cos_i - eta * cos_t) / (cos_i + eta * cos_t);
+    let r = 0.5 * (rs * rs + rp * rp);
+    let t = (d * eta + n * (eta * cos_i - cos_t)).normalize();
+    (r, Some(t))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn fresnel_limits() {
+        // Normal incidence on glass: ((1 - 1.5) / (1 + 1.5))^2 = 0.04.
+        let (r, t) = fresnel(-Vec3::Z, Vec3::Z, 1.0, 1.0 / 1.5);
+        assert!((r - 0.04).abs() < 1e-5);
+        assert!((t.unwrap() + Vec3::Z).length() < 1e-5);
+        // Grazing exit from glass beyond the critical angle: total internal reflection.
+        let d = Vec3::new(0.9, 0.0, -(1.0f32 - 0.81).sqrt());
+        let (r, t) = fresnel(d, Vec3::Z, -d.z, 1.5);
+        assert_eq!(r, 1.0);
+        assert!(t.is_none());
+    }
+}

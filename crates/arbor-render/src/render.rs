@@ -1,0 +1,142 @@
+//! The image loop: tiles over all cores, supersampled pixels, a progress bar, PNG out.
+
+use std::path::Path;
+
+use arbor_bvh::{Accel, Vec3};
+use indicatif::{ProgressBar, ProgressStyle};
+use rayon::prelude::*;
+
+use crate::integrator::Whitted;
+use crate::rng::SplitMix64;
+use crate::Scene;
+
+/// How to render.
+#[derive(Clone, Debug, PartialEq)]
+pub struct RenderOptions {
+    pub width: u32,
+    pub height: u32,
+    /// Samples per pixel (anti-aliasing).
+    pub spp: u32,
+    pub max_depth: u32,
+    /// The seed of every pixel's random stream: the same seed gives the same image, whatever
+    /// the number of threads.
+    pub seed: u64,
+    pub progress: bool,
+}
+
+impl RenderOptions {
+    /// The scene's own suggestions.
+    pub fn for_scene(scene: &Scene) -> Self {
+        let s = &scene.settings;
+        Self {
+            width: s.width,
+            height: s.height,
+            spp: s.spp,
+            max_depth: s.max_depth,
+            seed: 0,
+            progress: false,
+        }
+    }
+}
+
+/// A rendered image in linear radiance.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Image {
+    pub width: u32,
+    pub height: u32,
+    pub pixels: Vec<Vec3>,
+}
+
+impl Image {
+    /// 8-bit sRGB, clamped.
+    pub fn to_rgb8(&self) -> image::RgbImage {
+        let enc = |x: f32| {
+            let x = x.clamp(0.0, 1.0);
+            let s = if x <= 0.003_130_8 {
+                12.92 * x
+            } else {
+                1.055 * x.powf(1.0 / 2.4) - 0.055
+            };
+            (s * 255.0 + 0.5) as u8
+        };
+        image::RgbImage::from_fn(self.width, self.height, |x, y| {
+            let p = self.pixels[(y * self.width + x) as usize];
+            image::Rgb([enc(p.x), enc(p.y), enc(p.z)])
+        })
+    }
+
+    pub fn save_png(&self, path: &Path) -> Result<(), image::ImageError> {
+        self.to_rgb8().save_with_format(path, image::ImageFormat::Png)
+    }
+}
+
+const TILE: u32 = 16;
+
+/// Render `scene` with `accel` (built over `scene.geometry`) on the current rayon pool.
+pub fn render(scene: &Scene, accel: &Accel, opt: &RenderOptions) -> Image {
+    let (w, h) = (opt.width.max(1), opt.height.max(1));
+    let projector = scene.camera.projector(w, h);
+    let integrator = Whitted {
+        scene,
+        accel,
+        max_depth: opt.max_depth,
+    };
+    let spp = opt.spp.max(1);
+    // Stratified jitter on a k x k grid when spp is a square, plain jitter otherwise.
+    let k = (spp as f32).sqrt() as u32;
+    let stratified = k * k == spp;
+    let (tx, ty) = (w.div_ceil(TILE), h.div_ceil(TILE));
+    let bar = if opt.progress {
+        ProgressBar::new((tx * ty) as u64).with_style(
+            ProgressStyle::with_template("{spinner} rendering [{bar:40}] {pos}/{len} tiles {elapsed} (eta {eta})")
+                .expect("static template")
+                .progress_chars("=> "),
+        )
+    } else {
+        ProgressBar::hidden()
+    };
+    let tiles: Vec<(u32, u32, Vec<Vec3>)> = (0..tx * ty)
+        .into_par_iter()
+        .map(|t| {
+            let (x0, y0) = ((t % tx) * TILE, (t / tx) * TILE);
+            let mut out = Vec::with_capacity((TILE * TILE) as usize);
+            for y in y0..(y0 + TILE).min(h) {
+                for x in x0..(x0 + TILE).min(w) {
+                    let mut rng = SplitMix64::for_index(opt.seed, (y as u64) << 32 | x as u64);
+                    let mut sum = Vec3::ZERO;
+                    for s in 0..spp {
+                        let (jx, jy) = if stratified {
+                            (
+                                ((s % k) as f32 + rng.next_f32()) / k as f32,
+                                ((s / k) as f32 + rng.next_f32()) / k as f32,
+                            )
+                        } else if spp == 1 {
+                            (0.5, 0.5)
+                        } else {
+                            (rng.next_f32(), rng.next_f32())
+                        };
+                        let ray = projector.ray(x as f32 + jx, y as f32 + jy);
+                        sum += integrator.radiance(&ray, 0, &mut rng);
+                    }
+                    out.push(sum / spp as f32);
+                }
+            }
+            bar.inc(1);
+            (x0, y0, out)
+        })
+        .collect();
+    bar.finish_and_clear();
+    let mut pixels = vec![Vec3::ZERO; (w * h) as usize];
+    for (x0, y0, tile) in tiles {
+        let tw = (x0 + TILE).min(w) - x0;
+        for (i, p) in tile.into_iter().enumerate() {
+            let (x, y) = (x0 + i as u32 % tw, y0 + i as u32 / tw);
+            pixels[(y * w + x) as usize] = p;
+        }
+    }
+    Image {
+        width: w,
+        height: h,
+        pixels,
+    }
+}

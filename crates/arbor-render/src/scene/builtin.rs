@@ -1,0 +1,83 @@
+//! Built-in scenes: `default` and procedural generators for scale.
+
+use std::path::Path;
+
+use arbor_bvh::{Sphere, Triangle, Vec3};
+
+use super::{Scene, SceneError, SceneGeometry};
+use crate::rng::SplitMix64;
+use crate::Material;
+
+const DEFAULT_SCENE: &str = include_str!("default.toml");
+
+/// The seed of the procedural scenes: the same `soup:N` everywhere.
+const SEED: u64 = 0xA5B0_5EED;
+
+/// The built-in scene `spec` names, `None` when it names none.
+pub(crate) fn load(spec: &str) -> Result<Option<Scene>, SceneError> {
+    if spec == "default" {
+        return super::file::parse(DEFAULT_SCENE, Path::new("<built-in default>"), "default")
+            .map(Some);
+    }
+    let Some((kind, n)) = spec.split_once(':') else {
+        return Ok(None);
+    };
+    if kind != "soup" && kind != "spheres" {
+        return Ok(None);
+    }
+    let n: usize = n.parse().map_err(|_| SceneError::BadBuiltin {
+        spec: spec.to_string(),
+        message: format!("`{n}` is not a count"),
+    })?;
+    if n == 0 {
+        return Err(SceneError::Empty(spec.to_string()));
+    }
+    let geometry = if kind == "soup" { soup(n) } else { spheres(n) };
+    let material = vec![1; n];
+    let materials = vec![
+        Material::default(),
+        Material::matte("soup", Vec3::new(0.75, 0.6, 0.45)),
+    ];
+    Ok(Some(Scene::lit_by_default(
+        spec.to_string(),
+        geometry,
+        material,
+        materials,
+        Vec::new(),
+    )))
+}
+
+/// `n` random small triangles in the unit cube, each about as large as the spacing between
+/// their centres.
+pub fn soup(n: usize) -> SceneGeometry {
+    let mut r = SplitMix64::new(SEED);
+    let size = 1.5 / (n as f32).cbrt();
+    let mut v = || Vec3::new(r.next_f32(), r.next_f32(), r.next_f32());
+    let triangles = (0..n)
+        .map(|_| {
+            let c = v();
+            let (a, b) = ((v() - 0.5) * size, (v() - 0.5) * size);
+            Triangle::new(c, c + a, c + b)
+        })
+        .collect();
+    SceneGeometry {
+        triangles,
+        spheres: Vec::new(),
+    }
+}
+
+/// `n` random spheres in the unit cube.
+pub fn spheres(n: usize) -> SceneGeometry {
+    let mut r = SplitMix64::new(SEED);
+    let size = 0.5 / (n as f32).cbrt();
+    let spheres = (0..n)
+        .map(|_| {
+            let c = Vec3::new(r.next_f32(), r.next_f32(), r.next_f32());
+            Sphere::new(c, size * (0.25 + r.next_f32()))
+        })
+        .collect();
+    SceneGeometry {
+        triangles: Vec::new(),
+        spheres,
+    }
+}

@@ -1,0 +1,52 @@
+use std::path::PathBuf;
+
+/// Why a scene could not be loaded. Every variant about a file names it, and the line where
+/// the fault is when there is one.
+#[derive(Debug, thiserror::Error)]
+pub enum SceneError {
+    #[error("{}: {source}", path.display())]
+    Io {
+        path: PathBuf,
+        source: std::io::Error,
+    },
+    #[error("{}:{line}: {message}", path.display())]
+    Syntax {
+        path: PathBuf,
+        line: usize,
+        message: String,
+    },
+    #[error("{}: {message}", path.display())]
+    Invalid { path: PathBuf, message: String },
+    #[error("scene `{0}` has no geometry: nothing to build or render")]
+    Empty(String),
+    #[error("unknown scene `{0}`: give an .obj file, a .toml scene file, or a built-in (default, soup:N, spheres:N)")]
+    Unknown(String),
+    #[error("built-in scene `{spec}`: {message}")]
+    BadBuiltin { spec: String, message: String },
+}
+
+impl SceneError {
+    pub(crate) fn syntax(path: &std::path::Path, line: usize, message: impl Into<String>) -> Self {
+        SceneError::Syntax {
+            path: path.to_path_buf(),
+            line,
+            message: message.into(),
+        }
+    }
+
+    pub(crate) fn invalid(path: &std::path::Path, message: impl Into<String>) -> Self {
+        SceneError::Invalid {
+            path: path.to_path_buf(),
+            message: message.into(),
+        }
+    }
+}
+
+/// The 1-based line of a byte offset in `text`.
+pub(crate) fn line_of(text: &str, offset: usize) -> usize {
+    text.as_bytes()[..offset.min(text.len())]
+        .iter()
+        .filter(|&&b| b == b'\n')
+        .count()
+        + 1
+}

@@ -1,0 +1,192 @@
+//! Scenes: what there is to render or trace, from OBJ files, TOML scene files or built-ins.
+
+mod builtin;
+mod error;
+mod file;
+mod obj;
+mod shapes;
+
+use std::path::Path;
+
+use arbor_bvh::{Aabb, Hit, PreparedRay, Primitives, Sphere, Triangle, Vec3};
+
+pub use error::SceneError;
+pub use obj::{load_obj, ObjMesh};
+pub use shapes::{torus, uv_sphere};
+
+use crate::{Camera, Light, Material};
+
+/// Render settings a scene may suggest; the command line overrides them.
+#[derive(Clone, Debug, PartialEq)]
+pub struct RenderSettings {
+    pub width: u32,
+    pub height: u32,
+    pub spp: u32,
+    pub max_depth: u32,
+    pub background: Vec3,
+    /// Light every surface receives regardless of shadows, a stand-in for indirect light.
+    pub ambient: Vec3,
+}
+
+impl Default for RenderSettings {
+    fn default() -> Self {
+        Self {
+            width: 640,
+            height: 480,
+            spp: 16,
+            max_depth: 6,
+            background: Vec3::new(0.05, 0.05, 0.08),
+            ambient: Vec3::splat(0.05),
+        }
+    }
+}
+
+/// Everything to render: geometry (triangles, then spheres, in one index space), a material
+/// per primitive, lights and a camera.
+#[derive(Clone, Debug)]
+pub struct Scene {
+    pub name: String,
+    pub geometry: SceneGeometry,
+    /// Material index per primitive (triangles first, then spheres).
+    pub material: Vec<u32>,
+    pub materials: Vec<Material>,
+    pub lights: Vec<Light>,
+    pub camera: Camera,
+    pub settings: RenderSettings,
+    /// Things the user should know that did not stop loading (a missing MTL file, say).
+    pub warnings: Vec<String>,
+}
+
+/// The primitives of a scene: triangles first (in file order for an OBJ), then spheres.
+#[derive(Clone, Debug, Default)]
+pub struct SceneGeometry {
+    pub triangles: Vec<Triangle>,
+    pub spheres: Vec<Sphere>,
+}
+
+impl SceneGeometry {
+    /// The box of every primitive.
+    pub fn bounds(&self) -> Aabb {
+        let t = self
+            .triangles
+            .iter()
+            .fold(Aabb::EMPTY, |b, t| b.union(t.bounds()));
+        self.spheres.iter().fold(t, |b, s| b.union(s.bounds()))
+    }
+
+    /// Number of zero-area triangles (kept as given, never hit).
+    pub fn degenerate_triangles(&self) -> usize {
+        self.triangles.iter().filter(|t| t.is_degenerate()).count()
+    }
+}
+
+impl Primitives for SceneGeometry {
+    fn len(&self) -> usize {
+        self.triangles.len() + self.spheres.len()
+    }
+
+    fn bounds(&self, i: usize) -> Aabb {
+        match self.triangles.get(i) {
+            Some(t) => arbor_bvh::primitives::triangle_bounds(t),
+            None => self.spheres[i - self.triangles.len()].bounds(),
+        }
+    }
+
+    fn centroid(&self, i: usize) -> Vec3 {
+        match self.triangles.get(i) {
+            Some(t) => t.centroid(),
+            None => self.spheres[i - self.triangles.len()].center,
+        }
+    }
+
+    #[inline(always)]
+    fn intersect(&self, i: u32, ray: &PreparedRay, hit: &mut Hit) -> bool {
+        match self.triangles.get(i as usize) {
+            Some(t) => t.intersect_hit(ray, i, hit),
+            None => self.spheres[i as usize - self.triangles.len()].intersect_hit(ray, i, hit),
+        }
+    }
+}
+
+impl Scene {
+    /// Load a scene by name: an `.obj` file, a `.toml` scene file, or a built-in (`default`,
+    /// `soup:N`, `spheres:N`).
+    pub fn load(spec: &str) -> Result<Scene, SceneError> {
+        let scene = if let Some(s) = builtin::load(spec)? {
+            s
+        } else {
+            let path = Path::new(spec);
+            match path.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase) {
+                Some(e) if e == "obj" => Self::from_obj(path)?,
+                Some(e) if e == "toml" => file::load(path)?,
+                _ if !path.exists() => return Err(SceneError::Unknown(spec.to_string())),
+                _ => {
+                    return Err(SceneError::invalid(
+                        path,
+                        "unknown file type: expected .obj or .toml",
+                    ))
+                }
+            }
+        };
+        if scene.geometry.is_empty() {
+            return Err(SceneError::Empty(spec.to_string()));
+        }
+        Ok(scene)
+    }
+
+    /// An OBJ file with the benchmark's framing, a light at the camera and a sun.
+    pub fn from_obj(path: &Path) -> Result<Scene, SceneError> {
+        let mesh = load_obj(path)?;
+        let geometry = SceneGeometry {
+            triangles: mesh.triangles,
+            spheres: Vec::new(),
+        };
+        let name = path
+            .file_stem()
+            .map_or_else(|| "obj".to_string(), |s| s.to_string_lossy().into_owned());
+        Ok(Self::lit_by_default(
+            name,
+            geometry,
+            mesh.material,
+            mesh.materials,
+            mesh.warnings,
+        ))
+    }
+
+    /// A scene of loose geometry, framed like the benchmark's primary workload, lit by a
+    /// point light beside the camera and a directional light.
+    pub(crate) fn lit_by_default(
+        name: String,
+        geometry: SceneGeometry,
+        material: Vec<u32>,
+        materials: Vec<Material>,
+        warnings: Vec<String>,
+    ) -> Scene {
+        let bounds = geometry.bounds();
+        let camera = Camera::framing(&bounds);
+        let d = bounds.extent().length();
+        let lights = vec![
+            Light::Point {
+                position: camera.position + Vec3::Y * (0.3 * d),
+                intensity: Vec3::splat(0.6 * d * d),
+            },
+            Light::Directional {
+                direction: Vec3::new(-0.4, -1.0, -0.3).normalize(),
+                radiance: Vec3::splat(0.5),
+            },
+        ];
+        Scene {
+            name,
+            geometry,
+            material,
+            materials,
+            lights,
+            camera,
+            settings: RenderSettings::default(),
+            warnings,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests;
