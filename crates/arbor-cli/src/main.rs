@@ -1,7 +1,35 @@
-use arbor_cli::workloads::*;
+//! `arbor`: render scenes, trace the benchmark workloads, describe trees.
+
+mod commands;
+
+use clap::{Parser, Subcommand};
+
+#[derive(Parser)]
+#[command(name = "arbor", version, about = "A BVH ray tracer: render, trace, info")]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Render a scene to a PNG.
+    Render(commands::render::Args),
+    /// Trace a benchmark workload (shared/bench/WORKLOADS.md) and report answers and speed.
+    Trace(commands::trace::Args),
+    /// Describe a scene and the tree built over it.
+    Info(commands::info::Args),
+}
+
 fn main() {
-    let p = std::env::args().nth(1).unwrap();
-    let s = arbor_render::Scene::load(&p).unwrap();
-    let f = Frame::of(&s.geometry);
-    for w in Workload::ALL { println!("{w} {:016x}", ray_hash(&generate(w, &f))); }
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Render(a) => commands::render::run(a),
+        Command::Trace(a) => commands::trace::run(a),
+        Command::Info(a) => commands::info::run(a),
+    };
+    if let Err(e) = result {
+        eprintln!("error: {e:#}");
+        std::process::exit(1);
+    }
 }

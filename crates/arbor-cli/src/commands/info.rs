@@ -1,0 +1,89 @@
+use anyhow::Result;
+use arbor_bvh::SahCosts;
+
+use super::{build_accel, load_scene, BuildArgs};
+
+#[derive(clap::Args)]
+pub struct Args {
+    /// An .obj file, a .toml scene file, or a built-in: default, soup:N, spheres:N.
+    pub scene: String,
+    #[command(flatten)]
+    pub build: BuildArgs,
+    /// Print one JSON object instead of text.
+    #[arg(long)]
+    pub json: bool,
+}
+
+pub fn run(a: Args) -> Result<()> {
+    let scene = load_scene(&a.scene)?;
+    let pool = a.build.pool()?;
+    let (accel, build_ms) = pool.install(|| build_accel(&scene, &a.build))?;
+    let g = &scene.geometry;
+    let b = g.bounds();
+    let costs = SahCosts::default();
+    let stats = accel.bvh().map(|t| t.stats(costs));
+    if a.json {
+        let mut v = serde_json::json!({
+            "scene": scene.name,
+            "triangles": g.triangles.len(),
+            "spheres": g.spheres.len(),
+            "degenerate_triangles": g.degenerate_triangles(),
+            "bounds_min": b.min.to_array(),
+            "bounds_max": b.max.to_array(),
+            "accel": a.build.accel.to_string(),
+            "build_ms": build_ms,
+        });
+        if let Some(s) = &stats {
+            let m = v.as_object_mut().expect("object");
+            m.insert("builder".into(), a.build.builder.to_string().into());
+            m.insert("nodes".into(), s.nodes.into());
+            m.insert("leaves".into(), s.leaves.into());
+            m.insert("depth".into(), s.depth.into());
+            m.insert("min_leaf".into(), s.min_leaf.into());
+            m.insert("max_leaf".into(), s.max_leaf.into());
+            m.insert("mean_leaf".into(), s.mean_leaf.into());
+            m.insert("leaf_histogram".into(), s.leaf_histogram.clone().into());
+            m.insert("sah_cost".into(), s.sah_cost.into());
+            m.insert("bytes".into(), s.bytes.into());
+        }
+        println!("{v}");
+        return Ok(());
+    }
+    println!("scene      {}", scene.name);
+    println!(
+        "geometry   {} triangles ({} degenerate), {} spheres",
+        g.triangles.len(),
+        g.degenerate_triangles(),
+        g.spheres.len()
+    );
+    println!("bounds     {:?} .. {:?}", b.min.to_array(), b.max.to_array());
+    if let Some(s) = stats {
+        println!("builder    {} ({:.1} ms)", a.build.builder, build_ms);
+        println!("nodes      {} ({} leaves), depth {}", s.nodes, s.leaves, s.depth);
+        println!(
+            "leaf size  min {}, mean {:.2}, max {}; histogram (size: leaves) {}",
+            s.min_leaf,
+            s.mean_leaf,
+            s.max_leaf,
+            s.leaf_histogram
+                .iter()
+                .enumerate()
+                .filter(|(_, &n)| n > 0)
+                .map(|(k, n)| format!("{k}: {n}"))
+                .collect::<Vec<_>>()
+                .join(", ")
+        );
+        println!(
+            "SAH cost   {:.3} (traversal cost {}, intersection cost {})",
+            s.sah_cost, costs.traversal, costs.intersection
+        );
+        println!(
+            "bytes      {} ({:.1} per primitive)",
+            s.bytes,
+            s.bytes as f64 / arbor_bvh::Primitives::len(g).max(1) as f64
+        );
+    } else {
+        println!("accel      brute force: no structure");
+    }
+    Ok(())
+}

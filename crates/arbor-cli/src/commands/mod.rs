@@ -1,0 +1,56 @@
+//! One file per subcommand; the shared options and set-up live here.
+
+pub mod info;
+pub mod render;
+pub mod trace;
+
+use anyhow::{Context, Result};
+use arbor_bvh::{Accel, AccelKind, BuildOptions, BuilderKind};
+use arbor_render::Scene;
+
+/// The options every command that builds a tree takes.
+#[derive(clap::Args, Clone, Debug)]
+pub struct BuildArgs {
+    /// Acceleration: a BVH, or brute force (every primitive for every ray).
+    #[arg(long, default_value = "bvh")]
+    pub accel: AccelKind,
+    /// The BVH builder.
+    #[arg(long, default_value = "midpoint")]
+    pub builder: BuilderKind,
+    /// Worker threads (default: all cores).
+    #[arg(long)]
+    pub threads: Option<usize>,
+}
+
+impl BuildArgs {
+    pub fn options(&self) -> BuildOptions {
+        BuildOptions::new(self.builder)
+    }
+
+    /// A rayon pool of the requested size.
+    pub fn pool(&self) -> Result<rayon::ThreadPool> {
+        let mut b = rayon::ThreadPoolBuilder::new();
+        if let Some(n) = self.threads {
+            anyhow::ensure!(n > 0, "--threads must be at least 1");
+            b = b.num_threads(n);
+        }
+        b.build().context("cannot start the worker threads")
+    }
+}
+
+/// Load a scene and print its warnings.
+pub fn load_scene(spec: &str) -> Result<Scene> {
+    let scene = Scene::load(spec)?;
+    for w in &scene.warnings {
+        eprintln!("warning: {w}");
+    }
+    Ok(scene)
+}
+
+/// Build the acceleration, timed, in milliseconds.
+pub fn build_accel(scene: &Scene, args: &BuildArgs) -> Result<(Accel, f64)> {
+    let start = std::time::Instant::now();
+    let accel = Accel::build(args.accel, &scene.geometry, &args.options())
+        .with_context(|| format!("cannot build an acceleration structure over `{}`", scene.name))?;
+    Ok((accel, start.elapsed().as_secs_f64() * 1e3))
+}

@@ -1,0 +1,57 @@
+//! Images: brute force and the BVH give bit-identical images, and so do 1 and N threads.
+
+use arbor_bvh::{Accel, AccelKind, BuildOptions};
+use arbor_render::{render, Image, RenderOptions, Scene};
+
+fn small(scene: &Scene) -> RenderOptions {
+    RenderOptions {
+        width: 48,
+        height: 36,
+        spp: 4,
+        ..RenderOptions::for_scene(scene)
+    }
+}
+
+fn render_with(scene: &Scene, kind: AccelKind, threads: usize) -> Image {
+    let accel = Accel::build(kind, &scene.geometry, &BuildOptions::default()).unwrap();
+    rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .unwrap()
+        .install(|| render(scene, &accel, &small(scene)))
+}
+
+#[test]
+fn brute_force_and_bvh_give_bit_identical_images() {
+    let scene = Scene::load("default").unwrap();
+    let bvh = render_with(&scene, AccelKind::Bvh, 2);
+    let brute = render_with(&scene, AccelKind::Brute, 2);
+    assert_eq!(bvh.pixels.len(), 48 * 36);
+    // Not a blank image: the scene is lit and varied.
+    let distinct: std::collections::HashSet<_> =
+        bvh.pixels.iter().map(|p| p.to_array().map(f32::to_bits)).collect();
+    assert!(distinct.len() > 500);
+    for (i, (a, b)) in bvh.pixels.iter().zip(&brute.pixels).enumerate() {
+        assert_eq!(a.to_array().map(f32::to_bits), b.to_array().map(f32::to_bits), "pixel {i}");
+    }
+}
+
+#[test]
+fn image_does_not_depend_on_thread_count() {
+    let scene = Scene::load("default").unwrap();
+    assert_eq!(
+        render_with(&scene, AccelKind::Bvh, 1),
+        render_with(&scene, AccelKind::Bvh, 3)
+    );
+}
+
+#[test]
+fn png_is_written() {
+    let scene = Scene::load("spheres:20").unwrap();
+    let img = render_with(&scene, AccelKind::Bvh, 2);
+    let path = std::env::temp_dir().join(format!("arbor-test-{}.png", std::process::id()));
+    img.save_png(&path).unwrap();
+    let back = image::open(&path).unwrap().to_rgb8();
+    assert_eq!(back.dimensions(), (48, 36));
+    std::fs::remove_file(path).unwrap();
+}
