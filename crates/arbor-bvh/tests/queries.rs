@@ -67,9 +67,11 @@ fn closest_hit_is_within_the_segment_only() {
     // A wall behind the origin and one beyond tmax: the infinite line meets both, the segment
     // neither. The reference tracer tested the line.
     let wall = |z: f32| {
-        [
-            Triangle::new(Vec3::new(-1.0, -1.0, z), Vec3::new(1.0, -1.0, z), Vec3::new(0.0, 1.0, z)),
-        ]
+        [Triangle::new(
+            Vec3::new(-1.0, -1.0, z),
+            Vec3::new(1.0, -1.0, z),
+            Vec3::new(0.0, 1.0, z),
+        )]
     };
     let mesh = TriangleMesh::new([wall(-2.0), wall(5.0)].concat());
     let bvh = Bvh::build_primitives(&mesh, &BuildOptions::default()).unwrap();
@@ -88,7 +90,11 @@ fn any_hit_stops_at_the_first_hit() {
     let tris: Vec<Triangle> = (0..200)
         .map(|i| {
             let z = i as f32 * 0.1 + 1.0;
-            Triangle::new(Vec3::new(-5.0, -5.0, z), Vec3::new(5.0, -5.0, z), Vec3::new(0.0, 5.0, z))
+            Triangle::new(
+                Vec3::new(-5.0, -5.0, z),
+                Vec3::new(5.0, -5.0, z),
+                Vec3::new(0.0, 5.0, z),
+            )
         })
         .collect();
     let mesh = TriangleMesh::new(tris);
@@ -99,7 +105,11 @@ fn any_hit_stops_at_the_first_hit() {
     let h = bvh.closest_hit_counted(&mesh, &r, &mut closest).unwrap();
     assert_eq!(h.prim, 199);
     assert!(bvh.any_hit_counted(&mesh, &r, &mut any));
-    assert!(any.prim_tests <= 4, "any hit tested {} primitives", any.prim_tests);
+    assert!(
+        any.prim_tests <= 4,
+        "any hit tested {} primitives",
+        any.prim_tests
+    );
     let mut brute_any = Default::default();
     assert!(brute::any_hit(&mesh, &r, Some(&mut brute_any)));
     assert_eq!(brute_any.prim_tests, 1);
@@ -126,7 +136,11 @@ fn spheres_share_the_tree_type() {
             .map(|i| {
                 let f = i as f32;
                 Sphere::new(
-                    Vec3::new((f * 0.618).fract(), (f * 0.414).fract(), (f * 0.732).fract()) * 20.0,
+                    Vec3::new(
+                        (f * 0.618).fract(),
+                        (f * 0.414).fract(),
+                        (f * 0.732).fract(),
+                    ) * 20.0,
                     0.3,
                 )
             })

@@ -5,7 +5,11 @@ mod commands;
 use clap::{Parser, Subcommand};
 
 #[derive(Parser)]
-#[command(name = "arbor", version, about = "A BVH ray tracer: render, trace, info")]
+#[command(
+    name = "arbor",
+    version,
+    about = "A BVH ray tracer: render, trace, info"
+)]
 struct Cli {
     #[command(subcommand)]
     command: Command,

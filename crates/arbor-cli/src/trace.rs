@@ -102,14 +102,20 @@ fn occluded(hit: bool) -> Answer {
 }
 
 fn closest(h: Option<arbor_bvh::Hit>) -> Answer {
-    h.map_or(Answer::MISS, |h| Answer { t: h.t, prim: h.prim })
+    h.map_or(Answer::MISS, |h| Answer {
+        t: h.t,
+        prim: h.prim,
+    })
 }
 
 /// Every `stride`-th ray: the sample `--rays N` takes (`stride = total / N`).
 pub fn strided<T: Copy>(all: &[T], n: usize) -> (Vec<T>, usize) {
     let n = n.clamp(1, all.len().max(1));
     let stride = (all.len() / n).max(1);
-    (all.iter().step_by(stride).take(n).copied().collect(), stride)
+    (
+        all.iter().step_by(stride).take(n).copied().collect(),
+        stride,
+    )
 }
 
 /// Write the answer dump of WORKLOADS.md: little-endian u64 `n`, `n` f32 `t`, `n` u32 indices.

@@ -40,7 +40,10 @@ impl Camera {
             return Err("camera up is parallel to the viewing direction".into());
         }
         if !(self.fov > 0.0 && self.fov < 180.0) {
-            return Err(format!("camera fov {} is not between 0 and 180 degrees", self.fov));
+            return Err(format!(
+                "camera fov {} is not between 0 and 180 degrees",
+                self.fov
+            ));
         }
         Ok(())
     }

@@ -66,7 +66,8 @@ impl Image {
     }
 
     pub fn save_png(&self, path: &Path) -> Result<(), image::ImageError> {
-        self.to_rgb8().save_with_format(path, image::ImageFormat::Png)
+        self.to_rgb8()
+            .save_with_format(path, image::ImageFormat::Png)
     }
 }
 
@@ -88,9 +89,11 @@ pub fn render(scene: &Scene, accel: &Accel, opt: &RenderOptions) -> Image {
     let (tx, ty) = (w.div_ceil(TILE), h.div_ceil(TILE));
     let bar = if opt.progress {
         ProgressBar::new((tx * ty) as u64).with_style(
-            ProgressStyle::with_template("{spinner} rendering [{bar:40}] {pos}/{len} tiles {elapsed} (eta {eta})")
-                .expect("static template")
-                .progress_chars("=> "),
+            ProgressStyle::with_template(
+                "{spinner} rendering [{bar:40}] {pos}/{len} tiles {elapsed} (eta {eta})",
+            )
+            .expect("static template")
+            .progress_chars("=> "),
         )
     } else {
         ProgressBar::hidden()

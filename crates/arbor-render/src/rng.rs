@@ -40,9 +40,14 @@ mod tests {
 
     #[test]
     fn streams_for_different_indices_differ_and_repeat() {
-        let a: Vec<u64> = (0..4).map(|_| SplitMix64::for_index(1, 5).next_u64()).collect();
+        let a: Vec<u64> = (0..4)
+            .map(|_| SplitMix64::for_index(1, 5).next_u64())
+            .collect();
         assert!(a.iter().all(|&x| x == a[0]));
-        assert_ne!(SplitMix64::for_index(1, 5).next_u64(), SplitMix64::for_index(1, 6).next_u64());
+        assert_ne!(
+            SplitMix64::for_index(1, 5).next_u64(),
+            SplitMix64::for_index(1, 6).next_u64()
+        );
     }
 
     #[test]

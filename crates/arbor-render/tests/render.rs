@@ -28,11 +28,18 @@ fn brute_force_and_bvh_give_bit_identical_images() {
     let brute = render_with(&scene, AccelKind::Brute, 2);
     assert_eq!(bvh.pixels.len(), 48 * 36);
     // Not a blank image: the scene is lit and varied.
-    let distinct: std::collections::HashSet<_> =
-        bvh.pixels.iter().map(|p| p.to_array().map(f32::to_bits)).collect();
+    let distinct: std::collections::HashSet<_> = bvh
+        .pixels
+        .iter()
+        .map(|p| p.to_array().map(f32::to_bits))
+        .collect();
     assert!(distinct.len() > 500);
     for (i, (a, b)) in bvh.pixels.iter().zip(&brute.pixels).enumerate() {
-        assert_eq!(a.to_array().map(f32::to_bits), b.to_array().map(f32::to_bits), "pixel {i}");
+        assert_eq!(
+            a.to_array().map(f32::to_bits),
+            b.to_array().map(f32::to_bits),
+            "pixel {i}"
+        );
     }
 }
 

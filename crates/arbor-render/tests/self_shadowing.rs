@@ -41,7 +41,10 @@ fn self_hits(scale: f32, offset: impl Fn(Vec3, Vec3) -> Vec3) -> f64 {
 fn offset_origins_never_self_intersect_near_or_far_from_the_origin() {
     for scale in [1e-3, 1.0, 1e3, 1e5] {
         let f = self_hits(scale, offset_ray_origin);
-        assert_eq!(f, 0.0, "scale {scale}: {f} of shadow rays hit their own surface");
+        assert_eq!(
+            f, 0.0,
+            "scale {scale}: {f} of shadow rays hit their own surface"
+        );
     }
 }
 

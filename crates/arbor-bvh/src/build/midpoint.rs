@@ -23,7 +23,9 @@ impl SplitRule for Midpoint<'_> {
         let mid = (centroid_bounds.min[axis] + centroid_bounds.max[axis]) * 0.5;
         // An empty side (possible when rounding puts `mid` on an extreme) is handled by the
         // driver's median fallback.
-        Decision::Split(partition(prims, |p| input.centroids[p as usize][axis] < mid))
+        Decision::Split(partition(prims, |p| {
+            input.centroids[p as usize][axis] < mid
+        }))
     }
 }
 

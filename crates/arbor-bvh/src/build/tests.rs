@@ -4,7 +4,10 @@ use crate::{Aabb, BuildError, BuildInput, BuildOptions, BuilderKind, Bvh, SahCos
 
 fn input_of_points(points: &[Vec3], half: f32) -> BuildInput {
     BuildInput::new(
-        points.iter().map(|&p| Aabb::new(p - half, p + half)).collect(),
+        points
+            .iter()
+            .map(|&p| Aabb::new(p - half, p + half))
+            .collect(),
         points.to_vec(),
     )
     .unwrap()
@@ -66,7 +69,11 @@ fn same_tree_whatever_the_thread_count() {
     let pts: Vec<Vec3> = (0..20000)
         .map(|i| {
             let f = i as f32;
-            Vec3::new((f * 0.618).fract(), (f * 0.414).fract(), (f * 0.732).fract())
+            Vec3::new(
+                (f * 0.618).fract(),
+                (f * 0.414).fract(),
+                (f * 0.732).fract(),
+            )
         })
         .collect();
     let input = input_of_points(&pts, 0.001);
@@ -89,7 +96,10 @@ fn same_tree_whatever_the_thread_count() {
 fn non_finite_boxes_are_refused() {
     let nan = Aabb::new(Vec3::new(f32::NAN, 0.0, 0.0), Vec3::ONE);
     let err = BuildInput::new(vec![Aabb::from_point(Vec3::ZERO), nan], vec![Vec3::ZERO; 2]);
-    assert!(matches!(err, Err(BuildError::NonFiniteBox { index: 1, .. })));
+    assert!(matches!(
+        err,
+        Err(BuildError::NonFiniteBox { index: 1, .. })
+    ));
     let inf = Aabb::new(Vec3::ZERO, Vec3::splat(f32::INFINITY));
     assert!(BuildInput::new(vec![inf], vec![Vec3::ZERO]).is_err());
     assert!(BuildInput::new(vec![Aabb::EMPTY], vec![Vec3::ZERO]).is_err());

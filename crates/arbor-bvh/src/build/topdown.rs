@@ -110,14 +110,12 @@ fn build_range(
 
 /// The union of the boxes and of the centroids of `prims`.
 pub(crate) fn range_bounds(input: &BuildInput, prims: &[u32]) -> (Aabb, Aabb) {
-    prims
-        .iter()
-        .fold((Aabb::EMPTY, Aabb::EMPTY), |(b, c), &p| {
-            (
-                b.union(input.boxes[p as usize]),
-                c.union_point(input.centroids[p as usize]),
-            )
-        })
+    prims.iter().fold((Aabb::EMPTY, Aabb::EMPTY), |(b, c), &p| {
+        (
+            b.union(input.boxes[p as usize]),
+            c.union_point(input.centroids[p as usize]),
+        )
+    })
 }
 
 /// Object median on `axis`: the lower half by centroid (ties by index, so the split is the

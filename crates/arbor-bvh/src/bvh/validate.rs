@@ -11,7 +11,11 @@ pub enum ValidationError {
     #[error("an empty tree must have no nodes, and a non-empty one a root")]
     EmptyMismatch,
     #[error("node {node} refers to child {child}, outside the {len} nodes")]
-    ChildOutOfRange { node: usize, child: usize, len: usize },
+    ChildOutOfRange {
+        node: usize,
+        child: usize,
+        len: usize,
+    },
     #[error("node {0} is reached twice (a cycle or shared child)")]
     NodeReachedTwice(usize),
     #[error("{reached} of {len} nodes are reachable from the root")]
@@ -80,7 +84,10 @@ impl Bvh {
             let node = &self.nodes[i];
             let b = node.bounds();
             if node.is_leaf() {
-                let (first, end) = (node.first as usize, node.first as usize + node.count as usize);
+                let (first, end) = (
+                    node.first as usize,
+                    node.first as usize + node.count as usize,
+                );
                 if end > n {
                     return Err(ValidationError::LeafOutOfRange {
                         node: i,
@@ -89,12 +96,15 @@ impl Bvh {
                         len: n,
                     });
                 }
-                for s in first..end {
-                    if std::mem::replace(&mut covered[s], true) {
-                        return Err(ValidationError::SlotCoveredTwice(s));
+                for (s, (slot, &p)) in covered[first..end]
+                    .iter_mut()
+                    .zip(&self.order[first..end])
+                    .enumerate()
+                {
+                    if std::mem::replace(slot, true) {
+                        return Err(ValidationError::SlotCoveredTwice(first + s));
                     }
                     n_covered += 1;
-                    let p = self.order[s];
                     if !b.contains(&boxes[p as usize]) {
                         return Err(ValidationError::PrimitiveNotEnclosed { node: i, prim: p });
                     }
@@ -102,7 +112,11 @@ impl Bvh {
             } else {
                 for child in [node.first as usize, node.first as usize + 1] {
                     if child >= len {
-                        return Err(ValidationError::ChildOutOfRange { node: i, child, len });
+                        return Err(ValidationError::ChildOutOfRange {
+                            node: i,
+                            child,
+                            len,
+                        });
                     }
                     if !b.contains(&self.nodes[child].bounds()) {
                         return Err(ValidationError::ChildNotEnclosed { parent: i, child });

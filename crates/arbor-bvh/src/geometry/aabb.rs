@@ -162,12 +162,21 @@ mod tests {
     fn slab_test_handles_zero_direction_components() {
         let b = Aabb::new(Vec3::splat(-1.0), Vec3::splat(1.0));
         // Along +x only, inside the y and z slabs: hit at t = 1 (entering x = -1 from x = -2).
-        assert_eq!(b.intersect(&prep(Vec3::new(-2.0, 0.0, 0.0), Vec3::X), f32::INFINITY), Some(1.0));
+        assert_eq!(
+            b.intersect(&prep(Vec3::new(-2.0, 0.0, 0.0), Vec3::X), f32::INFINITY),
+            Some(1.0)
+        );
         // Along +x only, outside the y slab: miss.
-        assert_eq!(b.intersect(&prep(Vec3::new(-2.0, 2.0, 0.0), Vec3::X), f32::INFINITY), None);
+        assert_eq!(
+            b.intersect(&prep(Vec3::new(-2.0, 2.0, 0.0), Vec3::X), f32::INFINITY),
+            None
+        );
         // Negative zero components too.
         let d = Vec3::new(-1.0, -0.0, 0.0);
-        assert_eq!(b.intersect(&prep(Vec3::new(3.0, 0.5, 0.5), d), f32::INFINITY), Some(2.0));
+        assert_eq!(
+            b.intersect(&prep(Vec3::new(3.0, 0.5, 0.5), d), f32::INFINITY),
+            Some(2.0)
+        );
         // Origin exactly on a face plane, moving parallel to it: no NaN escapes.
         let r = b.intersect(&prep(Vec3::new(-2.0, 1.0, 0.0), Vec3::X), f32::INFINITY);
         assert!(r.is_none() || r == Some(1.0));
@@ -177,20 +186,36 @@ mod tests {
     fn slab_test_tests_the_segment_not_the_line() {
         let b = Aabb::new(Vec3::splat(-1.0), Vec3::splat(1.0));
         // Box behind the origin: the infinite line crosses it, the ray does not.
-        assert_eq!(b.intersect(&prep(Vec3::new(5.0, 0.0, 0.0), Vec3::X), f32::INFINITY), None);
+        assert_eq!(
+            b.intersect(&prep(Vec3::new(5.0, 0.0, 0.0), Vec3::X), f32::INFINITY),
+            None
+        );
         // Box beyond tmax.
-        assert_eq!(b.intersect(&prep(Vec3::new(-5.0, 0.0, 0.0), Vec3::X), 3.0), None);
+        assert_eq!(
+            b.intersect(&prep(Vec3::new(-5.0, 0.0, 0.0), Vec3::X), 3.0),
+            None
+        );
         // Origin inside: enters at tmin.
-        assert_eq!(b.intersect(&prep(Vec3::ZERO, Vec3::Y), f32::INFINITY), Some(0.0));
+        assert_eq!(
+            b.intersect(&prep(Vec3::ZERO, Vec3::Y), f32::INFINITY),
+            Some(0.0)
+        );
     }
 
     #[test]
     fn flat_and_infinite_boxes() {
         let flat = Aabb::new(Vec3::new(-1.0, 0.0, -1.0), Vec3::new(1.0, 0.0, 1.0));
-        assert_eq!(flat.intersect(&prep(Vec3::new(0.0, 2.0, 0.0), -Vec3::Y), f32::INFINITY), Some(2.0));
+        assert_eq!(
+            flat.intersect(&prep(Vec3::new(0.0, 2.0, 0.0), -Vec3::Y), f32::INFINITY),
+            Some(2.0)
+        );
         let inf = Aabb::new(Vec3::splat(f32::NEG_INFINITY), Vec3::splat(f32::INFINITY));
-        assert!(inf.intersect(&prep(Vec3::ZERO, Vec3::ONE), f32::INFINITY).is_some());
-        assert!(Aabb::EMPTY.intersect(&prep(Vec3::ZERO, Vec3::ONE), f32::INFINITY).is_none());
+        assert!(inf
+            .intersect(&prep(Vec3::ZERO, Vec3::ONE), f32::INFINITY)
+            .is_some());
+        assert!(Aabb::EMPTY
+            .intersect(&prep(Vec3::ZERO, Vec3::ONE), f32::INFINITY)
+            .is_none());
     }
 
     #[test]

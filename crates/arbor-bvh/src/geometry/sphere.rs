@@ -44,9 +44,7 @@ impl Sphere {
         if t0 > t1 {
             std::mem::swap(&mut t0, &mut t1);
         }
-        [t0, t1]
-            .into_iter()
-            .find(|&t| t >= r.ray.tmin && t <= tmax)
+        [t0, t1].into_iter().find(|&t| t >= r.ray.tmin && t <= tmax)
     }
 
     /// [`Sphere::intersect`] as a [`Hit`] update for primitive `prim`.

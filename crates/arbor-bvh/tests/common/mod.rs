@@ -3,14 +3,7 @@ use arbor_bvh::{Triangle, TriangleMesh, Vec3};
 
 /// A closed, consistently wound sphere mesh: a subdivided octahedron pushed onto the unit sphere.
 pub fn closed_sphere(subdivisions: u32) -> TriangleMesh {
-    let mut verts = vec![
-        Vec3::X,
-        -Vec3::X,
-        Vec3::Y,
-        -Vec3::Y,
-        Vec3::Z,
-        -Vec3::Z,
-    ];
+    let mut verts = vec![Vec3::X, -Vec3::X, Vec3::Y, -Vec3::Y, Vec3::Z, -Vec3::Z];
     let mut faces: Vec<[usize; 3]> = vec![
         [0, 2, 4],
         [2, 1, 4],

@@ -19,7 +19,7 @@ pub fn run(a: Args) -> Result<()> {
     let pool = a.build.pool()?;
     let (accel, build_ms) = pool.install(|| build_accel(&scene, &a.build))?;
     let g = &scene.geometry;
-    let b = g.bounds();
+    let b = g.scene_bounds();
     let costs = SahCosts::default();
     let stats = accel.bvh().map(|t| t.stats(costs));
     if a.json {
@@ -56,10 +56,17 @@ pub fn run(a: Args) -> Result<()> {
         g.degenerate_triangles(),
         g.spheres.len()
     );
-    println!("bounds     {:?} .. {:?}", b.min.to_array(), b.max.to_array());
+    println!(
+        "bounds     {:?} .. {:?}",
+        b.min.to_array(),
+        b.max.to_array()
+    );
     if let Some(s) = stats {
         println!("builder    {} ({:.1} ms)", a.build.builder, build_ms);
-        println!("nodes      {} ({} leaves), depth {}", s.nodes, s.leaves, s.depth);
+        println!(
+            "nodes      {} ({} leaves), depth {}",
+            s.nodes, s.leaves, s.depth
+        );
         println!(
             "leaf size  min {}, mean {:.2}, max {}; histogram (size: leaves) {}",
             s.min_leaf,

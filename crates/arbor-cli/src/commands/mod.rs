@@ -50,7 +50,11 @@ pub fn load_scene(spec: &str) -> Result<Scene> {
 /// Build the acceleration, timed, in milliseconds.
 pub fn build_accel(scene: &Scene, args: &BuildArgs) -> Result<(Accel, f64)> {
     let start = std::time::Instant::now();
-    let accel = Accel::build(args.accel, &scene.geometry, &args.options())
-        .with_context(|| format!("cannot build an acceleration structure over `{}`", scene.name))?;
+    let accel = Accel::build(args.accel, &scene.geometry, &args.options()).with_context(|| {
+        format!(
+            "cannot build an acceleration structure over `{}`",
+            scene.name
+        )
+    })?;
     Ok((accel, start.elapsed().as_secs_f64() * 1e3))
 }

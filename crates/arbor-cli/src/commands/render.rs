@@ -42,7 +42,10 @@ pub fn run(a: Args) -> Result<()> {
     opt.max_depth = a.max_depth.unwrap_or(opt.max_depth);
     opt.seed = a.seed;
     opt.progress = true;
-    anyhow::ensure!(opt.width > 0 && opt.height > 0, "--width and --height must be at least 1");
+    anyhow::ensure!(
+        opt.width > 0 && opt.height > 0,
+        "--width and --height must be at least 1"
+    );
     anyhow::ensure!(opt.spp > 0, "--spp must be at least 1");
     let (accel, build_ms) = pool.install(|| build_accel(&scene, &a.build))?;
     let start = std::time::Instant::now();

@@ -131,11 +131,18 @@ pub fn run(a: Args) -> Result<()> {
             r.triangles,
             r.rays,
             r.workload,
-            if stride > 1 { format!(" (every {stride}th)") } else { String::new() },
+            if stride > 1 {
+                format!(" (every {stride}th)")
+            } else {
+                String::new()
+            },
             r.accel,
             r.builder
         );
-        println!("  build {:.1} ms, {} nodes, {} bytes, SAH cost {:.2}", r.build_ms, r.nodes, r.bytes, r.sah_cost);
+        println!(
+            "  build {:.1} ms, {} nodes, {} bytes, SAH cost {:.2}",
+            r.build_ms, r.nodes, r.bytes, r.sah_cost
+        );
         println!(
             "  trace {:.1} ms (median of {}) on {} threads: {:.2} Mrays/s",
             r.trace_ms, r.runs, r.threads, r.mrays_per_s
@@ -144,7 +151,10 @@ pub fn run(a: Args) -> Result<()> {
             "  {:.1} box tests and {:.1} primitive tests per ray",
             r.box_tests_per_ray, r.prim_tests_per_ray
         );
-        println!("  hits {}, t_sum {:.6}, ray_hash {}", r.hits, r.t_sum, r.ray_hash);
+        println!(
+            "  hits {}, t_sum {:.6}, ray_hash {}",
+            r.hits, r.t_sum, r.ray_hash
+        );
     }
     Ok(())
 }

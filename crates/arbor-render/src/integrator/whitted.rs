@@ -89,11 +89,8 @@ impl Whitted<'_> {
     fn direct(&self, s: &Surface, rng: &mut SplitMix64) -> Vec3 {
         let g = &self.scene.geometry;
         let origin = offset_ray_origin(s.p, s.n);
-        let visible = |dir: Vec3, tmax: f32| {
-            !self
-                .accel
-                .any_hit(g, &Ray::segment(origin, dir, 0.0, tmax))
-        };
+        let visible =
+            |dir: Vec3, tmax: f32| !self.accel.any_hit(g, &Ray::segment(origin, dir, 0.0, tmax));
         let mut sum = Vec3::ZERO;
         for light in &self.scene.lights {
             match *light {

@@ -208,8 +208,16 @@ struct Builder<'a> {
 }
 
 impl Builder<'_> {
-    fn err<T>(&self, span: std::ops::Range<usize>, message: impl Into<String>) -> Result<T, SceneError> {
-        Err(SceneError::syntax(self.path, line_of(self.text, span.start), message))
+    fn err<T>(
+        &self,
+        span: std::ops::Range<usize>,
+        message: impl Into<String>,
+    ) -> Result<T, SceneError> {
+        Err(SceneError::syntax(
+            self.path,
+            line_of(self.text, span.start),
+            message,
+        ))
     }
 
     /// A vector that must be finite.
@@ -218,11 +226,18 @@ impl Builder<'_> {
         if v.is_finite() {
             Ok(v)
         } else {
-            self.err(span.clone(), format!("{what} has a NaN or infinite component"))
+            self.err(
+                span.clone(),
+                format!("{what} has a NaN or infinite component"),
+            )
         }
     }
 
-    fn material(&self, span: &std::ops::Range<usize>, name: &Option<String>) -> Result<u32, SceneError> {
+    fn material(
+        &self,
+        span: &std::ops::Range<usize>,
+        name: &Option<String>,
+    ) -> Result<u32, SceneError> {
         match name {
             None => Ok(0),
             Some(n) => match self.by_name.get(n) {
@@ -254,14 +269,18 @@ impl Builder<'_> {
                     mat.diffuse = Vec3::ZERO;
                 }
             }
-            self.by_name.insert(d.name.clone(), self.materials.len() as u32);
+            self.by_name
+                .insert(d.name.clone(), self.materials.len() as u32);
             self.materials.push(mat);
         }
         for s in &file.sphere {
             let (span, d) = (s.span(), s.get_ref());
             let center = self.v3(&span, "center", d.center)?;
             if !(d.radius.is_finite() && d.radius > 0.0) {
-                return self.err(span, format!("sphere radius {} must be a positive number", d.radius));
+                return self.err(
+                    span,
+                    format!("sphere radius {} must be a positive number", d.radius),
+                );
             }
             let m = self.material(&span, &d.material)?;
             self.geometry.spheres.push(Sphere::new(center, d.radius));
@@ -273,7 +292,10 @@ impl Builder<'_> {
             let u = self.v3(&span, "u", d.u)?;
             let v = self.v3(&span, "v", d.v)?;
             if u.cross(v) == Vec3::ZERO {
-                return self.err(span, "quad edges u and v are parallel or zero: it has no area");
+                return self.err(
+                    span,
+                    "quad edges u and v are parallel or zero: it has no area",
+                );
             }
             let m = self.material(&span, &d.material)?;
             self.push_triangles(quad(c, u, v).to_vec(), m);
@@ -310,11 +332,15 @@ impl Builder<'_> {
                     fov: d.fov.unwrap_or(45.0),
                 };
                 if let Err(e) = cam.check() {
-                    return Err(SceneError::syntax(self.path, line_of(self.text, span.start), e));
+                    return Err(SceneError::syntax(
+                        self.path,
+                        line_of(self.text, span.start),
+                        e,
+                    ));
                 }
                 cam
             }
-            None => Camera::framing(&self.geometry.bounds()),
+            None => Camera::framing(&self.geometry.scene_bounds()),
         };
         let mut material = self.tri_material;
         material.extend(self.sphere_material);
@@ -331,7 +357,8 @@ impl Builder<'_> {
     }
 
     fn push_triangles(&mut self, tris: Vec<Triangle>, material: u32) {
-        self.tri_material.extend(std::iter::repeat(material).take(tris.len()));
+        self.tri_material
+            .extend(std::iter::repeat_n(material, tris.len()));
         self.geometry.triangles.extend(tris);
     }
 
@@ -360,7 +387,10 @@ impl Builder<'_> {
                     "torus" => super::torus(1.0, 0.35, 48, 24),
                     "sphere" => super::uv_sphere(1.0, 24, 48),
                     other => {
-                        return self.err(span, format!("unknown shape `{other}`; known: torus, sphere"))
+                        return self.err(
+                            span,
+                            format!("unknown shape `{other}`; known: torus, sphere"),
+                        )
                     }
                 };
                 let n = tris.len();
@@ -401,7 +431,10 @@ impl Builder<'_> {
             let c = self.v3(&span, "color", color.unwrap_or([1.0; 3]))?;
             let i = intensity.unwrap_or(1.0);
             if !(i.is_finite() && i >= 0.0) {
-                return self.err(span.clone(), format!("light intensity {i} must be a non-negative number"));
+                return self.err(
+                    span.clone(),
+                    format!("light intensity {i} must be a non-negative number"),
+                );
             }
             Ok(c * i)
         };

@@ -65,8 +65,8 @@ pub struct SceneGeometry {
 }
 
 impl SceneGeometry {
-    /// The box of every primitive.
-    pub fn bounds(&self) -> Aabb {
+    /// The box around every primitive.
+    pub fn scene_bounds(&self) -> Aabb {
         let t = self
             .triangles
             .iter()
@@ -116,7 +116,11 @@ impl Scene {
             s
         } else {
             let path = Path::new(spec);
-            match path.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase) {
+            match path
+                .extension()
+                .and_then(|e| e.to_str())
+                .map(str::to_ascii_lowercase)
+            {
                 Some(e) if e == "obj" => Self::from_obj(path)?,
                 Some(e) if e == "toml" => file::load(path)?,
                 _ if !path.exists() => return Err(SceneError::Unknown(spec.to_string())),
@@ -162,7 +166,7 @@ impl Scene {
         materials: Vec<Material>,
         warnings: Vec<String>,
     ) -> Scene {
-        let bounds = geometry.bounds();
+        let bounds = geometry.scene_bounds();
         let camera = Camera::framing(&bounds);
         let d = bounds.extent().length();
         let lights = vec![

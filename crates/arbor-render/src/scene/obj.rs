@@ -34,7 +34,7 @@ struct LineCounter<R> {
 impl<R: BufRead> Read for LineCounter<R> {
     fn read(&mut self, buf: &mut [u8]) -> std::io::Result<usize> {
         let n = self.inner.read(buf)?;
-        self.count(&buf[..n].to_vec());
+        self.count(&buf[..n]);
         Ok(n)
     }
 }
@@ -85,7 +85,6 @@ pub fn load_obj(path: &Path) -> Result<ObjMesh, SceneError> {
         single_index: true,
         ignore_points: true,
         ignore_lines: true,
-        ..Default::default()
     };
     let dir = path.parent().unwrap_or(Path::new("."));
     let mtl_warnings = std::cell::RefCell::new(Vec::new());
@@ -130,7 +129,10 @@ pub fn load_obj(path: &Path) -> Result<ObjMesh, SceneError> {
         }
     }
     if mesh.triangles.is_empty() {
-        return Err(SceneError::invalid(path, "no faces: the file has no triangles to trace"));
+        return Err(SceneError::invalid(
+            path,
+            "no faces: the file has no triangles to trace",
+        ));
     }
     Ok(mesh)
 }
@@ -197,7 +199,7 @@ fn locate_non_finite(path: &Path) -> SceneError {
         if words.next() == Some("v")
             && words
                 .take(3)
-                .any(|w| w.parse::<f32>().map_or(false, |x| !x.is_finite()))
+                .any(|w| w.parse::<f32>().is_ok_and(|x| !x.is_finite()))
         {
             return SceneError::syntax(path, n, "vertex has a NaN or infinite coordinate");
         }

@@ -18,7 +18,12 @@ pub fn uv_sphere(radius: f32, rings: u32, sides: u32) -> Vec<Triangle> {
     let p = |i: u32, j: u32| {
         let theta = i as f32 / rings as f32 * std::f32::consts::PI;
         let phi = j as f32 / sides as f32 * std::f32::consts::TAU;
-        radius * Vec3::new(theta.sin() * phi.cos(), theta.cos(), theta.sin() * phi.sin())
+        radius
+            * Vec3::new(
+                theta.sin() * phi.cos(),
+                theta.cos(),
+                theta.sin() * phi.sin(),
+            )
     };
     grid(rings, sides, p)
         .into_iter()

@@ -8,7 +8,10 @@ fn temp_file(name: &str, text: &str) -> PathBuf {
     let dir = std::env::temp_dir().join(format!("arbor-scene-{}-{}", std::process::id(), name));
     std::fs::create_dir_all(&dir).unwrap();
     let p = dir.join(name);
-    std::fs::File::create(&p).unwrap().write_all(text.as_bytes()).unwrap();
+    std::fs::File::create(&p)
+        .unwrap()
+        .write_all(text.as_bytes())
+        .unwrap();
     p
 }
 
@@ -64,7 +67,10 @@ fn truncated_obj_names_the_last_line() {
 
 #[test]
 fn out_of_range_index_names_the_face_line() {
-    let p = temp_file("range.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\nf 1 2 9\nv 2 2 2\n");
+    let p = temp_file(
+        "range.obj",
+        "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\nf 1 2 9\nv 2 2 2\n",
+    );
     let e = err_of(&p);
     assert!(e.contains("range.obj:5:") && e.contains("vertex 9"), "{e}");
     let p = temp_file("zero.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 0 1 2\n");
@@ -84,15 +90,29 @@ fn non_finite_coordinates_name_the_line() {
 
 #[test]
 fn missing_empty_and_unknown_scenes_are_errors() {
-    let e = Scene::load("/nonexistent/thing.obj").unwrap_err().to_string();
+    let e = Scene::load("/nonexistent/thing.obj")
+        .unwrap_err()
+        .to_string();
     assert!(e.contains("/nonexistent/thing.obj"), "{e}");
     let p = temp_file("empty.obj", "# nothing here\nv 0 0 0\n");
     assert!(err_of(&p).contains("no faces"));
-    assert!(matches!(Scene::load("nosuchscene"), Err(SceneError::Unknown(_))));
+    assert!(matches!(
+        Scene::load("nosuchscene"),
+        Err(SceneError::Unknown(_))
+    ));
     assert!(matches!(Scene::load("soup:0"), Err(SceneError::Empty(_))));
-    assert!(matches!(Scene::load("soup:many"), Err(SceneError::BadBuiltin { .. })));
-    let p = temp_file("empty.toml", "[camera]\nposition = [0, 0, 5]\nlook_at = [0, 0, 0]\n");
-    assert!(matches!(Scene::load(p.to_str().unwrap()), Err(SceneError::Empty(_))));
+    assert!(matches!(
+        Scene::load("soup:many"),
+        Err(SceneError::BadBuiltin { .. })
+    ));
+    let p = temp_file(
+        "empty.toml",
+        "[camera]\nposition = [0, 0, 5]\nlook_at = [0, 0, 0]\n",
+    );
+    assert!(matches!(
+        Scene::load(p.to_str().unwrap()),
+        Err(SceneError::Empty(_))
+    ));
 }
 
 #[test]
@@ -108,19 +128,34 @@ fn degenerate_triangles_are_kept_and_counted() {
 
 #[test]
 fn scene_file_errors_name_the_line() {
-    let p = temp_file("syntax.toml", "[camera]\nposition = [0, 0, 5]\nfov = = 3\nlook_at = [0, 0, 0]\n");
+    let p = temp_file(
+        "syntax.toml",
+        "[camera]\nposition = [0, 0, 5]\nfov = = 3\nlook_at = [0, 0, 0]\n",
+    );
     assert!(err_of(&p).contains("syntax.toml:3:"), "{}", err_of(&p));
     let p = temp_file(
         "mat.toml",
         "[[sphere]]\ncenter = [0, 0, 0]\nradius = 1\n\n[[sphere]]\ncenter = [1, 0, 0]\nradius = 1\nmaterial = \"nope\"\n",
     );
     let e = err_of(&p);
-    assert!(e.contains("mat.toml:5:") && e.contains("unknown material `nope`"), "{e}");
-    let p = temp_file("radius.toml", "[[sphere]]\ncenter = [0, 0, 0]\nradius = -1\n");
+    assert!(
+        e.contains("mat.toml:5:") && e.contains("unknown material `nope`"),
+        "{e}"
+    );
+    let p = temp_file(
+        "radius.toml",
+        "[[sphere]]\ncenter = [0, 0, 0]\nradius = -1\n",
+    );
     assert!(err_of(&p).contains("radius.toml:1:"));
-    let p = temp_file("nanq.toml", "[[quad]]\ncorner = [0, nan, 0]\nu = [1, 0, 0]\nv = [0, 1, 0]\n");
+    let p = temp_file(
+        "nanq.toml",
+        "[[quad]]\ncorner = [0, nan, 0]\nu = [1, 0, 0]\nv = [0, 1, 0]\n",
+    );
     assert!(err_of(&p).contains("NaN"));
-    let p = temp_file("field.toml", "[[sphere]]\ncenter = [0, 0, 0]\nradius = 1\ncolour = 3\n");
+    let p = temp_file(
+        "field.toml",
+        "[[sphere]]\ncenter = [0, 0, 0]\nradius = 1\ncolour = 3\n",
+    );
     assert!(err_of(&p).contains("field.toml:4:"), "{}", err_of(&p));
     let p = temp_file(
         "cam.toml",
@@ -152,6 +187,12 @@ fn built_in_scenes_load() {
     assert!(d.geometry.spheres.len() >= 3 && d.geometry.triangles.len() > 100);
     assert_eq!(d.material.len(), arbor_bvh::Primitives::len(&d.geometry));
     assert!(d.lights.len() >= 3);
-    assert_eq!(Scene::load("soup:1000").unwrap().geometry.triangles.len(), 1000);
-    assert_eq!(Scene::load("spheres:50").unwrap().geometry.spheres.len(), 50);
+    assert_eq!(
+        Scene::load("soup:1000").unwrap().geometry.triangles.len(),
+        1000
+    );
+    assert_eq!(
+        Scene::load("spheres:50").unwrap().geometry.spheres.len(),
+        50
+    );
 }

@@ -1,0 +1,186 @@
+//! The command line as users meet it: its JSON contract, the answer dump, and clear errors
+//! (never a panic) for bad input.
+
+use std::path::PathBuf;
+use std::process::Command;
+
+fn arbor(args: &[&str]) -> std::process::Output {
+    Command::new(env!("CARGO_BIN_EXE_arbor"))
+        .args(args)
+        .output()
+        .expect("run arbor")
+}
+
+fn temp(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("arbor-cli-{}", std::process::id()));
+    std::fs::create_dir_all(&d).unwrap();
+    d.join(name)
+}
+
+#[test]
+fn trace_json_has_every_contract_field_and_dumps_answers() {
+    let answers = temp("soup.answers");
+    let out = arbor(&[
+        "trace",
+        "soup:2000",
+        "--workload",
+        "incoherent",
+        "--rays",
+        "4096",
+        "--json",
+        "--answers",
+        answers.to_str().unwrap(),
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    for key in [
+        "scene",
+        "triangles",
+        "accel",
+        "builder",
+        "workload",
+        "rays",
+        "threads",
+        "build_ms",
+        "trace_ms",
+        "mrays_per_s",
+        "hits",
+        "t_sum",
+        "ray_hash",
+        "nodes",
+        "bytes",
+        "sah_cost",
+        "box_tests_per_ray",
+        "prim_tests_per_ray",
+    ] {
+        assert!(v.get(key).is_some(), "missing `{key}` in {v}");
+    }
+    assert_eq!(v["rays"], 4096);
+    assert_eq!(v["ray_stride"], 256);
+    let hash = v["ray_hash"].as_str().unwrap();
+    assert!(
+        hash.len() == 16
+            && hash
+                .chars()
+                .all(|c| c.is_ascii_hexdigit() && !c.is_ascii_uppercase())
+    );
+    let dump = arbor_cli::trace::read_answers(&answers).unwrap();
+    assert_eq!(dump.len(), 4096);
+    let (hits, t_sum) = arbor_cli::trace::checksum(&dump);
+    assert_eq!(v["hits"], hits);
+    assert!((v["t_sum"].as_f64().unwrap() - t_sum).abs() < 1e-9 * t_sum.max(1.0));
+
+    // Brute force on the same strided sample gives the same answers.
+    let brute_answers = temp("soup-brute.answers");
+    let out = arbor(&[
+        "trace",
+        "soup:2000",
+        "--workload",
+        "incoherent",
+        "--accel",
+        "brute",
+        "--rays",
+        "4096",
+        "--answers",
+        brute_answers.to_str().unwrap(),
+    ]);
+    assert!(out.status.success());
+    assert_eq!(
+        arbor_cli::trace::read_answers(&brute_answers).unwrap(),
+        dump
+    );
+}
+
+#[test]
+fn info_reports_tree_shape() {
+    let out = arbor(&["info", "default", "--json"]);
+    assert!(out.status.success());
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert!(v["nodes"].as_u64().unwrap() > 1);
+    assert!(v["sah_cost"].as_f64().unwrap() > 0.0);
+    assert!(v["max_leaf"].as_u64().unwrap() <= 3);
+}
+
+#[test]
+fn render_writes_a_png() {
+    let png = temp("tiny.png");
+    let out = arbor(&[
+        "render",
+        "--width",
+        "32",
+        "--height",
+        "24",
+        "--spp",
+        "1",
+        "-o",
+        png.to_str().unwrap(),
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert_eq!(image_size(&png), (32, 24));
+}
+
+fn image_size(p: &std::path::Path) -> (u32, u32) {
+    // PNG header: width and height are big-endian u32 at bytes 16 and 20.
+    let b = std::fs::read(p).unwrap();
+    assert_eq!(&b[1..4], b"PNG");
+    (
+        u32::from_be_bytes(b[16..20].try_into().unwrap()),
+        u32::from_be_bytes(b[20..24].try_into().unwrap()),
+    )
+}
+
+#[test]
+fn bad_input_is_a_clear_error_not_a_panic() {
+    let bad = temp("bad.obj");
+    std::fs::write(&bad, "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 7\n").unwrap();
+    let cases: Vec<(Vec<&str>, &str)> = vec![
+        (
+            vec!["trace", "/no/such/file.obj", "--workload", "primary"],
+            "/no/such/file.obj",
+        ),
+        (
+            vec!["trace", bad.to_str().unwrap(), "--workload", "primary"],
+            "bad.obj:4:",
+        ),
+        (vec!["info", "nosuchscene"], "unknown scene"),
+        (vec!["render", "soup:0"], "no geometry"),
+        (
+            vec!["trace", "soup:10", "--workload", "sideways"],
+            "sideways",
+        ),
+        (
+            vec![
+                "trace",
+                "soup:10",
+                "--workload",
+                "primary",
+                "--builder",
+                "magic",
+            ],
+            "magic",
+        ),
+        (vec!["render", "soup:10", "--threads", "0"], "threads"),
+        (
+            vec!["trace", "soup:10", "--workload", "primary", "--rays", "0"],
+            "rays",
+        ),
+    ];
+    for (args, needle) in cases {
+        let out = arbor(&args);
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(!out.status.success(), "{args:?} succeeded");
+        assert!(!err.contains("panicked"), "{args:?} panicked: {err}");
+        assert!(
+            err.contains(needle),
+            "{args:?}: `{err}` does not mention `{needle}`"
+        );
+    }
+}

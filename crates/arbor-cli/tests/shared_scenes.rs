@@ -1,0 +1,173 @@
+//! Every shared scene, every workload: the generated rays hash to the reference of
+//! WORKLOADS.md, the answers match its checksums within tolerance, the tree validates, and on
+//! a strided sample the BVH answers exactly as brute force does.
+//!
+//! The scenes live in `../shared/scenes` (or `$ARBOR_SCENES`); when they are absent the test
+//! says so loudly and checks nothing.
+
+use std::path::PathBuf;
+
+use arbor_bvh::{Accel, AccelKind, BuildOptions, BuilderKind, Primitives};
+use arbor_cli::trace::{strided, trace};
+use arbor_cli::workloads::{generate, ray_hash, Frame, Workload};
+use arbor_render::Scene;
+
+/// A workload's reference: ray hash, hits and t_sum (0 for shadow rays, which have no t).
+type Expected = (u64, u64, f64);
+
+/// Reference answers of WORKLOADS.md (Embree 3.13.5), per scene for primary, incoherent, shadow.
+const REFERENCE: &[(&str, [Expected; 3])] = &[
+    (
+        "suzanne",
+        [
+            (0xaf53347cd4c3f690, 313305, 1017097.305799),
+            (0xdebe8f3539d5c537, 430909, 210789.241200),
+            (0xba33e5a7a859efcb, 369465, 0.0),
+        ],
+    ),
+    (
+        "fandisk",
+        [
+            (0x35172f68e66bbe35, 564522, 3548796.381657),
+            (0x40535f286480cb47, 522760, 537224.127119),
+            (0xc602002f14272383, 440870, 0.0),
+        ],
+    ),
+    (
+        "stanford-bunny",
+        [
+            (0xb9cd8666d811df01, 421860, 94743.675333),
+            (0x0c5566a3e8224d91, 453675, 15428.393705),
+            (0x11d26e68569ff5d1, 382338, 0.0),
+        ],
+    ),
+    (
+        "dabrovic-sponza",
+        [
+            (0xc28a28f7758ba05d, 618642, 21599278.596207),
+            (0xf4feb2db79a0daa8, 1026660, 3417173.367229),
+            (0x16b17fc921834408, 972212, 0.0),
+        ],
+    ),
+    (
+        "sibenik",
+        [
+            (0xa6346b84b2328e15, 540494, 26893513.506886),
+            (0xf0672c351b5c5f6f, 657878, 3566094.756482),
+            (0x0d9228fcc1d98cbf, 598361, 0.0),
+        ],
+    ),
+    (
+        "ogre",
+        [
+            (0xc93c57e80c78716b, 241591, 10655104.872055),
+            (0x91433a487dd46e64, 330519, 1397166.602235),
+            (0xdadba268e4c8d374, 312467, 0.0),
+        ],
+    ),
+    (
+        "igea",
+        [
+            (0x6046608c128ce7d9, 395562, 48069.527119),
+            (0x84f96d01d1032f86, 586895, 14617.695419),
+            (0xfa9d8aaab9cca21e, 451067, 0.0),
+        ],
+    ),
+    (
+        "conference",
+        [
+            (0x1badd1d6732b6cf5, 426952, 1135100178.781738),
+            (0xf4a631176d0dfe08, 998661, 441512123.305927),
+            (0x46926d14a25832b0, 851104, 0.0),
+        ],
+    ),
+];
+
+/// Rays per workload compared ray by ray against brute force.
+const BRUTE_SAMPLE: usize = 1024;
+
+fn scenes_dir() -> Option<PathBuf> {
+    let dir = std::env::var_os("ARBOR_SCENES")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| {
+            PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared/scenes")
+        });
+    if dir.join("suzanne.obj").exists() {
+        Some(dir)
+    } else {
+        eprintln!(
+            "SKIPPED: the shared scenes are not at {} (set ARBOR_SCENES); nothing was checked",
+            dir.display()
+        );
+        None
+    }
+}
+
+fn check_scene(dir: &std::path::Path, name: &str, reference: &[Expected; 3]) {
+    let path = dir.join(format!("{name}.obj"));
+    let scene = Scene::load(path.to_str().unwrap()).unwrap();
+    let g = &scene.geometry;
+    let frame = Frame::of(g);
+    let boxes: Vec<_> = (0..g.len()).map(|i| g.bounds(i)).collect();
+    let trees: Vec<(BuilderKind, Accel)> = BuilderKind::ALL
+        .iter()
+        .map(|&b| {
+            let accel = Accel::build(AccelKind::Bvh, g, &BuildOptions::new(b)).unwrap();
+            accel
+                .bvh()
+                .unwrap()
+                .validate(&boxes)
+                .unwrap_or_else(|e| panic!("{name} {b}: {e}"));
+            (b, accel)
+        })
+        .collect();
+    for (w, &(hash, hits, t_sum)) in Workload::ALL.into_iter().zip(reference) {
+        let rays = generate(w, &frame);
+        assert_eq!(ray_hash(&rays), hash, "{name} {w}: ray hash");
+        let (sample, _) = strided(&rays, BRUTE_SAMPLE);
+        let brute = trace(&Accel::Brute, g, &sample, w.is_shadow(), false);
+        for (b, accel) in &trees {
+            let all = trace(accel, g, &rays, w.is_shadow(), false);
+            let (h, t) = all.checksum();
+            let dh = (h as f64 - hits as f64).abs() / hits as f64;
+            assert!(dh <= 1e-4, "{name} {w} {b}: {h} hits, reference {hits}");
+            if !w.is_shadow() {
+                let dt = (t - t_sum).abs() / t_sum;
+                assert!(dt <= 2e-3, "{name} {w} {b}: t_sum {t}, reference {t_sum}");
+            }
+            let (ours, stride) = strided(&all.answers, BRUTE_SAMPLE);
+            assert!(stride > 1 && ours.len() == BRUTE_SAMPLE);
+            for (i, (x, y)) in ours.iter().zip(&brute.answers).enumerate() {
+                assert_eq!(
+                    x.is_hit(),
+                    y.is_hit(),
+                    "{name} {w} {b}: ray {} hit/miss",
+                    i * stride
+                );
+                assert_eq!(x.t, y.t, "{name} {w} {b}: ray {} t", i * stride);
+            }
+        }
+    }
+}
+
+macro_rules! scene_tests {
+    ($($test:ident => $index:expr),* $(,)?) => {$(
+        #[test]
+        fn $test() {
+            let Some(dir) = scenes_dir() else { return };
+            let (name, reference) = &REFERENCE[$index];
+            check_scene(&dir, name, reference);
+        }
+    )*};
+}
+
+scene_tests! {
+    suzanne => 0,
+    fandisk => 1,
+    stanford_bunny => 2,
+    dabrovic_sponza => 3,
+    sibenik => 4,
+    ogre => 5,
+    igea => 6,
+    conference => 7,
+}
