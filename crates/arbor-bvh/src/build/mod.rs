@@ -1,15 +1,20 @@
 //! Builders. Each sees only primitive boxes and centroids ([`BuildInput`]) and produces the
 //! same [`Bvh`], so one tree type serves triangles, spheres and any later primitive.
 
+mod median;
 mod midpoint;
+mod sah;
+mod sweep;
 mod topdown;
+
+pub use sah::MAX_BINS;
 
 use std::fmt;
 use std::str::FromStr;
 
 use glam::Vec3;
 
-use crate::{Aabb, Bvh, Primitives};
+use crate::{Aabb, Bvh, Primitives, SahCosts};
 
 /// What builders see of the primitives.
 #[derive(Clone, Debug, Default)]
@@ -78,15 +83,29 @@ pub enum BuilderKind {
     /// Split at the midpoint of the centroid bounds on their longest axis, leaves of at most
     /// `max_leaf_size` primitives: the method of the reference tracer, with its faults fixed.
     Midpoint,
+    /// Object median on the longest axis; leaf size by the SAH.
+    Median,
+    /// Binned SAH over `bins` equal-width bins per axis.
+    Sah,
+    /// Full-sweep SAH over the sorted centroids.
+    Sweep,
 }
 
 impl BuilderKind {
     /// Every builder, in the order tables list them.
-    pub const ALL: &'static [BuilderKind] = &[BuilderKind::Midpoint];
+    pub const ALL: &'static [BuilderKind] = &[
+        BuilderKind::Midpoint,
+        BuilderKind::Median,
+        BuilderKind::Sah,
+        BuilderKind::Sweep,
+    ];
 
     pub fn name(self) -> &'static str {
         match self {
             BuilderKind::Midpoint => "midpoint",
+            BuilderKind::Median => "median",
+            BuilderKind::Sah => "sah",
+            BuilderKind::Sweep => "sweep",
         }
     }
 }
@@ -115,8 +134,13 @@ impl FromStr for BuilderKind {
 #[derive(Clone, Debug, PartialEq)]
 pub struct BuildOptions {
     pub builder: BuilderKind,
-    /// Largest leaf the builder makes.
+    /// Largest leaf the builder makes. `midpoint` makes every leaf it can this large; the
+    /// SAH-driven builders make smaller leaves where the SAH says so.
     pub max_leaf_size: usize,
+    /// Bins per axis of `sah` (2 to [`MAX_BINS`]).
+    pub bins: usize,
+    /// The SAH constants the cost-driven builders optimise for.
+    pub costs: SahCosts,
 }
 
 impl Default for BuildOptions {
@@ -132,7 +156,10 @@ impl BuildOptions {
             builder,
             max_leaf_size: match builder {
                 BuilderKind::Midpoint => 3,
+                _ => 8,
             },
+            bins: 16,
+            costs: SahCosts::default(),
         }
     }
 }
@@ -142,6 +169,9 @@ impl Bvh {
     pub fn build(input: &BuildInput, options: &BuildOptions) -> Bvh {
         match options.builder {
             BuilderKind::Midpoint => topdown::build(input, &midpoint::Midpoint { options }),
+            BuilderKind::Median => topdown::build(input, &median::Median { options }),
+            BuilderKind::Sah => topdown::build(input, &sah::BinnedSah { options }),
+            BuilderKind::Sweep => topdown::build(input, &sweep::Sweep { options }),
         }
     }
 

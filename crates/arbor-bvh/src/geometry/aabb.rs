@@ -41,17 +41,19 @@ impl Aabb {
             .fold(Self::EMPTY, |b, p| b.union_point(p))
     }
 
+    #[inline(always)]
     pub fn union_point(self, p: Vec3) -> Self {
         Self {
-            min: self.min.min(p),
-            max: self.max.max(p),
+            min: min3(self.min, p),
+            max: max3(self.max, p),
         }
     }
 
+    #[inline(always)]
     pub fn union(self, o: Aabb) -> Self {
         Self {
-            min: self.min.min(o.min),
-            max: self.max.max(o.max),
+            min: min3(self.min, o.min),
+            max: max3(self.max, o.max),
         }
     }
 
@@ -127,6 +129,21 @@ impl Aabb {
             None
         }
     }
+}
+
+/// Component-wise minimum by plain comparison: one instruction per component, where
+/// `f32::min`'s NaN rules cost three. Builders only see finite boxes ([`crate::BuildInput`]
+/// checks), and a NaN in `b` still propagates.
+#[inline(always)]
+fn min3(a: Vec3, b: Vec3) -> Vec3 {
+    let m = |a: f32, b: f32| if a < b { a } else { b };
+    Vec3::new(m(a.x, b.x), m(a.y, b.y), m(a.z, b.z))
+}
+
+#[inline(always)]
+fn max3(a: Vec3, b: Vec3) -> Vec3 {
+    let m = |a: f32, b: f32| if a > b { a } else { b };
+    Vec3::new(m(a.x, b.x), m(a.y, b.y), m(a.z, b.z))
 }
 
 impl Default for Aabb {

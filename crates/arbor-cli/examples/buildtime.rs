@@ -1,0 +1,30 @@
+//! Median build time of each builder over a scene: `cargo run --release --example buildtime -- SCENE [RUNS]`.
+use arbor_bvh::{BuildInput, BuildOptions, BuilderKind, Bvh, SahCosts};
+fn main() {
+    let args: Vec<String> = std::env::args().collect();
+    let scene = arbor_render::Scene::load(&args[1]).expect("scene");
+    let runs: usize = args.get(2).map_or(7, |r| r.parse().expect("runs"));
+    let input = BuildInput::from_primitives(&scene.geometry).expect("input");
+    let only = std::env::var("ONLY").ok();
+    for &b in BuilderKind::ALL
+        .iter()
+        .filter(|b| only.as_deref().is_none_or(|o| o == b.name()))
+    {
+        let opt = BuildOptions::new(b);
+        let mut times = Vec::new();
+        let mut bvh = Bvh::default();
+        for _ in 0..runs {
+            let t = std::time::Instant::now();
+            bvh = Bvh::build(&input, &opt);
+            times.push(t.elapsed().as_secs_f64() * 1e3);
+        }
+        times.sort_by(f64::total_cmp);
+        println!(
+            "{:10} {:8.2} ms (min {:.2})  SAH {:.3}",
+            b.name(),
+            times[runs / 2],
+            times[0],
+            bvh.sah_cost(SahCosts::default())
+        );
+    }
+}
