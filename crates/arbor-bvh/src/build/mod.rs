@@ -1,8 +1,12 @@
 //! Builders. Each sees only primitive boxes and centroids ([`BuildInput`]) and produces the
 //! same [`Bvh`], so one tree type serves triangles, spheres and any later primitive.
 
+mod arena;
+mod lbvh;
 mod median;
 mod midpoint;
+mod morton;
+mod ploc;
 mod sah;
 mod sweep;
 mod topdown;
@@ -89,6 +93,10 @@ pub enum BuilderKind {
     Sah,
     /// Full-sweep SAH over the sorted centroids.
     Sweep,
+    /// Morton codes, radix sort, Karras' radix tree; leaves collapsed by the SAH.
+    Lbvh,
+    /// Parallel locally-ordered clustering over the Morton order.
+    Ploc,
 }
 
 impl BuilderKind {
@@ -98,6 +106,8 @@ impl BuilderKind {
         BuilderKind::Median,
         BuilderKind::Sah,
         BuilderKind::Sweep,
+        BuilderKind::Lbvh,
+        BuilderKind::Ploc,
     ];
 
     pub fn name(self) -> &'static str {
@@ -106,6 +116,8 @@ impl BuilderKind {
             BuilderKind::Median => "median",
             BuilderKind::Sah => "sah",
             BuilderKind::Sweep => "sweep",
+            BuilderKind::Lbvh => "lbvh",
+            BuilderKind::Ploc => "ploc",
         }
     }
 }
@@ -141,6 +153,8 @@ pub struct BuildOptions {
     pub bins: usize,
     /// The SAH constants the cost-driven builders optimise for.
     pub costs: SahCosts,
+    /// How many clusters on either side `ploc` searches for a nearest neighbour.
+    pub ploc_radius: usize,
 }
 
 impl Default for BuildOptions {
@@ -160,6 +174,7 @@ impl BuildOptions {
             },
             bins: 16,
             costs: SahCosts::default(),
+            ploc_radius: 16,
         }
     }
 }
@@ -172,6 +187,8 @@ impl Bvh {
             BuilderKind::Median => topdown::build(input, &median::Median { options }),
             BuilderKind::Sah => topdown::build(input, &sah::BinnedSah { options }),
             BuilderKind::Sweep => topdown::build(input, &sweep::Sweep { options }),
+            BuilderKind::Lbvh => lbvh::build(input, options),
+            BuilderKind::Ploc => ploc::build(input, options),
         }
     }
 

@@ -1,6 +1,7 @@
 //! The tree: a flat array of 32-byte nodes and the order of primitives in its leaves.
 
 mod node;
+mod refit;
 mod stats;
 mod validate;
 

@@ -35,6 +35,8 @@ pub enum ValidationError {
     ChildNotEnclosed { parent: usize, child: usize },
     #[error("the box of leaf {node} does not enclose primitive {prim}")]
     PrimitiveNotEnclosed { node: usize, prim: u32 },
+    #[error("node {parent} has its children at {child}, not after it (refit needs children after parents)")]
+    ChildBeforeParent { parent: usize, child: usize },
     #[error("depth {0} exceeds the traversal stack's limit")]
     TooDeep(usize),
 }
@@ -43,7 +45,8 @@ impl Bvh {
     /// Check every invariant the queries rely on, given the primitive boxes the tree was built
     /// over: `order` is a permutation, each primitive is in exactly one leaf, every node is
     /// reached exactly once, every parent box encloses its children's boxes, every leaf box
-    /// encloses its primitives' boxes, and the depth fits traversal's stack.
+    /// encloses its primitives' boxes, children come after their parent, and the depth fits
+    /// traversal's stack.
     pub fn validate(&self, boxes: &[Aabb]) -> Result<(), ValidationError> {
         let n = boxes.len();
         if self.order.len() != n {
