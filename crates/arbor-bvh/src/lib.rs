@@ -24,7 +24,7 @@ pub mod primitives;
 pub mod traverse;
 
 pub use accel::{Accel, AccelKind};
-pub use build::{BuildError, BuildInput, BuildOptions, BuilderKind};
+pub use build::{optimize, BuildError, BuildInput, BuildOptions, BuilderKind, DynamicBvh};
 pub use bvh::{Bvh, BvhStats, Node, SahCosts, ValidationError};
 pub use geometry::{Aabb, Hit, PreparedRay, Ray, Sphere, Triangle};
 pub use primitives::{Primitives, TriangleMesh};

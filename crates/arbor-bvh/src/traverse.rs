@@ -7,6 +7,19 @@
 use crate::bvh::MAX_DEPTH;
 use crate::{Bvh, Hit, PreparedRay, Primitives, Ray};
 
+/// How far past the closest hit a box may start and still be visited, relative to the hit's
+/// distance: the box's slab distances and the primitive's `t` are computed differently and
+/// can differ by a few ulps, and a box culled by rounding could hide a hit at the same or a
+/// hair shorter distance. Without this slack the tree and brute force can disagree in the
+/// last bit or on a tie (seen on sibenik and conference). 2^-16 costs no measurable speed.
+const CULL_SLACK: f32 = 1.0 / 65536.0;
+
+/// The farthest entry distance at which a box can still hold a hit that beats `t`.
+#[inline(always)]
+fn cull_limit(t: f32) -> f32 {
+    t + t.abs() * CULL_SLACK
+}
+
 /// Counts of the work a query did. Queries that take none compile the counting away.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub struct TraversalStats {
@@ -94,7 +107,7 @@ impl Bvh {
         if STATS {
             stats.box_tests += 1;
         }
-        if root.bounds().intersect(r, hit.t).is_none() {
+        if root.bounds().intersect(r, cull_limit(hit.t)).is_none() {
             return false;
         }
         let mut stack = [(0u32, 0f32); MAX_DEPTH];
@@ -121,8 +134,9 @@ impl Bvh {
                 if STATS {
                     stats.box_tests += 2;
                 }
-                let ta = nodes[a as usize].bounds().intersect(r, hit.t);
-                let tb = nodes[b as usize].bounds().intersect(r, hit.t);
+                let limit = cull_limit(hit.t);
+                let ta = nodes[a as usize].bounds().intersect(r, limit);
+                let tb = nodes[b as usize].bounds().intersect(r, limit);
                 match (ta, tb) {
                     (Some(ta), Some(tb)) => {
                         let (near, far, tfar) = if ta <= tb { (a, b, tb) } else { (b, a, ta) };
@@ -142,15 +156,15 @@ impl Bvh {
                     (None, None) => {}
                 }
             }
-            // Pop the next node still in front of the closest hit. `<=` keeps boxes at exactly
-            // the hit distance: a lower-indexed primitive there wins the tie.
+            // Pop the next node still in front of the closest hit (with the slack above: a
+            // box at the hit distance may hold a lower-indexed primitive, which wins the tie).
             loop {
                 if sp == 0 {
                     return found;
                 }
                 sp -= 1;
                 let (n, t) = stack[sp];
-                if t <= hit.t {
+                if t <= cull_limit(hit.t) {
                     current = n;
                     break;
                 }

@@ -10,7 +10,14 @@ fn main() {
         .iter()
         .filter(|b| only.as_deref().is_none_or(|o| o == b.name()))
     {
-        let opt = BuildOptions::new(b);
+        let mut opt = BuildOptions::new(b);
+        opt.optimize = std::env::var("OPTIMIZE").is_ok();
+        if let Ok(r) = std::env::var("RADIUS") {
+            opt.ploc_radius = r.parse().unwrap();
+        }
+        if let Ok(r) = std::env::var("BINS") {
+            opt.bins = r.parse().unwrap();
+        }
         let mut times = Vec::new();
         let mut bvh = Bvh::default();
         for _ in 0..runs {

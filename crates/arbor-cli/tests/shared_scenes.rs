@@ -103,48 +103,67 @@ fn scenes_dir() -> Option<PathBuf> {
     }
 }
 
+/// Every builder, with and without the optimiser, answers this share of each workload
+/// exactly as the default tree does (whose answers meet the reference in full).
+const BUILDER_SAMPLE: usize = 1 << 14;
+
 fn check_scene(dir: &std::path::Path, name: &str, reference: &[Expected; 3]) {
     let path = dir.join(format!("{name}.obj"));
     let scene = Scene::load(path.to_str().unwrap()).unwrap();
     let g = &scene.geometry;
     let frame = Frame::of(g);
     let boxes: Vec<_> = (0..g.len()).map(|i| g.bounds(i)).collect();
-    let trees: Vec<(BuilderKind, Accel)> = BuilderKind::ALL
+    let default = Accel::build(AccelKind::Bvh, g, &BuildOptions::default()).unwrap();
+    default.bvh().unwrap().validate(&boxes).unwrap();
+    let trees: Vec<(String, Accel)> = BuilderKind::ALL
         .iter()
-        .map(|&b| {
-            let accel = Accel::build(AccelKind::Bvh, g, &BuildOptions::new(b)).unwrap();
+        .flat_map(|&b| [(b, false), (b, true)])
+        .map(|(b, optimize)| {
+            let mut o = BuildOptions::new(b);
+            o.optimize = optimize;
+            let accel = Accel::build(AccelKind::Bvh, g, &o).unwrap();
+            let label = format!("{b}{}", if optimize { " --optimize" } else { "" });
             accel
                 .bvh()
                 .unwrap()
                 .validate(&boxes)
-                .unwrap_or_else(|e| panic!("{name} {b}: {e}"));
-            (b, accel)
+                .unwrap_or_else(|e| panic!("{name} {label}: {e}"));
+            (label, accel)
         })
         .collect();
     for (w, &(hash, hits, t_sum)) in Workload::ALL.into_iter().zip(reference) {
         let rays = generate(w, &frame);
         assert_eq!(ray_hash(&rays), hash, "{name} {w}: ray hash");
-        let (sample, _) = strided(&rays, BRUTE_SAMPLE);
+        // The default tree on every ray: the checksums of WORKLOADS.md.
+        let all = trace(&default, g, &rays, w.is_shadow(), false);
+        let (h, t) = all.checksum();
+        let dh = (h as f64 - hits as f64).abs() / hits as f64;
+        assert!(dh <= 1e-4, "{name} {w}: {h} hits, reference {hits}");
+        if !w.is_shadow() {
+            let dt = (t - t_sum).abs() / t_sum;
+            assert!(dt <= 2e-3, "{name} {w}: t_sum {t}, reference {t_sum}");
+        }
+        // Brute force on a strided sample: the same answer, ray by ray.
+        let (sample, stride) = strided(&rays, BRUTE_SAMPLE);
         let brute = trace(&Accel::Brute, g, &sample, w.is_shadow(), false);
-        for (b, accel) in &trees {
-            let all = trace(accel, g, &rays, w.is_shadow(), false);
-            let (h, t) = all.checksum();
-            let dh = (h as f64 - hits as f64).abs() / hits as f64;
-            assert!(dh <= 1e-4, "{name} {w} {b}: {h} hits, reference {hits}");
-            if !w.is_shadow() {
-                let dt = (t - t_sum).abs() / t_sum;
-                assert!(dt <= 2e-3, "{name} {w} {b}: t_sum {t}, reference {t_sum}");
-            }
-            let (ours, stride) = strided(&all.answers, BRUTE_SAMPLE);
-            assert!(stride > 1 && ours.len() == BRUTE_SAMPLE);
-            for (i, (x, y)) in ours.iter().zip(&brute.answers).enumerate() {
-                assert_eq!(
-                    x.is_hit(),
-                    y.is_hit(),
-                    "{name} {w} {b}: ray {} hit/miss",
-                    i * stride
-                );
-                assert_eq!(x.t, y.t, "{name} {w} {b}: ray {} t", i * stride);
+        let (ours, _) = strided(&all.answers, BRUTE_SAMPLE);
+        assert!(stride > 1 && ours.len() == BRUTE_SAMPLE);
+        for (i, (x, y)) in ours.iter().zip(&brute.answers).enumerate() {
+            assert_eq!(
+                x.is_hit(),
+                y.is_hit(),
+                "{name} {w}: ray {} hit/miss",
+                i * stride
+            );
+            assert_eq!(x.t, y.t, "{name} {w}: ray {} t", i * stride);
+        }
+        // Every other tree: exactly the default tree's answers on a larger sample.
+        let (sample, stride) = strided(&rays, BUILDER_SAMPLE);
+        let (expected, _) = strided(&all.answers, BUILDER_SAMPLE);
+        for (label, accel) in &trees {
+            let got = trace(accel, g, &sample, w.is_shadow(), false);
+            for (i, (x, y)) in got.answers.iter().zip(&expected).enumerate() {
+                assert_eq!(x, y, "{name} {w} {label}: ray {}", i * stride);
             }
         }
     }

@@ -135,8 +135,8 @@ impl Arena {
                 }
             }
         } else {
-            for i in 0..n {
-                as_leaf[i] = self.nodes[i].is_leaf();
+            for (l, node) in as_leaf.iter_mut().zip(&self.nodes) {
+                *l = node.is_leaf();
             }
         }
         let mut out = Bvh {

@@ -29,7 +29,11 @@ fn delta(codes: &[u64], i: i64, j: i64) -> i32 {
 /// nodes are `0..n-1`, leaves are encoded as `n - 1 + k` for key `k`.
 fn children(codes: &[u64], i: i64) -> (u32, u32) {
     let n = codes.len() as i64;
-    let d: i64 = if delta(codes, i, i + 1) - delta(codes, i, i - 1) >= 0 { 1 } else { -1 };
+    let d: i64 = if delta(codes, i, i + 1) - delta(codes, i, i - 1) >= 0 {
+        1
+    } else {
+        -1
+    };
     let dmin = delta(codes, i, i - d);
     let mut lmax = 2i64;
     while delta(codes, i, i + lmax * d) > dmin {
@@ -58,8 +62,16 @@ fn children(codes: &[u64], i: i64) -> (u32, u32) {
     }
     let gamma = i + s * d + d.min(0);
     let leaf = |k: i64| (n - 1 + k) as u32;
-    let left = if i.min(j) == gamma { leaf(gamma) } else { gamma as u32 };
-    let right = if i.max(j) == gamma + 1 { leaf(gamma + 1) } else { (gamma + 1) as u32 };
+    let left = if i.min(j) == gamma {
+        leaf(gamma)
+    } else {
+        gamma as u32
+    };
+    let right = if i.max(j) == gamma + 1 {
+        leaf(gamma + 1)
+    } else {
+        (gamma + 1) as u32
+    };
     (left, right)
 }
 
@@ -79,7 +91,10 @@ pub(crate) fn radix_tree(input: &BuildInput) -> Arena {
         .into_par_iter()
         .map(|i| children(&codes, i))
         .collect();
-    nodes.extend(kids.iter().map(|&(l, r)| ArenaNode::inner(Aabb::EMPTY, l, r)));
+    nodes.extend(
+        kids.iter()
+            .map(|&(l, r)| ArenaNode::inner(Aabb::EMPTY, l, r)),
+    );
     nodes.extend(
         order
             .iter()
@@ -91,8 +106,7 @@ pub(crate) fn radix_tree(input: &BuildInput) -> Arena {
         order,
         root: 0,
     };
-    for i in 0..n.saturating_sub(1) {
-        let (l, r) = kids[i];
+    for (i, &(l, r)) in kids.iter().enumerate() {
         arena.link(i as u32, l, r);
     }
     if n == 1 {

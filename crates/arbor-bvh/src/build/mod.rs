@@ -2,15 +2,19 @@
 //! same [`Bvh`], so one tree type serves triangles, spheres and any later primitive.
 
 mod arena;
+mod insertion;
 mod lbvh;
 mod median;
 mod midpoint;
 mod morton;
+mod optimize;
 mod ploc;
 mod sah;
 mod sweep;
 mod topdown;
 
+pub use insertion::DynamicBvh;
+pub use optimize::optimize;
 pub use sah::MAX_BINS;
 
 use std::fmt;
@@ -97,6 +101,8 @@ pub enum BuilderKind {
     Lbvh,
     /// Parallel locally-ordered clustering over the Morton order.
     Ploc,
+    /// One primitive at a time into the cheapest place (branch and bound).
+    Insertion,
 }
 
 impl BuilderKind {
@@ -108,6 +114,7 @@ impl BuilderKind {
         BuilderKind::Sweep,
         BuilderKind::Lbvh,
         BuilderKind::Ploc,
+        BuilderKind::Insertion,
     ];
 
     pub fn name(self) -> &'static str {
@@ -118,6 +125,7 @@ impl BuilderKind {
             BuilderKind::Sweep => "sweep",
             BuilderKind::Lbvh => "lbvh",
             BuilderKind::Ploc => "ploc",
+            BuilderKind::Insertion => "insertion",
         }
     }
 }
@@ -155,6 +163,8 @@ pub struct BuildOptions {
     pub costs: SahCosts,
     /// How many clusters on either side `ploc` searches for a nearest neighbour.
     pub ploc_radius: usize,
+    /// Run the insertion-based optimiser on the built tree.
+    pub optimize: bool,
 }
 
 impl Default for BuildOptions {
@@ -172,9 +182,10 @@ impl BuildOptions {
                 BuilderKind::Midpoint => 3,
                 _ => 8,
             },
-            bins: 16,
+            bins: 32,
             costs: SahCosts::default(),
             ploc_radius: 16,
+            optimize: false,
         }
     }
 }
@@ -182,6 +193,15 @@ impl BuildOptions {
 impl Bvh {
     /// Build a tree over checked input.
     pub fn build(input: &BuildInput, options: &BuildOptions) -> Bvh {
+        let bvh = Self::build_unoptimized(input, options);
+        if options.optimize {
+            optimize(&bvh, options.costs).0
+        } else {
+            bvh
+        }
+    }
+
+    fn build_unoptimized(input: &BuildInput, options: &BuildOptions) -> Bvh {
         match options.builder {
             BuilderKind::Midpoint => topdown::build(input, &midpoint::Midpoint { options }),
             BuilderKind::Median => topdown::build(input, &median::Median { options }),
@@ -189,6 +209,7 @@ impl Bvh {
             BuilderKind::Sweep => topdown::build(input, &sweep::Sweep { options }),
             BuilderKind::Lbvh => lbvh::build(input, options),
             BuilderKind::Ploc => ploc::build(input, options),
+            BuilderKind::Insertion => insertion::build(input, options),
         }
     }
 

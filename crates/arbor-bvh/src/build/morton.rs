@@ -131,6 +131,8 @@ mod tests {
         let b = Aabb::new(glam::Vec3::ZERO, glam::Vec3::ONE);
         assert_eq!(code(glam::Vec3::ZERO, &b), 0);
         assert_eq!(code(glam::Vec3::ONE, &b), (1u64 << 63) - 1);
-        assert!(code(glam::Vec3::new(1.0, 0.0, 0.0), &b) > code(glam::Vec3::new(0.0, 1.0, 1.0), &b));
+        assert!(
+            code(glam::Vec3::new(1.0, 0.0, 0.0), &b) > code(glam::Vec3::new(0.0, 1.0, 1.0), &b)
+        );
     }
 }

@@ -64,7 +64,9 @@ pub(crate) fn build(input: &BuildInput, o: &BuildOptions) -> Bvh {
                 if i < j {
                     let (a, b) = (clusters[i], clusters[j]);
                     let id = arena.nodes.len() as u32;
-                    arena.nodes.push(ArenaNode::inner(boxes[i].union(boxes[j]), a, b));
+                    arena
+                        .nodes
+                        .push(ArenaNode::inner(boxes[i].union(boxes[j]), a, b));
                     arena.link(id, a, b);
                     next.push(id);
                 }

@@ -1,7 +1,8 @@
 //! Binned SAH (Wald 2007, "On fast Construction of SAH-based Bounding Volume Hierarchies"):
 //! centroids are sorted into equal-width bins along each axis, and the split planes between
 //! bins are scored by the surface area heuristic; the best plane of the three axes wins, and
-//! a leaf is made when no split is cheaper than testing every primitive.
+//! a leaf is made when no split is cheaper than testing every primitive. Small ranges are
+//! swept exactly.
 
 use glam::Vec3A;
 use rayon::prelude::*;
@@ -55,8 +56,18 @@ fn bin_of(c: f32, min: f32, scale: f32, last: usize) -> usize {
     (((c - min) * scale) as usize).min(last)
 }
 
+/// Ranges this small are split by the full sweep instead: exact where equal-width bins would
+/// lump clustered centroids together, and no slower.
+const SWEEP_BELOW: usize = 32;
+
 impl SplitRule for BinnedSah<'_> {
     fn split(&self, prims: &mut [PrimRef], bounds: &Aabb, cb: &Aabb) -> Decision {
+        if prims.len() <= SWEEP_BELOW {
+            return super::sweep::Sweep {
+                options: self.options,
+            }
+            .split(prims, bounds, cb);
+        }
         // A small range gains nothing from more bins than primitives. The bin arrays are
         // sized at compile time to the next power of two, so small ranges do not pay for
         // clearing (and moving) 64 bins per axis.

@@ -38,7 +38,14 @@ fn coincident_centroids_terminate_with_small_leaves() {
         let bvh = check(&input_of_points(&pts, 0.5), b);
         let s = bvh.stats(SahCosts::default());
         assert!(s.max_leaf <= 8, "{b}: leaf of {}", s.max_leaf);
-        assert!(s.depth <= 20, "{b}: depth {}", s.depth);
+        // Insertion sees every place as equally good and stacks the primitives into a chain;
+        // the layout's depth bound cuts the chain off and balances the rest.
+        let limit = if b == BuilderKind::Insertion {
+            64 + 12
+        } else {
+            20
+        };
+        assert!(s.depth <= limit, "{b}: depth {}", s.depth);
     }
 }
 

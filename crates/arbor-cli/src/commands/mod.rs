@@ -20,15 +20,47 @@ pub struct BuildArgs {
     /// Worker threads (default: all cores).
     #[arg(long)]
     pub threads: Option<usize>,
+    /// After building, optimise the tree by reinsertion (Bittner et al. 2013).
+    #[arg(long)]
+    pub optimize: bool,
+    /// Bins per axis for `--builder sah` (2 to 64).
+    #[arg(long, default_value_t = BuildOptions::default().bins)]
+    pub bins: usize,
+    /// Neighbour search radius for `--builder ploc`.
+    #[arg(long, default_value_t = BuildOptions::default().ploc_radius)]
+    pub ploc_radius: usize,
+    /// Largest leaf (default: 3 for midpoint, 8 for the SAH-driven builders).
+    #[arg(long)]
+    pub max_leaf: Option<usize>,
 }
 
 impl BuildArgs {
     pub fn options(&self) -> BuildOptions {
-        BuildOptions::new(self.builder)
+        let mut o = BuildOptions::new(self.builder);
+        o.optimize = self.optimize;
+        o.bins = self.bins;
+        o.ploc_radius = self.ploc_radius;
+        if let Some(m) = self.max_leaf {
+            o.max_leaf_size = m;
+        }
+        o
+    }
+
+    /// Check the numbers a user gave.
+    pub fn check(&self) -> Result<()> {
+        anyhow::ensure!(
+            (2..=arbor_bvh::build::MAX_BINS).contains(&self.bins),
+            "--bins must be between 2 and {}",
+            arbor_bvh::build::MAX_BINS
+        );
+        anyhow::ensure!(self.ploc_radius >= 1, "--ploc-radius must be at least 1");
+        anyhow::ensure!(self.max_leaf != Some(0), "--max-leaf must be at least 1");
+        Ok(())
     }
 
     /// A rayon pool of the requested size.
     pub fn pool(&self) -> Result<rayon::ThreadPool> {
+        self.check()?;
         let mut b = rayon::ThreadPoolBuilder::new();
         if let Some(n) = self.threads {
             anyhow::ensure!(n > 0, "--threads must be at least 1");
