@@ -23,6 +23,8 @@ enum Command {
     Trace(commands::trace::Args),
     /// Describe a scene and the tree built over it.
     Info(commands::info::Args),
+    /// Benchmark brute force, the builders and (with --peers) other libraries.
+    Bench(commands::bench::Args),
 }
 
 fn main() {
@@ -31,6 +33,7 @@ fn main() {
         Command::Render(a) => commands::render::run(a),
         Command::Trace(a) => commands::trace::run(a),
         Command::Info(a) => commands::info::run(a),
+        Command::Bench(a) => commands::bench::run_cmd(a),
     };
     if let Err(e) = result {
         eprintln!("error: {e:#}");

@@ -114,16 +114,28 @@ impl Aabb {
     /// counts as inside that slab.
     #[inline(always)]
     pub fn intersect(&self, ray: &PreparedRay, tmax: f32) -> Option<f32> {
-        let t0 = (self.min - ray.ray.origin) * ray.inv_dir;
-        let t1 = (self.max - ray.ray.origin) * ray.inv_dir;
-        // Choose near and far planes by the direction's sign rather than by comparing t0 and
-        // t1, so an empty box (min > max) stays empty.
-        let negative = ray.inv_dir.cmplt(Vec3::ZERO);
-        let near = Vec3::select(negative, t1, t0);
-        let far = Vec3::select(negative, t0, t1);
-        let tnear = near.x.max(near.y).max(near.z).max(ray.ray.tmin);
-        let tfar = (far.x.min(far.y).min(far.z) * FAR_SCALE).min(tmax);
-        if tnear <= tfar {
+        let o = ray.ray.origin;
+        let inv = ray.inv_dir;
+        // Near and far planes by the direction's sign rather than by comparing the two slab
+        // distances, so an empty box (min > max) stays empty.
+        let slab = |lo: f32, hi: f32, o: f32, inv: f32| {
+            let (t0, t1) = ((lo - o) * inv, (hi - o) * inv);
+            if inv < 0.0 {
+                (t1, t0)
+            } else {
+                (t0, t1)
+            }
+        };
+        let (nx, fx) = slab(self.min.x, self.max.x, o.x, inv.x);
+        let (ny, fy) = slab(self.min.y, self.max.y, o.y, inv.y);
+        let (nz, fz) = slab(self.min.z, self.max.z, o.z, inv.z);
+        // `x > acc` is false for a NaN `x`, so these skip the NaN of a ray lying in a slab's
+        // plane, in one instruction each (f32::max's NaN rules cost three).
+        let max = |acc: f32, x: f32| if x > acc { x } else { acc };
+        let min = |acc: f32, x: f32| if x < acc { x } else { acc };
+        let tnear = max(max(max(ray.ray.tmin, nx), ny), nz);
+        let tfar = min(min(min(f32::INFINITY, fx), fy), fz) * FAR_SCALE;
+        if tnear <= min(tmax, tfar) {
             Some(tnear)
         } else {
             None

@@ -1,5 +1,6 @@
 //! One file per subcommand; the shared options and set-up live here.
 
+pub mod bench;
 pub mod info;
 pub mod render;
 pub mod trace;

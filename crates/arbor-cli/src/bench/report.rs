@@ -1,0 +1,502 @@
+//! The bench's outputs: `report.md` for people, `results.csv` and `results.json` for
+//! programs, and charts.
+
+use std::fmt::Write as _;
+use std::path::Path;
+
+use anyhow::{Context, Result};
+
+use super::charts::{self, Bars, Scatter};
+use super::{Results, SceneResult, Traced};
+
+/// The machine, as the report states it.
+pub fn machine() -> String {
+    let cpu = std::fs::read_to_string("/proc/cpuinfo")
+        .ok()
+        .and_then(|s| {
+            s.lines()
+                .find(|l| l.starts_with("model name"))
+                .and_then(|l| l.split(':').nth(1))
+                .map(|m| m.trim().to_string())
+        })
+        .unwrap_or_else(|| "unknown CPU".into());
+    let cores = std::thread::available_parallelism().map_or(0, |n| n.get());
+    let os = std::fs::read_to_string("/etc/os-release")
+        .ok()
+        .and_then(|s| {
+            s.lines().find(|l| l.starts_with("PRETTY_NAME=")).map(|l| {
+                l.trim_start_matches("PRETTY_NAME=")
+                    .trim_matches('"')
+                    .to_string()
+            })
+        })
+        .unwrap_or_default();
+    format!("{cpu}, {cores} cores available, {os}")
+}
+
+/// Today in UTC, from the system's `date`.
+pub fn date() -> String {
+    std::process::Command::new("date")
+        .args(["-u", "+%Y-%m-%d %H:%M UTC"])
+        .output()
+        .ok()
+        .map(|o| String::from_utf8_lossy(&o.stdout).trim().to_string())
+        .unwrap_or_default()
+}
+
+const REFERENCE_PEER: &str = "embree-medium";
+
+impl SceneResult {
+    fn traced(&self, contender: &str, workload: &str) -> Option<&Traced> {
+        self.traced
+            .iter()
+            .find(|t| t.contender == contender && t.workload == workload)
+    }
+
+    /// Median Mrays/s of a contender at a thread count.
+    fn rate(&self, contender: &str, workload: &str, threads: usize) -> Option<f64> {
+        self.traced(contender, workload)?
+            .mrays_per_s
+            .iter()
+            .find(|s| s.0 == threads)
+            .map(|s| s.1)
+    }
+
+    fn workloads(&self) -> Vec<String> {
+        let mut w: Vec<String> = Vec::new();
+        for t in &self.traced {
+            if !w.contains(&t.workload) {
+                w.push(t.workload.clone());
+            }
+        }
+        w
+    }
+
+    fn contenders(&self) -> Vec<String> {
+        self.built.iter().map(|b| b.contender.clone()).collect()
+    }
+}
+
+fn threads_of(r: &Results) -> Vec<usize> {
+    let mut t: Vec<usize> = r
+        .scenes
+        .iter()
+        .flat_map(|s| {
+            s.traced
+                .iter()
+                .flat_map(|t| t.mrays_per_s.iter().map(|x| x.0))
+        })
+        .collect();
+    t.sort_unstable();
+    t.dedup();
+    t
+}
+
+fn fmt_rate(x: f64) -> String {
+    if x >= 100.0 {
+        format!("{x:.0}")
+    } else if x >= 1.0 {
+        format!("{x:.2}")
+    } else {
+        format!("{x:.4}")
+    }
+}
+
+fn median(mut v: Vec<f64>) -> Option<f64> {
+    if v.is_empty() {
+        return None;
+    }
+    v.sort_by(f64::total_cmp);
+    Some(v[v.len() / 2])
+}
+
+fn is_arbor(name: &str) -> bool {
+    name.starts_with("arbor-")
+}
+
+/// The arbor contender with the highest median rate on a workload at a thread count.
+fn best_arbor(s: &SceneResult, w: &str, threads: usize) -> Option<(String, f64)> {
+    s.contenders()
+        .into_iter()
+        .filter(|c| is_arbor(c))
+        .filter_map(|c| s.rate(&c, w, threads).map(|r| (c, r)))
+        .max_by(|a, b| a.1.total_cmp(&b.1))
+}
+
+pub fn report_md(r: &Results, charts_note: &str) -> String {
+    let threads = threads_of(r);
+    let one = threads.first().copied().unwrap_or(1);
+    let mut m = String::new();
+    let _ = writeln!(m, "# arbor bench\n");
+    let _ = writeln!(m, "- Machine: {}", r.machine);
+    let _ = writeln!(m, "- Date: {}", r.date);
+    let _ = writeln!(m, "- Command: `{}`", r.command);
+    let _ = writeln!(
+        m,
+        "- Each figure is the median of {} timed runs after one warm-up; in every run each contender \
+         traces in turn (interleaved), so drift of the machine hits all alike. Mrays/s = rays / trace \
+         seconds / 1e6; the build is timed apart (median of up to 3 builds).",
+        r.runs
+    );
+    let _ = writeln!(
+        m,
+        "- Brute force traces only every k-th ray of each workload (the number is in each scene's \
+         heading) and its rate is extrapolated from that sample: its Mrays/s is rays traced / \
+         seconds, like everyone's. Its answers are checked on the same rays."
+    );
+    let _ = writeln!(
+        m,
+        "- Rays: the workloads of `shared/bench/WORKLOADS.md`, generated bit-exactly. Answers of every \
+         contender are checked against the first arbor builder's by the agreement rule of WORKLOADS.md \
+         (99.99 % agree on hit/miss and on t within 1e-4 of the scene diagonal)."
+    );
+    let _ = writeln!(
+        m,
+        "- Peers: `embree-*` is Intel Embree 3.13.5 (rtcIntersect1/rtcOccluded1 single rays; \
+         `-packet16` is rtcIntersect16 over 4x4 pixel tiles, primary rays only); its bytes are what \
+         its memory monitor reports beyond the geometry buffers. `obvhs-cwbvh` is obvhs 0.4's \
+         compressed wide BVH (PLOC, medium preset). `bvh-0.13` is the bvh crate, whose traversal \
+         returns every primitive whose box the ray crosses; candidates are tested with arbor's \
+         triangle test, as its own culls back faces."
+    );
+    let _ = writeln!(
+        m,
+        "- SAH cost with traversal and intersection costs of 1. Box and primitive tests are counted in a \
+         separate untimed pass (arbor only; brute force tests every triangle per closest-hit ray).\n"
+    );
+    // The answer to the question people ask first.
+    let _ = writeln!(m, "## At a glance ({one} thread)\n");
+    let _ = writeln!(
+        m,
+        "The fastest arbor builder per scene and workload: how much faster than brute force, and \
+         its rate as a fraction of Embree's (1.00 = as fast as `{REFERENCE_PEER}`).\n"
+    );
+    let workloads = r.scenes.first().map(|s| s.workloads()).unwrap_or_default();
+    let mut head = "| scene | triangles |".to_string();
+    let mut rule = "|---|---:|".to_string();
+    for w in &workloads {
+        let _ = write!(head, " {w}: best | × brute | ÷ Embree |");
+        rule.push_str("---|---:|---:|");
+    }
+    let _ = writeln!(m, "{head}\n{rule}");
+    let mut ratios: Vec<Vec<f64>> = vec![Vec::new(); workloads.len()];
+    for s in &r.scenes {
+        let mut line = format!("| {} | {} |", s.scene, s.triangles);
+        for (i, w) in workloads.iter().enumerate() {
+            match best_arbor(s, w, one) {
+                Some((c, rate)) => {
+                    let brute = s.rate("brute", w, one);
+                    let embree = s.rate(REFERENCE_PEER, w, one);
+                    let sp = brute.map_or("–".into(), |b| format!("{:.0}×", rate / b));
+                    let re = embree.map_or("–".into(), |e| {
+                        ratios[i].push(rate / e);
+                        format!("{:.2}", rate / e)
+                    });
+                    let _ = write!(
+                        line,
+                        " {} {} | {sp} | {re} |",
+                        c.trim_start_matches("arbor-"),
+                        fmt_rate(rate)
+                    );
+                }
+                None => line.push_str(" – | – | – |"),
+            }
+        }
+        let _ = writeln!(m, "{line}");
+    }
+    if ratios.iter().any(|v| !v.is_empty()) {
+        let mut line = "| **median over scenes** | |".to_string();
+        for v in &ratios {
+            let _ = write!(
+                line,
+                " | | **{}** |",
+                median(v.clone()).map_or("–".into(), |x| format!("{x:.2}"))
+            );
+        }
+        let _ = writeln!(m, "{line}");
+    }
+    let _ = writeln!(m);
+    if !charts_note.is_empty() {
+        let _ = writeln!(m, "## Charts\n\n{charts_note}\n");
+    }
+
+    for s in &r.scenes {
+        let _ = writeln!(
+            m,
+            "## {} ({} triangles; brute force sampled on {} rays per workload)\n",
+            s.scene, s.triangles, s.brute_rays
+        );
+        // Structure.
+        let mut head = "| contender |".to_string();
+        let mut rule = "|---|".to_string();
+        for t in &threads {
+            let _ = write!(head, " build ms, {t} thr |");
+            rule.push_str("---:|");
+        }
+        head.push_str(" bytes | bytes/tri | SAH cost |");
+        rule.push_str("---:|---:|---:|");
+        for w in s.workloads() {
+            let _ = write!(head, " {w} box/prim tests per ray |");
+            rule.push_str("---:|");
+        }
+        let _ = writeln!(m, "{head}\n{rule}");
+        for b in &s.built {
+            let mut line = format!("| {} |", b.contender);
+            for t in &threads {
+                let ms = b.build_ms.iter().find(|x| x.0 == *t).map(|x| x.1);
+                let _ = write!(line, " {} |", ms.map_or("–".into(), |x| format!("{x:.1}")));
+            }
+            let _ = write!(
+                line,
+                " {} | {} | {} |",
+                b.bytes.map_or("–".into(), |x| x.to_string()),
+                b.bytes_per_triangle
+                    .map_or("–".into(), |x| format!("{x:.1}")),
+                b.sah_cost.map_or("–".into(), |x| format!("{x:.2}"))
+            );
+            for w in s.workloads() {
+                let t = s.traced(&b.contender, &w);
+                let cell = match t.map(|t| (t.box_tests_per_ray, t.prim_tests_per_ray)) {
+                    Some((Some(bx), Some(p))) => format!("{bx:.1} / {p:.1}"),
+                    Some((Some(bx), None)) => format!("{bx:.1} / –"),
+                    _ => "–".into(),
+                };
+                let _ = write!(line, " {cell} |");
+            }
+            let _ = writeln!(m, "{line}");
+        }
+        let _ = writeln!(m);
+        // Throughput.
+        let mut head = "| contender |".to_string();
+        let mut rule = "|---|".to_string();
+        for w in s.workloads() {
+            for t in &threads {
+                let _ = write!(
+                    head,
+                    " {w} {t} thr Mrays/s (min–max) | × brute | ÷ Embree |"
+                );
+                rule.push_str("---:|---:|---:|");
+            }
+        }
+        head.push_str(" answers |");
+        rule.push_str("---|");
+        let _ = writeln!(m, "{head}\n{rule}");
+        for c in s.contenders() {
+            let mut line = format!("| {c} |");
+            let mut verdict = Vec::new();
+            for w in s.workloads() {
+                let t = s.traced(&c, &w);
+                if let Some(t) = t {
+                    let a = &t.agreement;
+                    if !a.agrees {
+                        verdict.push(format!(
+                            "{w}: DISAGREES ({} of {} hit/miss, {} t)",
+                            a.hit_mismatches, a.rays, a.t_mismatches
+                        ));
+                    }
+                }
+                for th in &threads {
+                    let stat = t.and_then(|t| t.mrays_per_s.iter().find(|x| x.0 == *th));
+                    match stat {
+                        Some(&(_, med, lo, hi)) => {
+                            let sp = s
+                                .rate("brute", &w, *th)
+                                .map_or("–".into(), |b| format!("{:.0}×", med / b));
+                            let re = s
+                                .rate(REFERENCE_PEER, &w, *th)
+                                .map_or("–".into(), |e| format!("{:.2}", med / e));
+                            let _ = write!(
+                                line,
+                                " {} ({}–{}) | {sp} | {re} |",
+                                fmt_rate(med),
+                                fmt_rate(lo),
+                                fmt_rate(hi)
+                            );
+                        }
+                        None => line.push_str(" – | – | – |"),
+                    }
+                }
+            }
+            let v = if verdict.is_empty() {
+                "agree".to_string()
+            } else {
+                verdict.join("; ")
+            };
+            let _ = writeln!(m, "{line} {v} |");
+        }
+        let _ = writeln!(m);
+    }
+    m
+}
+
+fn csv(r: &Results) -> String {
+    let mut s =
+        String::from("scene,triangles,contender,workload,threads,run,rays,trace_ms,mrays_per_s\n");
+    for row in &r.rows {
+        let _ = writeln!(
+            s,
+            "{},{},{},{},{},{},{},{:.4},{:.6}",
+            row.scene,
+            row.triangles,
+            row.contender,
+            row.workload,
+            row.threads,
+            row.run,
+            row.rays,
+            row.trace_ms,
+            row.mrays_per_s
+        );
+    }
+    s
+}
+
+/// Draw every chart; returns a note for the report.
+fn draw_charts(out: &Path, r: &Results) -> Result<String> {
+    charts::register_font()?;
+    let threads = threads_of(r);
+    let one = threads.first().copied().unwrap_or(1);
+    let groups: Vec<String> = r.scenes.iter().map(|s| s.scene.clone()).collect();
+    let contenders: Vec<String> = {
+        let mut v: Vec<String> = Vec::new();
+        for s in &r.scenes {
+            for c in s.contenders() {
+                if !v.contains(&c) {
+                    v.push(c);
+                }
+            }
+        }
+        v
+    };
+    let workloads = r.scenes.first().map(|s| s.workloads()).unwrap_or_default();
+    let mut files = Vec::new();
+    for w in &workloads {
+        let series: Vec<(String, Vec<Option<f64>>)> = contenders
+            .iter()
+            .filter(|c| is_arbor(c))
+            .map(|c| {
+                let v = r
+                    .scenes
+                    .iter()
+                    .map(|s| Some(s.rate(c, w, one)? / s.rate("brute", w, one)?))
+                    .collect();
+                (c.trim_start_matches("arbor-").to_string(), v)
+            })
+            .collect();
+        let stem = out.join(format!("speedup-{w}"));
+        charts::bars(
+            &stem,
+            &Bars {
+                title: &format!("Speed-up over brute force, {w} rays, {one} thread (log scale)"),
+                y_label: "× brute force",
+                groups: &groups,
+                series: &series,
+                log: true,
+            },
+        )?;
+        files.push(format!("speedup-{w}"));
+        let series: Vec<(String, Vec<Option<f64>>)> = contenders
+            .iter()
+            .filter(|c| c.as_str() != "brute")
+            .map(|c| {
+                (
+                    c.clone(),
+                    r.scenes.iter().map(|s| s.rate(c, w, one)).collect(),
+                )
+            })
+            .collect();
+        let stem = out.join(format!("mrays-{w}"));
+        charts::bars(
+            &stem,
+            &Bars {
+                title: &format!("Mrays/s, {w} rays, {one} thread"),
+                y_label: "Mrays/s",
+                groups: &groups,
+                series: &series,
+                log: false,
+            },
+        )?;
+        files.push(format!("mrays-{w}"));
+    }
+    // Build time against tree quality, relative to the best tree of each scene.
+    let max_threads = threads.last().copied().unwrap_or(1);
+    let series: Vec<(String, Vec<(f64, f64)>)> = contenders
+        .iter()
+        .filter(|c| is_arbor(c))
+        .map(|c| {
+            let pts = r
+                .scenes
+                .iter()
+                .filter_map(|s| {
+                    let best = s
+                        .built
+                        .iter()
+                        .filter_map(|b| b.sah_cost)
+                        .fold(f64::INFINITY, f64::min);
+                    let b = s.built.iter().find(|b| &b.contender == c)?;
+                    let ms = b.build_ms.iter().find(|x| x.0 == max_threads)?.1;
+                    Some((ms.max(1e-3), b.sah_cost? / best))
+                })
+                .collect();
+            (c.trim_start_matches("arbor-").to_string(), pts)
+        })
+        .collect();
+    charts::scatter(
+        &out.join("build-vs-sah"),
+        &Scatter {
+            title: &format!(
+                "Build time ({max_threads} threads) against SAH cost, one point per scene"
+            ),
+            x_label: "build ms (log scale)",
+            y_label: "SAH cost / best SAH cost of the scene",
+            series: &series,
+        },
+    )?;
+    files.push("build-vs-sah".into());
+    let series: Vec<(String, Vec<Option<f64>>)> = contenders
+        .iter()
+        .filter(|c| c.as_str() != "brute")
+        .map(|c| {
+            let v = r
+                .scenes
+                .iter()
+                .map(|s| {
+                    s.built
+                        .iter()
+                        .find(|b| &b.contender == c)?
+                        .bytes_per_triangle
+                })
+                .collect();
+            (c.clone(), v)
+        })
+        .collect();
+    charts::bars(
+        &out.join("bytes"),
+        &Bars {
+            title: "Bytes of the acceleration structure per triangle",
+            y_label: "bytes / triangle",
+            groups: &groups,
+            series: &series,
+            log: false,
+        },
+    )?;
+    files.push("bytes".into());
+    let mut note = String::from("SVG and PNG beside this file.\n");
+    for f in files {
+        let _ = writeln!(note, "\n![{f}]({f}.png)");
+    }
+    Ok(note)
+}
+
+pub fn write_all(out: &Path, r: &Results) -> Result<()> {
+    let note = match draw_charts(out, r) {
+        Ok(n) => n,
+        Err(e) => format!("Charts were not drawn: {e}."),
+    };
+    let w = |name: &str, text: String| {
+        std::fs::write(out.join(name), text).with_context(|| format!("cannot write {name}"))
+    };
+    w("report.md", report_md(r, &note))?;
+    w("results.csv", csv(r))?;
+    w("results.json", serde_json::to_string_pretty(r)?)?;
+    Ok(())
+}

@@ -1,0 +1,112 @@
+use std::path::PathBuf;
+
+use anyhow::{bail, Result};
+use arbor_bvh::BuilderKind;
+use arbor_cli::bench::{run, scenes_in, Plan};
+use arbor_cli::workloads::Workload;
+
+#[derive(clap::Args)]
+pub struct Args {
+    /// Directory whose .obj files are the scenes.
+    #[arg(long, default_value = "../shared/scenes")]
+    pub scenes: PathBuf,
+    /// More scenes, comma-separated: built-ins or files ("" for none).
+    #[arg(long, default_value = "soup:1000000")]
+    pub extra: String,
+    /// Only scenes whose name contains one of these (comma-separated).
+    #[arg(long)]
+    pub only: Option<String>,
+    /// Builders, comma-separated; `NAME+opt` adds `--optimize`.
+    #[arg(long, default_value = "midpoint,sah,ploc")]
+    pub builders: String,
+    /// Workloads, comma-separated.
+    #[arg(long, default_value = "primary,incoherent,shadow")]
+    pub workloads: String,
+    /// Thread counts, comma-separated.
+    #[arg(long, default_value = "1,2")]
+    pub threads: String,
+    /// Timed runs per measurement, after one warm-up.
+    #[arg(long, default_value_t = 5)]
+    pub runs: usize,
+    /// Output directory.
+    #[arg(long, default_value = "bench-out")]
+    pub out: PathBuf,
+    /// Include the peer libraries (needs a build with `--features peers`).
+    #[arg(long)]
+    pub peers: bool,
+    /// Rays of each workload brute force traces (every k-th); its rate is extrapolated.
+    /// Default: about 2^28 triangle tests a run (4,096 rays at most, 64 at least).
+    #[arg(long)]
+    pub brute_rays: Option<usize>,
+    /// Trace only N rays of each workload, for every contender (a quick look; not comparable
+    /// to the full workloads).
+    #[arg(long)]
+    pub rays: Option<usize>,
+}
+
+fn list(s: &str) -> impl Iterator<Item = &str> {
+    s.split(',').map(str::trim).filter(|x| !x.is_empty())
+}
+
+pub fn run_cmd(a: Args) -> Result<()> {
+    let mut scenes = if a.scenes.as_os_str().is_empty() {
+        Vec::new()
+    } else {
+        scenes_in(&a.scenes)?
+    };
+    scenes.extend(list(&a.extra).map(String::from));
+    if let Some(only) = &a.only {
+        let keys: Vec<&str> = list(only).collect();
+        scenes.retain(|s| keys.iter().any(|k| s.contains(k)));
+    }
+    if scenes.is_empty() {
+        bail!("no scenes to bench");
+    }
+    let builders = list(&a.builders)
+        .map(|b| {
+            let (name, opt) = match b.strip_suffix("+opt") {
+                Some(n) => (n, true),
+                None => (b, false),
+            };
+            Ok((
+                name.parse::<BuilderKind>().map_err(anyhow::Error::msg)?,
+                opt,
+            ))
+        })
+        .collect::<Result<Vec<_>>>()?;
+    let workloads = list(&a.workloads)
+        .map(|w| w.parse::<Workload>().map_err(anyhow::Error::msg))
+        .collect::<Result<Vec<_>>>()?;
+    let threads = list(&a.threads)
+        .map(|t| match t.parse::<usize>() {
+            Ok(n) if n > 0 => Ok(n),
+            _ => bail!("--threads: `{t}` is not a positive count"),
+        })
+        .collect::<Result<Vec<_>>>()?;
+    if a.runs == 0 || a.brute_rays == Some(0) || a.rays == Some(0) {
+        bail!("--runs, --brute-rays and --rays must be at least 1");
+    }
+    if workloads.is_empty() || threads.is_empty() {
+        bail!("--workloads and --threads must name at least one");
+    }
+    let plan = Plan {
+        scenes,
+        builders,
+        workloads,
+        threads,
+        runs: a.runs,
+        peers: a.peers,
+        brute_rays: a.brute_rays,
+        rays: a.rays,
+        out: a.out.clone(),
+        command: std::env::args().collect::<Vec<_>>().join(" "),
+    };
+    let r = run(&plan)?;
+    eprintln!(
+        "bench: {} scenes, {} measurements -> {}",
+        r.scenes.len(),
+        r.rows.len(),
+        a.out.join("report.md").display()
+    );
+    Ok(())
+}
