@@ -25,7 +25,7 @@ pub mod traverse;
 
 pub use accel::{Accel, AccelKind};
 pub use build::{optimize, BuildError, BuildInput, BuildOptions, BuilderKind, DynamicBvh};
-pub use bvh::{Bvh, BvhStats, Node, SahCosts, ValidationError};
+pub use bvh::{Bvh, BvhStats, LeafOrderedTriangles, Node, SahCosts, ValidationError};
 pub use geometry::{Aabb, Hit, PreparedRay, Ray, Sphere, Triangle};
 pub use primitives::{Primitives, TriangleMesh};
 pub use traverse::TraversalStats;

@@ -4,8 +4,60 @@ use std::io::Write;
 use std::path::Path;
 use std::time::Instant;
 
-use arbor_bvh::{Accel, Primitives, Ray, TraversalStats};
+use arbor_bvh::{Accel, LeafOrderedTriangles, Primitives, Ray, TraversalStats};
+use arbor_render::SceneGeometry;
 use rayon::prelude::*;
+
+/// How the trace loop reaches the triangles of a tree.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum Layout {
+    /// The tree indexes the scene's triangles through its primitive order.
+    Indexed,
+    /// The triangles are copied into the order of the tree's leaves (triangle-only scenes;
+    /// others fall back to `indexed`).
+    Ordered,
+}
+
+/// An acceleration structure ready for the trace loop, in a [`Layout`].
+pub struct Prepared {
+    pub accel: Accel,
+    ordered: Option<(Accel, LeafOrderedTriangles)>,
+}
+
+impl Prepared {
+    pub fn new(accel: Accel, g: &SceneGeometry, layout: Layout) -> Self {
+        let ordered = match (&accel, layout) {
+            (Accel::Bvh(b), Layout::Ordered) if g.spheres.is_empty() => {
+                let (tree, tris) = LeafOrderedTriangles::new(b, &g.triangles);
+                Some((Accel::Bvh(tree), tris))
+            }
+            _ => None,
+        };
+        Self { accel, ordered }
+    }
+
+    /// The layout in use.
+    pub fn layout(&self) -> Layout {
+        if self.ordered.is_some() {
+            Layout::Ordered
+        } else {
+            Layout::Indexed
+        }
+    }
+
+    /// Bytes of the structure, the leaf-ordered copy of the triangles included.
+    pub fn bytes(&self) -> usize {
+        self.accel.bytes() + self.ordered.as_ref().map_or(0, |(_, t)| t.bytes())
+    }
+
+    /// [`trace`] in this layout.
+    pub fn trace(&self, g: &SceneGeometry, rays: &[Ray], shadow: bool, count: bool) -> Traced {
+        match &self.ordered {
+            Some((tree, tris)) => trace(tree, tris, rays, shadow, count),
+            None => trace(&self.accel, g, rays, shadow, count),
+        }
+    }
+}
 
 /// The answer to one ray: `t` (+inf on a miss; 1.0 for an occluded shadow ray) and the
 /// primitive's index (`u32::MAX` on a miss and for every shadow ray).

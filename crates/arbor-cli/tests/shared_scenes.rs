@@ -8,7 +8,7 @@
 use std::path::PathBuf;
 
 use arbor_bvh::{Accel, AccelKind, BuildOptions, BuilderKind, Primitives};
-use arbor_cli::trace::{strided, trace};
+use arbor_cli::trace::{strided, trace, Layout, Prepared};
 use arbor_cli::workloads::{generate, ray_hash, Frame, Workload};
 use arbor_render::Scene;
 
@@ -166,6 +166,11 @@ fn check_scene(dir: &std::path::Path, name: &str, reference: &[Expected; 3]) {
                 assert_eq!(x, y, "{name} {w} {label}: ray {}", i * stride);
             }
         }
+        // The leaf-ordered layout answers exactly as the indexed one.
+        let ordered = Prepared::new(default.clone(), g, Layout::Ordered);
+        assert_eq!(ordered.layout(), Layout::Ordered);
+        let got = ordered.trace(g, &sample, w.is_shadow(), false);
+        assert_eq!(got.answers, expected, "{name} {w}: leaf-ordered layout");
     }
 }
 

@@ -2,10 +2,12 @@
 
 mod node;
 mod refit;
+mod reorder;
 mod stats;
 mod validate;
 
 pub use node::Node;
+pub use reorder::LeafOrderedTriangles;
 pub use stats::{BvhStats, SahCosts};
 pub use validate::ValidationError;
 

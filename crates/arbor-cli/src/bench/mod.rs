@@ -14,7 +14,7 @@ use arbor_render::{Scene, SceneGeometry};
 use indicatif::{ProgressBar, ProgressStyle};
 use serde::Serialize;
 
-use crate::trace::{agreement, strided, trace, Agreement, Answer};
+use crate::trace::{agreement, strided, trace, Agreement, Answer, Layout, Prepared};
 use crate::workloads::{generate, Frame, Workload};
 
 /// What to measure.
@@ -118,7 +118,7 @@ pub struct Results {
 }
 
 enum Engine {
-    Arbor(Accel),
+    Arbor(Prepared),
     Brute,
     #[cfg(feature = "peers")]
     Peer(Box<dyn crate::peers::Peer>),
@@ -133,7 +133,7 @@ struct Contender {
 impl Contender {
     fn trace(&self, g: &SceneGeometry, rays: &[Ray], shadow: bool) -> Vec<Answer> {
         match &self.engine {
-            Engine::Arbor(a) => trace(a, g, rays, shadow, false).answers,
+            Engine::Arbor(a) => a.trace(g, rays, shadow, false).answers,
             Engine::Brute => trace(&Accel::Brute, g, rays, shadow, false).answers,
             #[cfg(feature = "peers")]
             Engine::Peer(p) => p.trace(rays, shadow),
@@ -190,12 +190,13 @@ fn build_all(
         let mut accel = None;
         for _ in 0..build_runs {
             let start = Instant::now();
-            accel = Some(pool.install(|| Accel::build(AccelKind::Bvh, g, &o))?);
+            let a = pool.install(|| Accel::build(AccelKind::Bvh, g, &o))?;
+            accel = Some(Prepared::new(a, g, Layout::Ordered));
             times.push(start.elapsed().as_secs_f64() * 1e3);
         }
         let accel = accel.expect("at least one build");
-        let bvh = accel.bvh().expect("a tree");
-        let (bytes, sah) = (bvh.bytes(), bvh.sah_cost(SahCosts::default()));
+        let bvh = accel.accel.bvh().expect("a tree");
+        let (bytes, sah) = (accel.bytes(), bvh.sah_cost(SahCosts::default()));
         out.push((
             Contender {
                 name: builder_name(b, optimize),
@@ -369,7 +370,7 @@ pub fn run(plan: &Plan) -> Result<Results> {
                     };
                     let (box_tests, prim_tests) = match &c.engine {
                         Engine::Arbor(a) => {
-                            let s = pool.install(|| trace(a, g, rays, shadow, true)).stats;
+                            let s = pool.install(|| a.trace(g, rays, shadow, true)).stats;
                             let n = rays.len().max(1) as f64;
                             (Some(s.box_tests as f64 / n), Some(s.prim_tests as f64 / n))
                         }

@@ -157,7 +157,8 @@ pub fn report_md(r: &Results, charts_note: &str) -> String {
          its memory monitor reports beyond the geometry buffers. `obvhs-cwbvh` is obvhs 0.4's \
          compressed wide BVH (PLOC, medium preset). `bvh-0.13` is the bvh crate, whose traversal \
          returns every primitive whose box the ray crosses; candidates are tested with arbor's \
-         triangle test, as its own culls back faces."
+         triangle test, as its own culls back faces. arbor's bytes include its copy of the \
+         triangles in leaf order (`--layout ordered`), as Embree's include its own triangle data."
     );
     let _ = writeln!(
         m,
