@@ -144,17 +144,18 @@ impl Arena {
             order: Vec::with_capacity(self.order.len()),
         };
         out.nodes.push(Node::leaf(Aabb::EMPTY, 0, 1));
+        let mut scratch = Vec::new();
         let mut stack = vec![(self.root, 0usize, 1usize)];
         while let Some((a, at, depth)) = stack.pop() {
             let node = &self.nodes[a as usize];
             if as_leaf[a as usize] {
-                self.emit_leaf(a, at, &mut out);
+                self.emit_leaf(a, at, &mut out, &mut scratch);
             } else if depth >= BALANCE_DEPTH {
                 // Too deep for traversal's stack (a long run of equal Morton codes, a chain of
                 // merges): lay the rest of this subtree out balanced over its leaves.
                 let mut leaves = Vec::new();
                 self.leaves_under(a, &as_leaf, &mut leaves);
-                self.emit_balanced(&leaves, at, &mut out);
+                self.emit_balanced(&leaves, at, &mut out, &mut scratch);
             } else {
                 let first = out.nodes.len();
                 out.nodes[at] = Node::inner(node.bounds, first as u32);
@@ -170,9 +171,9 @@ impl Arena {
     }
 
     /// Write the subtree under `a` as one leaf at `out.nodes[at]`.
-    fn emit_leaf(&self, a: u32, at: usize, out: &mut Bvh) {
+    fn emit_leaf(&self, a: u32, at: usize, out: &mut Bvh, scratch: &mut Vec<u32>) {
         let first = out.order.len() as u32;
-        self.gather(a, &mut out.order);
+        self.gather(a, &mut out.order, scratch);
         out.nodes[at] = Node::leaf(
             self.nodes[a as usize].bounds,
             first,
@@ -195,9 +196,15 @@ impl Arena {
 
     /// A balanced tree over `leaves` (split in halves), written at `out.nodes[at]`; returns
     /// its box.
-    fn emit_balanced(&self, leaves: &[u32], at: usize, out: &mut Bvh) -> Aabb {
+    fn emit_balanced(
+        &self,
+        leaves: &[u32],
+        at: usize,
+        out: &mut Bvh,
+        scratch: &mut Vec<u32>,
+    ) -> Aabb {
         if let [one] = leaves {
-            self.emit_leaf(*one, at, out);
+            self.emit_leaf(*one, at, out, scratch);
             return self.nodes[*one as usize].bounds;
         }
         let first = out.nodes.len();
@@ -205,15 +212,16 @@ impl Arena {
         out.nodes.push(Node::leaf(Aabb::EMPTY, 0, 1));
         let (l, r) = leaves.split_at(leaves.len() / 2);
         let b = self
-            .emit_balanced(l, first, out)
-            .union(self.emit_balanced(r, first + 1, out));
+            .emit_balanced(l, first, out, scratch)
+            .union(self.emit_balanced(r, first + 1, out, scratch));
         out.nodes[at] = Node::inner(b, first as u32);
         b
     }
 
     /// Append the primitives under `a` to `out`, left to right.
-    fn gather(&self, a: u32, out: &mut Vec<u32>) {
-        let mut stack = vec![a];
+    fn gather(&self, a: u32, out: &mut Vec<u32>, stack: &mut Vec<u32>) {
+        stack.clear();
+        stack.push(a);
         while let Some(i) = stack.pop() {
             let n = &self.nodes[i as usize];
             if n.is_leaf() {

@@ -129,27 +129,9 @@ impl Arena {
         self.nodes[new as usize].parent = parent;
     }
 
-    /// The SAH cost of the tree (with one-primitive or given leaves).
+    /// The SAH cost of the tree as it would be laid out (leaves as they are).
     pub(crate) fn sah_cost(&self, c: SahCosts) -> f64 {
-        if self.root == NONE {
-            return 0.0;
-        }
-        let root_area = self.nodes[self.root as usize].bounds.area() as f64;
-        let mut sum = 0.0;
-        for i in self.post_order() {
-            let n = &self.nodes[i as usize];
-            let a = n.bounds.area() as f64;
-            sum += if n.is_leaf() {
-                c.intersection as f64 * n.count as f64 * a
-            } else {
-                c.traversal as f64 * a
-            };
-        }
-        if root_area > 0.0 {
-            sum / root_area
-        } else {
-            sum
-        }
+        self.to_bvh(None).sah_cost(c)
     }
 }
 

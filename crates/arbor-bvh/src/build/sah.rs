@@ -7,7 +7,7 @@
 use glam::Vec3A;
 use rayon::prelude::*;
 
-use super::topdown::{partition, sah_prefers_leaf, Decision, PrimRef, SplitRule};
+use super::topdown::{partition, sah_prefers_leaf, without_sah, Decision, PrimRef, SplitRule};
 use crate::{Aabb, BuildOptions};
 
 /// Ranges at least this large are binned in parallel.
@@ -94,12 +94,7 @@ impl BinnedSah<'_> {
         let n = prims.len();
         let area = bounds.area();
         if area <= 0.0 {
-            // No surface, no SAH: let the driver split by the median.
-            return if n <= o.max_leaf_size {
-                Decision::Leaf
-            } else {
-                Decision::Split(0)
-            };
+            return without_sah(n, o.max_leaf_size);
         }
         let ext = cb.extent();
         let scale = [0, 1, 2].map(|a| {
@@ -171,12 +166,8 @@ impl BinnedSah<'_> {
             }
         }
         if !best.0.is_finite() {
-            // Every centroid in one bin on every axis: let the driver split by the median.
-            return if n <= o.max_leaf_size {
-                Decision::Leaf
-            } else {
-                Decision::Split(0)
-            };
+            // Every centroid in one bin on every axis.
+            return without_sah(n, o.max_leaf_size);
         }
         let c = o.costs;
         let cost = c.traversal + c.intersection * best.0 / (0.5 * area);

@@ -3,7 +3,7 @@
 //! surface area heuristic. The best tree a greedy top-down SAH build can make, at the price of
 //! sorting at every node.
 
-use super::topdown::{by_centroid, sah_prefers_leaf, Decision, PrimRef, SplitRule};
+use super::topdown::{by_centroid, sah_prefers_leaf, without_sah, Decision, PrimRef, SplitRule};
 use crate::{Aabb, BuildOptions};
 
 pub(crate) struct Sweep<'a> {
@@ -16,11 +16,7 @@ impl SplitRule for Sweep<'_> {
         let n = prims.len();
         let area = bounds.area();
         if area <= 0.0 {
-            return if n <= o.max_leaf_size {
-                Decision::Leaf
-            } else {
-                Decision::Split(0)
-            };
+            return without_sah(n, o.max_leaf_size);
         }
         let c = o.costs;
         let mut best = (f32::INFINITY, 0usize, 0usize);

@@ -212,3 +212,13 @@ pub(crate) fn sah_prefers_leaf(
 ) -> bool {
     n <= max_leaf && costs.intersection * n as f32 <= split_cost
 }
+
+/// The decision where the SAH has nothing to go on (no surface area, or no plane separates
+/// the centroids): a leaf if one is allowed, else the driver's median split.
+pub(crate) fn without_sah(n: usize, max_leaf: usize) -> Decision {
+    if n <= max_leaf {
+        Decision::Leaf
+    } else {
+        Decision::Split(0)
+    }
+}

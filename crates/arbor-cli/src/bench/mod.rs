@@ -128,6 +128,8 @@ struct Contender {
     name: String,
     engine: Engine,
     primary_only: bool,
+    /// Trace only every k-th ray, at most this many (brute force and slow peers).
+    max_rays: Option<usize>,
 }
 
 impl Contender {
@@ -140,6 +142,9 @@ impl Contender {
         }
     }
 }
+
+/// A build slower than this is timed once rather than three times.
+const SLOW_BUILD_MS: f64 = 1000.0;
 
 fn median(v: &mut [f64]) -> f64 {
     v.sort_by(f64::total_cmp);
@@ -169,6 +174,7 @@ fn build_all(
     plan: &Plan,
     g: &SceneGeometry,
     threads: usize,
+    brute_rays: usize,
 ) -> Result<Vec<(Contender, f64, Option<usize>, Option<f64>)>> {
     let pool = pool(threads)?;
     let build_runs = plan.runs.clamp(1, 3);
@@ -178,6 +184,7 @@ fn build_all(
             name: "brute".into(),
             engine: Engine::Brute,
             primary_only: false,
+            max_rays: Some(brute_rays),
         },
         0.0,
         Some(0),
@@ -193,6 +200,9 @@ fn build_all(
             let a = pool.install(|| Accel::build(AccelKind::Bvh, g, &o))?;
             accel = Some(Prepared::new(a, g, Layout::Ordered));
             times.push(start.elapsed().as_secs_f64() * 1e3);
+            if times[times.len() - 1] > SLOW_BUILD_MS {
+                break;
+            }
         }
         let accel = accel.expect("at least one build");
         let bvh = accel.accel.bvh().expect("a tree");
@@ -202,6 +212,7 @@ fn build_all(
                 name: builder_name(b, optimize),
                 engine: Engine::Arbor(accel),
                 primary_only: false,
+                max_rays: None,
             },
             median(&mut times),
             Some(bytes),
@@ -220,6 +231,9 @@ fn build_all(
                     .map_err(|e| anyhow::anyhow!("{}: {e}", kind.name))?;
                 times.push(start.elapsed().as_secs_f64() * 1e3);
                 built = Some(p);
+                if times[times.len() - 1] > SLOW_BUILD_MS {
+                    break;
+                }
             }
             let p = built.expect("at least one build");
             let bytes = p.bytes();
@@ -228,6 +242,7 @@ fn build_all(
                     name: kind.name.to_string(),
                     engine: Engine::Peer(p),
                     primary_only: kind.primary_only,
+                    max_rays: kind.max_rays,
                 },
                 median(&mut times),
                 bytes,
@@ -286,7 +301,7 @@ pub fn run(plan: &Plan) -> Result<Results> {
         let mut built: Vec<Built> = Vec::new();
         let mut traced: Vec<Traced> = Vec::new();
         for &threads in &plan.threads {
-            let contenders = build_all(plan, g, threads)?;
+            let contenders = build_all(plan, g, threads, brute_rays)?;
             for (c, ms, bytes, sah) in &contenders {
                 match built.iter_mut().find(|b| b.contender == c.name) {
                     Some(b) => b.build_ms.push((threads, *ms)),
@@ -308,20 +323,21 @@ pub fn run(plan: &Plan) -> Result<Results> {
                     .map(|(c, ..)| c)
                     .filter(|c| !c.primary_only || (*w == Workload::Primary && plan.rays.is_none()))
                     .collect();
-                let (sample, _) = strided(rays, brute_rays);
-                let rays_of = |c: &Contender| -> &[Ray] {
-                    if matches!(c.engine, Engine::Brute) {
-                        &sample
-                    } else {
-                        rays
-                    }
-                };
+                let samples: Vec<Option<Vec<Ray>>> = active
+                    .iter()
+                    .map(|c| {
+                        c.max_rays
+                            .filter(|&m| m < rays.len())
+                            .map(|m| strided(rays, m).0)
+                    })
+                    .collect();
+                let rays_of = |k: usize| -> &[Ray] { samples[k].as_deref().unwrap_or(rays) };
                 bar.inc_length(((plan.runs + 1) * active.len()) as u64);
                 let mut times: Vec<Vec<f64>> = vec![Vec::new(); active.len()];
                 let mut first_answers: Vec<Vec<Answer>> = vec![Vec::new(); active.len()];
                 for run in 0..=plan.runs {
                     for (k, c) in active.iter().enumerate() {
-                        let r = rays_of(c);
+                        let r = rays_of(k);
                         let start = Instant::now();
                         let answers = pool.install(|| c.trace(g, r, shadow));
                         let secs = start.elapsed().as_secs_f64();
@@ -352,7 +368,7 @@ pub fn run(plan: &Plan) -> Result<Results> {
                     .expect("at least one builder");
                 for (k, c) in active.iter().enumerate() {
                     let mut ms = times[k].clone();
-                    let r = rays_of(c).len();
+                    let r = rays_of(k).len();
                     let mrays = |t: f64| r as f64 / (t / 1e3) / 1e6;
                     let med = median(&mut ms);
                     let stat = (threads, mrays(med), mrays(ms[ms.len() - 1]), mrays(ms[0]));
@@ -363,10 +379,9 @@ pub fn run(plan: &Plan) -> Result<Results> {
                         t.mrays_per_s.push(stat);
                         continue;
                     }
-                    let expected: Vec<Answer> = if matches!(c.engine, Engine::Brute) {
-                        strided(&reference, brute_rays).0
-                    } else {
-                        reference.clone()
+                    let expected: Vec<Answer> = match c.max_rays {
+                        Some(m) if m < rays.len() => strided(&reference, m).0,
+                        _ => reference.clone(),
                     };
                     let (box_tests, prim_tests) = match &c.engine {
                         Engine::Arbor(a) => {

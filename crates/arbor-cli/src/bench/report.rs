@@ -141,7 +141,8 @@ pub fn report_md(r: &Results, charts_note: &str) -> String {
     let _ = writeln!(
         m,
         "- Brute force traces only every k-th ray of each workload (the number is in each scene's \
-         heading) and its rate is extrapolated from that sample: its Mrays/s is rays traced / \
+         heading; the `rays` column of results.csv has every contender's) and its rate is \
+         extrapolated from that sample: its Mrays/s is rays traced / \
          seconds, like everyone's. Its answers are checked on the same rays."
     );
     let _ = writeln!(
@@ -157,7 +158,9 @@ pub fn report_md(r: &Results, charts_note: &str) -> String {
          its memory monitor reports beyond the geometry buffers. `obvhs-cwbvh` is obvhs 0.4's \
          compressed wide BVH (PLOC, medium preset). `bvh-0.13` is the bvh crate, whose traversal \
          returns every primitive whose box the ray crosses; candidates are tested with arbor's \
-         triangle test, as its own culls back faces. arbor's bytes include its copy of the \
+         triangle test, as its own culls back faces. It is slow, so like brute force it traces \
+         every k-th ray (65,536 per workload at most) and its rate is extrapolated; its primary \
+         rays are then less coherent than the full image's, which if anything slows it. arbor's bytes include its copy of the \
          triangles in leaf order (`--layout ordered`), as Embree's include its own triangle data."
     );
     let _ = writeln!(

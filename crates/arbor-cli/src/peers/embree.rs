@@ -308,10 +308,13 @@ impl EmbreeScene {
             p.prim_id[k] = RTC_INVALID_GEOMETRY_ID;
             p.inst_id[k] = RTC_INVALID_GEOMETRY_ID;
         }
-        let valid = [-1i32; 16];
+        // Embree loads the mask with aligned vector instructions: it must be 64-byte aligned.
+        #[repr(C, align(64))]
+        struct Valid([i32; 16]);
+        let valid = Valid([-1; 16]);
         let mut ctx = Self::context(true);
-        // SAFETY: as above; the packet is 64-byte aligned by its type.
-        unsafe { rtcIntersect16(valid.as_ptr(), self.scene, &mut ctx, &mut *p) };
+        // SAFETY: as above; the packet and the mask are 64-byte aligned by their types.
+        unsafe { rtcIntersect16(valid.0.as_ptr(), self.scene, &mut ctx, &mut *p) };
         for (k, a) in out.iter_mut().enumerate() {
             *a = if p.geom_id[k] == RTC_INVALID_GEOMETRY_ID {
                 Answer::MISS

@@ -29,6 +29,9 @@ pub struct PeerKind {
     pub name: &'static str,
     /// Packet tracers answer only the primary workload (its rays come in 4x4 pixel tiles).
     pub primary_only: bool,
+    /// A slow tracer times only every k-th ray of a workload, at most this many, and its rate
+    /// is extrapolated (as for brute force), so the bench finishes in reasonable time.
+    pub max_rays: Option<usize>,
     /// Build over the triangles with this many threads.
     pub build: BuildFn,
 }
@@ -39,26 +42,31 @@ pub fn all() -> Vec<PeerKind> {
         PeerKind {
             name: "embree-medium",
             primary_only: false,
+            max_rays: None,
             build: |t, n| embree::EmbreeScene::build(t, n, embree::Quality::Medium, false),
         },
         PeerKind {
             name: "embree-high",
             primary_only: false,
+            max_rays: None,
             build: |t, n| embree::EmbreeScene::build(t, n, embree::Quality::High, false),
         },
         PeerKind {
             name: "embree-medium-packet16",
             primary_only: true,
+            max_rays: None,
             build: |t, n| embree::EmbreeScene::build(t, n, embree::Quality::Medium, true),
         },
         PeerKind {
             name: "obvhs-cwbvh",
             primary_only: false,
+            max_rays: None,
             build: |t, _| obvhs_peer::build(t),
         },
         PeerKind {
             name: "bvh-0.13",
             primary_only: false,
+            max_rays: Some(1 << 16),
             build: |t, _| bvh_crate::build(t),
         },
     ]
