@@ -119,9 +119,11 @@ pub fn trace<P: Primitives + ?Sized>(
             (false, true) => closest(accel.closest_hit_counted(prims, r, stats)),
         }
     };
+    // Small sets (brute force's samples) still spread over every thread.
+    let chunk = (rays.len() / (8 * rayon::current_num_threads())).clamp(1, CHUNK);
     let start = Instant::now();
     let parts: Vec<(Vec<Answer>, TraversalStats)> = rays
-        .par_chunks(CHUNK)
+        .par_chunks(chunk)
         .map(|chunk| {
             let mut stats = TraversalStats::default();
             let answers = chunk.iter().map(|r| one(r, &mut stats)).collect();

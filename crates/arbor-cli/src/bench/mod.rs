@@ -29,7 +29,8 @@ pub struct Plan {
     pub runs: usize,
     pub peers: bool,
     /// Rays of each workload brute force traces (every k-th); its rate is extrapolated.
-    /// `None`: as many as take about 2^28 triangle tests (64 to 4,096).
+    /// `None`: as many as take about 2^25 triangle tests (64 to 4,096): its cost per ray is
+    /// the same for every ray, so a small sample times it well.
     pub brute_rays: Option<usize>,
     /// Trace only this many rays of each workload (every k-th), for every contender.
     pub rays: Option<usize>,
@@ -297,7 +298,7 @@ pub fn run(plan: &Plan) -> Result<Results> {
             .collect();
         let brute_rays = plan
             .brute_rays
-            .unwrap_or(((1usize << 28) / g.len().max(1)).clamp(64, 4096));
+            .unwrap_or(((1usize << 25) / g.len().max(1)).clamp(64, 4096));
         let mut built: Vec<Built> = Vec::new();
         let mut traced: Vec<Traced> = Vec::new();
         for &threads in &plan.threads {

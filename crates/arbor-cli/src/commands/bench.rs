@@ -35,7 +35,7 @@ pub struct Args {
     #[arg(long)]
     pub peers: bool,
     /// Rays of each workload brute force traces (every k-th); its rate is extrapolated.
-    /// Default: about 2^28 triangle tests a run (4,096 rays at most, 64 at least).
+    /// Default: about 2^25 triangle tests a run (4,096 rays at most, 64 at least).
     #[arg(long)]
     pub brute_rays: Option<usize>,
     /// Trace only N rays of each workload, for every contender (a quick look; not comparable
