@@ -20,20 +20,26 @@ pub enum Layout {
 
 /// An acceleration structure ready for the trace loop, in a [`Layout`].
 pub struct Prepared {
+    /// The structure to trace with: with the leaf-ordered layout, the tree indexes `ordered`.
     pub accel: Accel,
-    ordered: Option<(Accel, LeafOrderedTriangles)>,
+    ordered: Option<LeafOrderedTriangles>,
 }
 
 impl Prepared {
     pub fn new(accel: Accel, g: &SceneGeometry, layout: Layout) -> Self {
-        let ordered = match (&accel, layout) {
-            (Accel::Bvh(b), Layout::Ordered) if g.spheres.is_empty() => {
+        match accel {
+            Accel::Bvh(b) if layout == Layout::Ordered && g.spheres.is_empty() => {
                 let (tree, tris) = LeafOrderedTriangles::new(b, &g.triangles);
-                Some((Accel::Bvh(tree), tris))
+                Self {
+                    accel: Accel::Bvh(tree),
+                    ordered: Some(tris),
+                }
             }
-            _ => None,
-        };
-        Self { accel, ordered }
+            accel => Self {
+                accel,
+                ordered: None,
+            },
+        }
     }
 
     /// The layout in use.
@@ -47,13 +53,13 @@ impl Prepared {
 
     /// Bytes of the structure, the leaf-ordered copy of the triangles included.
     pub fn bytes(&self) -> usize {
-        self.accel.bytes() + self.ordered.as_ref().map_or(0, |(_, t)| t.bytes())
+        self.accel.bytes() + self.ordered.as_ref().map_or(0, LeafOrderedTriangles::bytes)
     }
 
     /// [`trace`] in this layout.
     pub fn trace(&self, g: &SceneGeometry, rays: &[Ray], shadow: bool, count: bool) -> Traced {
         match &self.ordered {
-            Some((tree, tris)) => trace(tree, tris, rays, shadow, count),
+            Some(tris) => trace(&self.accel, tris, rays, shadow, count),
             None => trace(&self.accel, g, rays, shadow, count),
         }
     }

@@ -14,18 +14,17 @@ pub struct LeafOrderedTriangles {
 }
 
 impl LeafOrderedTriangles {
-    /// The triangles of `bvh` in leaf order, and the same tree indexing them directly (its
-    /// primitive order is the identity).
-    pub fn new(bvh: &Bvh, triangles: &[Triangle]) -> (Bvh, LeafOrderedTriangles) {
+    /// The triangles of `bvh` in leaf order, and the same tree turned to index them directly
+    /// (its primitive order becomes the identity).
+    pub fn new(mut bvh: Bvh, triangles: &[Triangle]) -> (Bvh, LeafOrderedTriangles) {
         let ordered = LeafOrderedTriangles {
             triangles: bvh.order.iter().map(|&i| triangles[i as usize]).collect(),
             ids: bvh.order.clone(),
         };
-        let tree = Bvh {
-            nodes: bvh.nodes.clone(),
-            order: (0..bvh.order.len() as u32).collect(),
-        };
-        (tree, ordered)
+        for (slot, i) in bvh.order.iter_mut().enumerate() {
+            *i = slot as u32;
+        }
+        (bvh, ordered)
     }
 
     /// The original index of the triangle in slot `i`.

@@ -50,13 +50,42 @@ fn palette(i: usize) -> RGBColor {
     C[i % C.len()]
 }
 
+/// A chart that draws on any plotters backend.
+trait Chart {
+    fn draw<DB: DrawingBackend>(&self, root: DrawingArea<DB, Shift>) -> Result<()>
+    where
+        DB::ErrorType: 'static;
+}
+
 /// Write `stem.svg` and `stem.png`.
-pub fn bars(stem: &Path, b: &Bars) -> Result<()> {
+fn svg_and_png(stem: &Path, chart: &impl Chart) -> Result<()> {
     let svg = stem.with_extension("svg");
-    draw_bars(SVGBackend::new(&svg, SIZE).into_drawing_area(), b)?;
+    chart.draw(SVGBackend::new(&svg, SIZE).into_drawing_area())?;
     let png = stem.with_extension("png");
-    draw_bars(BitMapBackend::new(&png, SIZE).into_drawing_area(), b)?;
-    Ok(())
+    chart.draw(BitMapBackend::new(&png, SIZE).into_drawing_area())
+}
+
+impl Chart for Bars<'_> {
+    fn draw<DB: DrawingBackend>(&self, root: DrawingArea<DB, Shift>) -> Result<()>
+    where
+        DB::ErrorType: 'static,
+    {
+        draw_bars(root, self)
+    }
+}
+
+impl Chart for Scatter<'_> {
+    fn draw<DB: DrawingBackend>(&self, root: DrawingArea<DB, Shift>) -> Result<()>
+    where
+        DB::ErrorType: 'static,
+    {
+        draw_scatter(root, self)
+    }
+}
+
+/// Write the bar chart as `stem.svg` and `stem.png`.
+pub fn bars(stem: &Path, b: &Bars) -> Result<()> {
+    svg_and_png(stem, b)
 }
 
 fn draw_bars<DB: DrawingBackend>(root: DrawingArea<DB, Shift>, b: &Bars) -> Result<()>
@@ -151,12 +180,9 @@ pub struct Scatter<'a> {
     pub series: &'a [(String, Vec<(f64, f64)>)],
 }
 
+/// Write the scatter plot as `stem.svg` and `stem.png`.
 pub fn scatter(stem: &Path, s: &Scatter) -> Result<()> {
-    let svg = stem.with_extension("svg");
-    draw_scatter(SVGBackend::new(&svg, SIZE).into_drawing_area(), s)?;
-    let png = stem.with_extension("png");
-    draw_scatter(BitMapBackend::new(&png, SIZE).into_drawing_area(), s)?;
-    Ok(())
+    svg_and_png(stem, s)
 }
 
 fn draw_scatter<DB: DrawingBackend>(root: DrawingArea<DB, Shift>, s: &Scatter) -> Result<()>
