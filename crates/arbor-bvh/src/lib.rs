@@ -1,34 +1,48 @@
 //! # arbor-bvh
 //!
 //! Geometry (rays, boxes, triangles, spheres) and bounding volume hierarchies over any primitive
-//! that has a box and a centroid.
+//! that has a box and a centroid. Every public item is named at the crate root, once.
 //!
 //! The pieces, in the order data flows through them:
-//! - [`geometry`]: [`Ray`], [`Aabb`] with a robust slab test, a watertight [`Triangle`] test and
-//!   a [`Sphere`].
-//! - [`build`]: builders see only primitive boxes and centroids ([`BuildInput`]) and produce one
-//!   tree type, [`Bvh`].
-//! - [`bvh`]: the tree itself, a flat array of 32-byte [`Node`]s plus a primitive order, with
-//!   [`Bvh::validate`] and statistics such as the SAH cost.
-//! - [`traverse`]: closest-hit and any-hit queries over a [`Primitives`] set, with optional
-//!   counters of box and primitive tests that compile away when not asked for.
-//! - [`brute`]: the same queries by testing every primitive, the reference answers come from.
-//! - [`accel`]: [`Accel`], one query interface over either.
+//! - Geometry: [`Ray`], [`Aabb`] with a robust slab test, a watertight [`Triangle`] test and a
+//!   [`Sphere`]; [`Primitives`] is what a tree indexes ([`TriangleMesh`] is the plain one).
+//! - Builders see only primitive boxes and centroids ([`BuildInput`]) and produce one tree
+//!   type, [`Bvh`], chosen by a [`BuildOptions`] preset; [`optimize`] improves any tree, and
+//!   [`DynamicBvh`] grows and shrinks one primitive at a time.
+//! - The tree: a flat array of 32-byte [`Node`]s plus a primitive order, with
+//!   [`Bvh::validate`], [`Bvh::refit`] and statistics such as the SAH cost.
+//! - Queries: one interface, [`Query`], that every structure ([`Bvh`], [`DynamicBvh`],
+//!   [`OrderedBvh`], [`Brute`], [`Accel`]) implements once: closest and any hit for a ray,
+//!   continuing from a given hit, with an optional [`TraversalStats`] sink, and batch queries
+//!   over slices of rays in parallel ([`BatchOptions`]).
+//! - [`Layout`]: whether a tree reads the caller's primitives or a leaf-ordered copy.
+//! - [`Accel`]: any structure behind one type, chosen at run time by [`AccelKind`].
+//! - [`SplitMix64`]: the seeded random stream of the benchmark's rays, the procedural scenes
+//!   and the renderer's samples.
 
-pub mod accel;
-pub mod brute;
-pub mod build;
-pub mod bvh;
-pub mod geometry;
-pub mod primitives;
-pub mod traverse;
+mod accel;
+mod brute;
+mod builders;
+mod bvh;
+mod dynamic;
+mod geometry;
+mod layout;
+mod primitives;
+mod query;
+mod rng;
 
-pub use accel::{Accel, AccelKind};
-pub use build::{optimize, BuildError, BuildInput, BuildOptions, BuilderKind, DynamicBvh};
-pub use bvh::{Bvh, BvhStats, LeafOrderedTriangles, Node, SahCosts, ValidationError};
+pub use accel::{Accel, AccelKind, Structure};
+pub use brute::Brute;
+pub use builders::{
+    optimize, BuildError, BuildInput, BuildOptions, Builder, BuilderKind, Optimized, MAX_BINS,
+};
+pub use bvh::{Bvh, BvhStats, Node, SahCosts, ValidationError, MAX_DEPTH};
+pub use dynamic::DynamicBvh;
 pub use geometry::{Aabb, Hit, PreparedRay, Ray, Sphere, Triangle};
-pub use primitives::{Primitives, TriangleMesh};
-pub use traverse::TraversalStats;
+pub use layout::{Layout, LeafOrdered, OrderedBvh};
+pub use primitives::{triangle_bounds, Permute, Primitives, TriangleMesh};
+pub use query::{batch, BatchError, BatchOptions, Batched, Query, TraversalStats};
+pub use rng::SplitMix64;
 
 /// Re-exported so users name the same vector type as the library.
 pub use glam::Vec3;

@@ -26,9 +26,29 @@ pub trait Primitives: Sync {
         self.bounds(i).center()
     }
 
-    /// Intersect primitive `i` with the ray up to `hit.t`; when the hit is accepted by
-    /// [`Hit::accepts`], write it (with `prim = i`) and return `true`.
-    fn intersect(&self, i: u32, ray: &PreparedRay, hit: &mut Hit) -> bool;
+    /// Intersect primitive `i` with the ray up to `hit.t`, as primitive `id`: when the hit
+    /// is accepted by [`Hit::accepts`] (with the ray's instance and `id`), write it with
+    /// `prim = id` and return `true`. `id` is `i` except where a layout has copied the
+    /// primitives into another order ([`crate::LeafOrdered`]) and reports the original index.
+    fn intersect_as(&self, i: u32, id: u32, ray: &PreparedRay, hit: &mut Hit) -> bool;
+
+    /// [`Primitives::intersect_as`] primitive `i` as itself.
+    #[inline(always)]
+    fn intersect(&self, i: u32, ray: &PreparedRay, hit: &mut Hit) -> bool {
+        self.intersect_as(i, i, ray, hit)
+    }
+}
+
+/// A primitive set that can copy itself into another order, for the leaf-ordered layout.
+pub trait Permute: Primitives + Sized {
+    /// The primitives in the order `order` lists them (`order` is a permutation of
+    /// `0..len()`), and for each position of `order` the index its primitive has in the copy.
+    /// A set of one kind returns the identity; a set that keeps kinds apart (triangles, then
+    /// spheres) keeps each kind in the given order and says where each one went.
+    fn permuted(&self, order: &[u32]) -> (Self, Vec<u32>);
+
+    /// Bytes the set takes in memory, as the benchmark counts a layout's copy.
+    fn bytes(&self) -> usize;
 }
 
 /// Triangles by their corners, indexed in the order given (file order for a loaded mesh).
@@ -67,7 +87,18 @@ impl Primitives for TriangleMesh {
     }
 
     #[inline(always)]
-    fn intersect(&self, i: u32, ray: &PreparedRay, hit: &mut Hit) -> bool {
-        self.triangles[i as usize].intersect_hit(ray, i, hit)
+    fn intersect_as(&self, i: u32, id: u32, ray: &PreparedRay, hit: &mut Hit) -> bool {
+        self.triangles[i as usize].intersect_hit(ray, id, hit)
+    }
+}
+
+impl Permute for TriangleMesh {
+    fn permuted(&self, order: &[u32]) -> (Self, Vec<u32>) {
+        let triangles = order.iter().map(|&i| self.triangles[i as usize]).collect();
+        (Self { triangles }, (0..order.len() as u32).collect())
+    }
+
+    fn bytes(&self) -> usize {
+        std::mem::size_of_val(&self.triangles[..])
     }
 }

@@ -1,60 +1,23 @@
 //! Trees that change: insertion and removal, refit after deformation, and the optimiser.
 
+mod common;
+
 use arbor_bvh::{
-    brute, optimize, Aabb, BuildOptions, BuilderKind, Bvh, DynamicBvh, Hit, PreparedRay,
-    Primitives, Ray, SahCosts, Triangle, TriangleMesh, Vec3,
+    optimize, Aabb, Brute, BuildOptions, BuilderKind, Bvh, DynamicBvh, Primitives, Query, SahCosts,
+    Triangle, TriangleMesh, Vec3,
 };
+use common::{boxes, rays, soup, vec3, Masked};
 use proptest::prelude::*;
-
-fn vec3(range: f32) -> impl Strategy<Value = Vec3> {
-    (-range..range, -range..range, -range..range).prop_map(|(x, y, z)| Vec3::new(x, y, z))
-}
-
-fn soup(max: usize) -> impl Strategy<Value = Vec<Triangle>> {
-    prop::collection::vec(
-        (vec3(10.0), vec3(2.0), vec3(2.0)).prop_map(|(a, e1, e2)| Triangle::new(a, a + e1, a + e2)),
-        1..max,
-    )
-}
-
-fn rays() -> impl Strategy<Value = Vec<Ray>> {
-    prop::collection::vec(
-        (vec3(15.0), vec3(1.0)).prop_map(|(o, d)| Ray::new(o, d)),
-        40,
-    )
-}
-
-fn boxes(m: &TriangleMesh) -> Vec<Aabb> {
-    m.triangles.iter().map(|t| t.bounds()).collect()
-}
-
-/// A mesh where only some triangles take part.
-struct Masked<'a> {
-    mesh: &'a TriangleMesh,
-    present: &'a [bool],
-}
-
-impl Primitives for Masked<'_> {
-    fn len(&self) -> usize {
-        self.mesh.len()
-    }
-    fn bounds(&self, i: usize) -> Aabb {
-        self.mesh.bounds(i)
-    }
-    fn intersect(&self, i: u32, r: &PreparedRay, hit: &mut Hit) -> bool {
-        self.present[i as usize] && self.mesh.intersect(i, r, hit)
-    }
-}
 
 proptest! {
     #![proptest_config(ProptestConfig::with_cases(48))]
 
     #[test]
     fn insertion_and_removal_answer_as_brute_force(
-        tris in soup(200),
+        tris in soup(1, 200),
         removals in prop::collection::vec(any::<prop::sample::Index>(), 0..100),
         shift in vec3(3.0),
-        rays in rays(),
+        rays in rays(40),
     ) {
         let mut mesh = TriangleMesh::new(tris);
         let n = mesh.len();
@@ -74,8 +37,8 @@ proptest! {
         let masked = Masked { mesh: &mesh, present: &present };
         let bvh = t.to_bvh(SahCosts::default(), 4);
         for r in &rays {
-            prop_assert_eq!(bvh.closest_hit(&masked, r), brute::closest_hit(&masked, r, None));
-            prop_assert_eq!(bvh.any_hit(&masked, r), brute::any_hit(&masked, r, None));
+            prop_assert_eq!(bvh.closest_hit(&masked, r), Brute.closest_hit(&masked, r));
+            prop_assert_eq!(bvh.any_hit(&masked, r), Brute.any_hit(&masked, r));
         }
         // Put the removed ones back somewhere else: the tree holds all again and validates.
         for (i, p) in present.iter().enumerate() {
@@ -89,15 +52,15 @@ proptest! {
         let bvh = t.to_bvh(SahCosts::default(), 4);
         bvh.validate(&boxes(&mesh)).unwrap();
         for r in &rays {
-            prop_assert_eq!(bvh.closest_hit(&mesh, r), brute::closest_hit(&mesh, r, None));
+            prop_assert_eq!(bvh.closest_hit(&mesh, r), Brute.closest_hit(&mesh, r));
         }
     }
 
     #[test]
     fn refit_after_deformation_answers_as_brute_force(
-        tris in soup(200),
+        tris in soup(1, 200),
         moves in prop::collection::vec(vec3(4.0), 200),
-        rays in rays(),
+        rays in rays(40),
     ) {
         let original = TriangleMesh::new(tris);
         let mut moved = original.clone();
@@ -109,8 +72,8 @@ proptest! {
             bvh.refit_primitives(&moved);
             bvh.validate(&boxes(&moved)).unwrap();
             for r in &rays {
-                prop_assert_eq!(bvh.closest_hit(&moved, r), brute::closest_hit(&moved, r, None));
-                prop_assert_eq!(bvh.any_hit(&moved, r), brute::any_hit(&moved, r, None));
+                prop_assert_eq!(bvh.closest_hit(&moved, r), Brute.closest_hit(&moved, r));
+                prop_assert_eq!(bvh.any_hit(&moved, r), Brute.any_hit(&moved, r));
             }
         }
         // The dynamic tree refits too.
@@ -123,7 +86,7 @@ proptest! {
     }
 
     #[test]
-    fn optimised_trees_answer_as_brute_force(tris in soup(300), rays in rays()) {
+    fn optimised_trees_answer_as_brute_force(tris in soup(1, 300), rays in rays(40)) {
         let mesh = TriangleMesh::new(tris);
         for &b in BuilderKind::ALL {
             let mut o = BuildOptions::new(b);
@@ -131,7 +94,7 @@ proptest! {
             let bvh = Bvh::build_primitives(&mesh, &o).unwrap();
             bvh.validate(&boxes(&mesh)).unwrap();
             for r in &rays {
-                prop_assert_eq!(bvh.closest_hit(&mesh, r), brute::closest_hit(&mesh, r, None));
+                prop_assert_eq!(bvh.closest_hit(&mesh, r), Brute.closest_hit(&mesh, r));
             }
         }
     }
@@ -153,7 +116,11 @@ fn optimiser_does_not_make_the_tree_worse() {
     let mesh = TriangleMesh::new(tris);
     for &b in BuilderKind::ALL {
         let bvh = Bvh::build_primitives(&mesh, &BuildOptions::new(b)).unwrap();
-        let (opt, before, after) = optimize(&bvh, SahCosts::default());
+        let arbor_bvh::Optimized {
+            bvh: opt,
+            cost_before: before,
+            cost_after: after,
+        } = optimize(&bvh, SahCosts::default());
         assert!((before - bvh.sah_cost(SahCosts::default())).abs() < 1e-6 * before);
         assert!(after <= before * (1.0 + 1e-6), "{b}: {before} -> {after}");
         assert!((opt.sah_cost(SahCosts::default()) - after).abs() < 1e-3 * after);

@@ -3,34 +3,18 @@
 mod common;
 
 use arbor_bvh::{
-    brute, Accel, AccelKind, BuildOptions, BuilderKind, Bvh, Ray, Sphere, Triangle, TriangleMesh,
-    Vec3,
+    Aabb, Accel, AccelKind, BatchError, BatchOptions, Brute, BuildOptions, BuilderKind, Bvh,
+    DynamicBvh, Hit, Layout, Node, OrderedBvh, PreparedRay, Query, Ray, Sphere, Triangle,
+    TriangleMesh, ValidationError, Vec3,
 };
+use common::{boxes, rays, soup, Masked};
 use proptest::prelude::*;
-
-fn vec3(range: f32) -> impl Strategy<Value = Vec3> {
-    (-range..range, -range..range, -range..range).prop_map(|(x, y, z)| Vec3::new(x, y, z))
-}
-
-fn soup() -> impl Strategy<Value = Vec<Triangle>> {
-    prop::collection::vec(
-        (vec3(10.0), vec3(2.0), vec3(2.0)).prop_map(|(a, e1, e2)| Triangle::new(a, a + e1, a + e2)),
-        0..300,
-    )
-}
-
-fn ray() -> impl Strategy<Value = Ray> {
-    (vec3(15.0), vec3(1.0), 0.0f32..2.0, prop::bool::ANY).prop_map(|(o, d, tmin, bounded)| {
-        let tmax = if bounded { tmin + 8.0 } else { f32::INFINITY };
-        Ray::segment(o, d, tmin, tmax)
-    })
-}
 
 proptest! {
     #![proptest_config(ProptestConfig::with_cases(64))]
 
     #[test]
-    fn bvh_matches_brute_force(tris in soup(), rays in prop::collection::vec(ray(), 50)) {
+    fn bvh_matches_brute_force(tris in soup(0, 300), rays in rays(50)) {
         let mesh = TriangleMesh::new(tris);
         for &b in BuilderKind::ALL {
             let bvh = Bvh::build_primitives(&mesh, &BuildOptions::new(b)).unwrap();
@@ -38,11 +22,156 @@ proptest! {
             bvh.validate(&boxes).unwrap();
             for r in &rays {
                 // Same primitive and bit-identical t: ties break by index in both.
-                prop_assert_eq!(bvh.closest_hit(&mesh, r), brute::closest_hit(&mesh, r, None));
-                prop_assert_eq!(bvh.any_hit(&mesh, r), brute::any_hit(&mesh, r, None));
+                prop_assert_eq!(bvh.closest_hit(&mesh, r), Brute.closest_hit(&mesh, r));
+                prop_assert_eq!(bvh.any_hit(&mesh, r), Brute.any_hit(&mesh, r));
             }
         }
     }
+
+    /// Every structure behind the one interface gives brute force's answers: the tree in
+    /// both layouts, the dynamic tree queried in place, and `Accel` over each.
+    #[test]
+    fn every_structure_matches_brute_force(tris in soup(0, 200), rays in rays(50)) {
+        let mesh = TriangleMesh::new(tris);
+        let o = BuildOptions::default();
+        let bvh = Bvh::build_primitives(&mesh, &o).unwrap();
+        let ordered = OrderedBvh::new(bvh.clone(), &mesh);
+        let mut dynamic = DynamicBvh::new();
+        for (i, b) in boxes(&mesh).into_iter().enumerate() {
+            dynamic.insert(i as u32, b).unwrap();
+        }
+        let accels: Vec<Accel<TriangleMesh>> = [
+            (AccelKind::Bvh, Layout::Indexed),
+            (AccelKind::Bvh, Layout::Ordered),
+            (AccelKind::Brute, Layout::Ordered),
+        ]
+        .into_iter()
+        .map(|(k, l)| Accel::build_with_layout(k, &mesh, &o, l).unwrap())
+        .collect();
+        let mut structures: Vec<(&str, &dyn Query<TriangleMesh>)> =
+            vec![("bvh", &bvh), ("ordered", &ordered), ("dynamic", &dynamic)];
+        for a in &accels {
+            structures.push(("accel", a));
+        }
+        for r in &rays {
+            let want = Brute.closest_hit(&mesh, r);
+            for (name, s) in &structures {
+                prop_assert_eq!(s.closest_hit(&mesh, r), want, "{}", name);
+                prop_assert_eq!(s.any_hit(&mesh, r), want.is_some(), "{}", name);
+            }
+        }
+    }
+
+    /// A query continued from another structure's hit finds the nearest over both: a tree
+    /// over the first half of a mesh, then one over the second half, equals brute force over
+    /// the whole.
+    #[test]
+    fn a_query_continues_from_a_given_hit(tris in soup(2, 200), rays in rays(50)) {
+        let mesh = TriangleMesh::new(tris);
+        let n = mesh.triangles.len();
+        let first: Vec<bool> = (0..n).map(|i| i < n / 2).collect();
+        let second: Vec<bool> = first.iter().map(|&p| !p).collect();
+        let a = Masked { mesh: &mesh, present: &first };
+        let b = Masked { mesh: &mesh, present: &second };
+        let o = BuildOptions::default();
+        let (ta, tb) = (
+            Bvh::build_primitives(&a, &o).unwrap(),
+            Bvh::build_primitives(&b, &o).unwrap(),
+        );
+        for r in &rays {
+            let want = Brute.closest_hit(&mesh, r);
+            let Some(p) = PreparedRay::new(r) else {
+                prop_assert_eq!(want, None);
+                continue;
+            };
+            let mut hit = Hit::none(r.tmax);
+            ta.closest_hit_from(&a, &p, &mut hit, None);
+            tb.closest_hit_from(&b, &p, &mut hit, None);
+            prop_assert_eq!(hit.is_hit().then_some(hit), want);
+            // Any hit likewise: the second search is bounded by the first's hit.
+            let mut any = Hit::none(r.tmax);
+            let found = ta.any_hit_from(&a, &p, &mut any, None)
+                || tb.any_hit_from(&b, &p, &mut any, None);
+            prop_assert_eq!(found, want.is_some());
+        }
+    }
+
+    /// Batch answers are the single-ray answers, in input order, at any thread count.
+    #[test]
+    fn batches_answer_in_input_order(tris in soup(1, 200), rays in rays(300)) {
+        let mesh = TriangleMesh::new(tris);
+        let accel = Accel::build(AccelKind::Bvh, &mesh, &BuildOptions::default()).unwrap();
+        let closest: Vec<Option<Hit>> = rays.iter().map(|r| accel.closest_hit(&mesh, r)).collect();
+        let any: Vec<bool> = rays.iter().map(|r| accel.any_hit(&mesh, r)).collect();
+        let mut counted = None;
+        for threads in [None, Some(1), Some(3)] {
+            let o = BatchOptions { threads, count: false };
+            prop_assert_eq!(&accel.closest_hits(&mesh, &rays, &o).unwrap().answers, &closest);
+            prop_assert_eq!(&accel.any_hits(&mesh, &rays, &o).unwrap().answers, &any);
+            let c = accel.closest_hits(&mesh, &rays, &o.counted()).unwrap();
+            prop_assert_eq!(&c.answers, &closest);
+            // The work counted does not depend on how the rays were split among threads.
+            prop_assert_eq!(*counted.get_or_insert(c.stats), c.stats);
+        }
+    }
+}
+
+#[test]
+fn a_batch_with_no_threads_is_an_error() {
+    let mesh = common::closed_sphere(1);
+    let accel = Accel::build(AccelKind::Bvh, &mesh, &BuildOptions::default()).unwrap();
+    let r = [Ray::new(Vec3::ZERO, Vec3::X)];
+    let o = BatchOptions::threads(0);
+    assert!(matches!(
+        accel.closest_hits(&mesh, &r, &o),
+        Err(BatchError::NoThreads)
+    ));
+    assert_eq!(
+        accel
+            .closest_hits(&mesh, &r, &BatchOptions::threads(2))
+            .unwrap()
+            .answers
+            .len(),
+        1
+    );
+}
+
+#[test]
+fn validate_finds_a_child_stored_before_its_parent() {
+    // Root 0 has children 3 and 4; node 3 has children 1 and 2, stored before it. Every node
+    // is reached once and every box encloses, so only the order is wrong, and refit (a
+    // reverse sweep) would read node 3's children after writing node 3.
+    let unit = Aabb::new(Vec3::ZERO, Vec3::ONE);
+    let nodes = vec![
+        Node::inner(unit, 3),
+        Node::leaf(unit, 0, 1),
+        Node::leaf(unit, 1, 1),
+        Node::inner(unit, 1),
+        Node::leaf(unit, 2, 1),
+    ];
+    let bvh = Bvh {
+        nodes,
+        order: vec![0, 1, 2],
+    };
+    assert_eq!(
+        bvh.validate(&[unit; 3]),
+        Err(ValidationError::ChildBeforeParent {
+            parent: 3,
+            child: 1
+        })
+    );
+    // The same tree stored parent first passes.
+    let good = Bvh {
+        nodes: vec![
+            Node::inner(unit, 1),
+            Node::inner(unit, 3),
+            Node::leaf(unit, 2, 1),
+            Node::leaf(unit, 0, 1),
+            Node::leaf(unit, 1, 1),
+        ],
+        order: vec![0, 1, 2],
+    };
+    assert_eq!(good.validate(&[unit; 3]), Ok(()));
 }
 
 #[test]
@@ -58,7 +187,7 @@ fn zero_direction_and_nan_rays_find_nothing() {
         assert!(!r.is_valid());
         assert_eq!(accel.closest_hit(&mesh, &r), None);
         assert!(!accel.any_hit(&mesh, &r));
-        assert_eq!(brute::closest_hit(&mesh, &r, None), None);
+        assert_eq!(Brute.closest_hit(&mesh, &r), None);
     }
 }
 
@@ -111,7 +240,7 @@ fn any_hit_stops_at_the_first_hit() {
         any.prim_tests
     );
     let mut brute_any = Default::default();
-    assert!(brute::any_hit(&mesh, &r, Some(&mut brute_any)));
+    assert!(Brute.any_hit_counted(&mesh, &r, &mut brute_any));
     assert_eq!(brute_any.prim_tests, 1);
     // The tree culls: the closest hit test visits nowhere near all 200.
     assert!(closest.prim_tests < 200);
@@ -127,8 +256,14 @@ fn spheres_share_the_tree_type() {
         fn bounds(&self, i: usize) -> arbor_bvh::Aabb {
             self.0[i].bounds()
         }
-        fn intersect(&self, i: u32, r: &arbor_bvh::PreparedRay, hit: &mut arbor_bvh::Hit) -> bool {
-            self.0[i as usize].intersect_hit(r, i, hit)
+        fn intersect_as(
+            &self,
+            i: u32,
+            id: u32,
+            r: &arbor_bvh::PreparedRay,
+            hit: &mut arbor_bvh::Hit,
+        ) -> bool {
+            self.0[i as usize].intersect_hit(r, id, hit)
         }
     }
     let s = Spheres(
@@ -155,7 +290,7 @@ fn spheres_share_the_tree_type() {
             Vec3::new(-5.0, (f * 0.37).fract() * 20.0, (f * 0.53).fract() * 20.0),
             Vec3::new(1.0, (f * 0.11).fract() - 0.5, (f * 0.77).fract() - 0.5),
         );
-        assert_eq!(bvh.closest_hit(&s, &r), brute::closest_hit(&s, &r, None));
+        assert_eq!(bvh.closest_hit(&s, &r), Brute.closest_hit(&s, &r));
     }
 }
 

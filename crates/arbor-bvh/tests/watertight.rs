@@ -3,7 +3,7 @@
 
 mod common;
 
-use arbor_bvh::{brute, BuildOptions, Bvh, Ray, Vec3};
+use arbor_bvh::{Brute, BuildOptions, Bvh, Query, Ray, Vec3};
 
 #[test]
 fn no_ray_slips_through_shared_edges_or_vertices() {
@@ -26,7 +26,7 @@ fn no_ray_slips_through_shared_edges_or_vertices() {
                     let ray = Ray::new(o, target - o);
                     rays += 1;
                     assert!(
-                        brute::closest_hit(&mesh, &ray, None).is_some(),
+                        Brute.closest_hit(&mesh, &ray).is_some(),
                         "brute force: ray from {o} to {target} slipped through"
                     );
                     assert!(

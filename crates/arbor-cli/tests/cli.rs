@@ -68,9 +68,9 @@ fn trace_json_has_every_contract_field_and_dumps_answers() {
                 .chars()
                 .all(|c| c.is_ascii_hexdigit() && !c.is_ascii_uppercase())
     );
-    let dump = arbor_cli::trace::read_answers(&answers).unwrap();
+    let dump = arbor_bench::trace::read_answers(&answers).unwrap();
     assert_eq!(dump.len(), 4096);
-    let (hits, t_sum) = arbor_cli::trace::checksum(&dump);
+    let (hits, t_sum) = arbor_bench::trace::checksum(&dump);
     assert_eq!(v["hits"], hits);
     assert!((v["t_sum"].as_f64().unwrap() - t_sum).abs() < 1e-9 * t_sum.max(1.0));
 
@@ -90,7 +90,7 @@ fn trace_json_has_every_contract_field_and_dumps_answers() {
     ]);
     assert!(out.status.success());
     assert_eq!(
-        arbor_cli::trace::read_answers(&brute_answers).unwrap(),
+        arbor_bench::trace::read_answers(&brute_answers).unwrap(),
         dump
     );
 }
@@ -172,6 +172,24 @@ fn bad_input_is_a_clear_error_not_a_panic() {
             vec!["trace", "soup:10", "--workload", "primary", "--rays", "0"],
             "rays",
         ),
+        (vec!["render", "soup:10", "--camera", "1,2"], "X,Y,Z"),
+        (vec!["render", "soup:10", "--look-at", "1,nan,2"], "finite"),
+        (vec!["render", "soup:10", "--fov", "200"], "fov"),
+        (
+            vec![
+                "render",
+                "soup:10",
+                "--camera",
+                "0,0,0",
+                "--look-at",
+                "0,0,0",
+            ],
+            "coincide",
+        ),
+        (
+            vec!["trace", "soup:10", "--workload", "primary", "--layout", "x"],
+            "layout",
+        ),
     ];
     for (args, needle) in cases {
         let out = arbor(&args);
@@ -183,4 +201,35 @@ fn bad_input_is_a_clear_error_not_a_panic() {
             "{args:?}: `{err}` does not mention `{needle}`"
         );
     }
+}
+
+#[test]
+fn render_places_the_camera_where_it_is_told() {
+    // From inside the default room, looking at the back wall, the picture differs from the
+    // scene's own view; a negative coordinate parses as a number, not a flag.
+    let (own, placed) = (temp("own.png"), temp("placed.png"));
+    let base = [
+        "render", "default", "--width", "32", "--height", "24", "--spp", "1",
+    ];
+    let run = |extra: &[&str], out: &PathBuf| {
+        let mut args: Vec<&str> = base.to_vec();
+        args.extend_from_slice(extra);
+        args.extend_from_slice(&["-o", out.to_str().unwrap()]);
+        let o = arbor(&args);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        std::fs::read(out).unwrap()
+    };
+    let a = run(&[], &own);
+    let b = run(
+        &[
+            "--camera",
+            "-0.5,1.2,1.5",
+            "--look-at",
+            "0,1,-2",
+            "--fov",
+            "70",
+        ],
+        &placed,
+    );
+    assert_ne!(a, b);
 }

@@ -5,20 +5,20 @@
 //! - [`scene`]: [`Scene`] from OBJ files (through tobj), TOML scene files and built-ins
 //!   (`default`, `soup:N`, `spheres:N`), with errors that name the file and line.
 //! - [`camera`], [`material`], [`light`]: what a scene is made of.
-//! - [`integrator`]: the Whitted integrator (shadows, reflection, refraction).
+//! - [`integrator`]: the [`Integrator`] interface and its first implementation, Whitted's
+//!   (shadows, reflection, refraction); lights sample themselves ([`Light::irradiance`]).
 //! - [`render`]: tiles over all cores, anti-aliasing, PNG out.
-//! - [`rng`]: the SplitMix64 stream shared with the benchmark's workloads.
 
 pub mod camera;
 pub mod integrator;
 pub mod light;
 pub mod material;
 pub mod render;
-pub mod rng;
 pub mod scene;
 
 pub use camera::Camera;
+pub use integrator::{Integrator, Whitted};
 pub use light::Light;
 pub use material::Material;
-pub use render::{render, Image, RenderOptions};
-pub use scene::{RenderSettings, Scene, SceneError, SceneGeometry};
+pub use render::{render, render_with, Image, RenderOptions};
+pub use scene::{Mesh, RenderSettings, Scene, SceneError, SceneGeometry, Transform};

@@ -2,13 +2,13 @@
 
 use std::path::Path;
 
-use arbor_bvh::{Accel, Vec3};
+use arbor_bvh::{Query, Vec3};
 use indicatif::{ProgressBar, ProgressStyle};
 use rayon::prelude::*;
 
-use crate::integrator::Whitted;
-use crate::rng::SplitMix64;
-use crate::Scene;
+use crate::integrator::{Integrator, Whitted};
+use crate::{Camera, Scene, SceneGeometry};
+use arbor_bvh::SplitMix64;
 
 /// How to render.
 #[derive(Clone, Debug, PartialEq)]
@@ -73,15 +73,21 @@ impl Image {
 
 const TILE: u32 = 16;
 
-/// Render `scene` with `accel` (built over `scene.geometry`) on the current rayon pool.
-pub fn render(scene: &Scene, accel: &Accel, opt: &RenderOptions) -> Image {
-    let (w, h) = (opt.width.max(1), opt.height.max(1));
-    let projector = scene.camera.projector(w, h);
+/// Render `scene` with the Whitted integrator and `accel` (any structure built over
+/// `scene.geometry`) on the current rayon pool.
+pub fn render(scene: &Scene, accel: &dyn Query<SceneGeometry>, opt: &RenderOptions) -> Image {
     let integrator = Whitted {
         scene,
         accel,
         max_depth: opt.max_depth,
     };
+    render_with(&scene.camera, &integrator, opt)
+}
+
+/// Render what `camera` sees with any integrator, on the current rayon pool.
+pub fn render_with(camera: &Camera, integrator: &dyn Integrator, opt: &RenderOptions) -> Image {
+    let (w, h) = (opt.width.max(1), opt.height.max(1));
+    let projector = camera.projector(w, h);
     let spp = opt.spp.max(1);
     // Stratified jitter on a k x k grid when spp is a square, plain jitter otherwise.
     let k = (spp as f32).sqrt() as u32;
@@ -119,7 +125,7 @@ pub fn render(scene: &Scene, accel: &Accel, opt: &RenderOptions) -> Image {
                             (rng.next_f32(), rng.next_f32())
                         };
                         let ray = projector.ray(x as f32 + jx, y as f32 + jy);
-                        sum += integrator.radiance(&ray, 0, &mut rng);
+                        sum += integrator.radiance(&ray, &mut rng);
                     }
                     out.push(sum / spp as f32);
                 }

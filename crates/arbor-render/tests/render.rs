@@ -1,6 +1,7 @@
-//! Images: brute force and the BVH give bit-identical images, and so do 1 and N threads.
+//! Images: brute force and the BVH give bit-identical images, in either layout, and so do 1
+//! and N threads.
 
-use arbor_bvh::{Accel, AccelKind, BuildOptions};
+use arbor_bvh::{Accel, AccelKind, BuildOptions, Layout};
 use arbor_render::{render, Image, RenderOptions, Scene};
 
 fn small(scene: &Scene) -> RenderOptions {
@@ -13,7 +14,12 @@ fn small(scene: &Scene) -> RenderOptions {
 }
 
 fn render_with(scene: &Scene, kind: AccelKind, threads: usize) -> Image {
-    let accel = Accel::build(kind, &scene.geometry, &BuildOptions::default()).unwrap();
+    render_in(scene, kind, Layout::default(), threads)
+}
+
+fn render_in(scene: &Scene, kind: AccelKind, layout: Layout, threads: usize) -> Image {
+    let accel =
+        Accel::build_with_layout(kind, &scene.geometry, &BuildOptions::default(), layout).unwrap();
     rayon::ThreadPoolBuilder::new()
         .num_threads(threads)
         .build()
@@ -41,6 +47,23 @@ fn brute_force_and_bvh_give_bit_identical_images() {
             "pixel {i}"
         );
     }
+}
+
+fn bits(img: &Image) -> Vec<[u32; 3]> {
+    img.pixels
+        .iter()
+        .map(|p| p.to_array().map(f32::to_bits))
+        .collect()
+}
+
+#[test]
+fn both_layouts_give_bit_identical_images() {
+    // The default scene mixes triangles and spheres, so the leaf-ordered copy keeps two kinds.
+    let scene = Scene::load("default").unwrap();
+    assert!(!scene.geometry.spheres.is_empty() && !scene.geometry.triangles.is_empty());
+    let ordered = render_in(&scene, AccelKind::Bvh, Layout::Ordered, 2);
+    let indexed = render_in(&scene, AccelKind::Bvh, Layout::Indexed, 2);
+    assert!(bits(&ordered) == bits(&indexed));
 }
 
 #[test]

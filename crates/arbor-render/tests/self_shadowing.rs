@@ -1,9 +1,9 @@
 //! Shadow rays leaving a surface must not hit that surface (the reference tracer's fixed
 //! epsilon was below float precision far from the origin: self-shadowing speckle).
 
-use arbor_bvh::{brute, Ray, Triangle, TriangleMesh, Vec3};
+use arbor_bvh::SplitMix64;
+use arbor_bvh::{Brute, Query, Ray, Triangle, TriangleMesh, Vec3};
 use arbor_render::integrator::offset_ray_origin;
-use arbor_render::rng::SplitMix64;
 
 /// Fraction of shadow rays, towards random directions above the surface, that hit the
 /// triangle they start on, when origins are moved off it by `offset`.
@@ -30,7 +30,7 @@ fn self_hits(scale: f32, offset: impl Fn(Vec3, Vec3) -> Vec3) -> f64 {
         // A direction just above the surface: grazing rays are where speckle shows.
         let t = (b - a).normalize();
         let dir = (t * (rng.next_f32() - 0.5) + n * 0.02 * rng.next_f32().max(0.01)).normalize();
-        if brute::any_hit(&mesh, &Ray::new(offset(p, n), dir), None) {
+        if Brute.any_hit(&mesh, &Ray::new(offset(p, n), dir)) {
             hits += 1;
         }
     }

@@ -2,12 +2,11 @@
 
 mod node;
 mod refit;
-mod reorder;
 mod stats;
+pub(crate) mod traverse;
 mod validate;
 
 pub use node::Node;
-pub use reorder::LeafOrderedTriangles;
 pub use stats::{BvhStats, SahCosts};
 pub use validate::ValidationError;
 

@@ -121,6 +121,9 @@ impl Bvh {
                             len,
                         });
                     }
+                    if child <= i {
+                        return Err(ValidationError::ChildBeforeParent { parent: i, child });
+                    }
                     if !b.contains(&self.nodes[child].bounds()) {
                         return Err(ValidationError::ChildNotEnclosed { parent: i, child });
                     }

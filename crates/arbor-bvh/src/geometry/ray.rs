@@ -46,22 +46,28 @@ impl Ray {
 
 /// The closest (or any) hit found so far.
 ///
-/// `prim` is the caller's primitive index, `u32::MAX` while nothing is hit; `u` and `v` are the
-/// primitive's surface parameters (barycentrics of vertices 1 and 2 for a triangle).
+/// `prim` is the caller's primitive index, `u32::MAX` while nothing is hit; `instance` is the
+/// instance whose primitive was hit, [`Hit::NO_INSTANCE`] for a plain mesh; `u` and `v` are
+/// the primitive's surface parameters (barycentrics of vertices 1 and 2 for a triangle).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Hit {
     pub t: f32,
     pub prim: u32,
+    pub instance: u32,
     pub u: f32,
     pub v: f32,
 }
 
 impl Hit {
+    /// The instance id of a hit on geometry that is not instanced.
+    pub const NO_INSTANCE: u32 = u32::MAX;
+
     /// No hit yet, searching up to `tmax`.
     pub fn none(tmax: f32) -> Self {
         Self {
             t: tmax,
             prim: u32::MAX,
+            instance: Self::NO_INSTANCE,
             u: 0.0,
             v: 0.0,
         }
@@ -72,14 +78,27 @@ impl Hit {
         self.prim != u32::MAX
     }
 
-    /// Whether a hit at `t` on primitive `prim` should replace this one.
+    /// Whether a hit at `t` on primitive `prim` of `instance` should replace this one.
     ///
-    /// Nearer wins; at exactly the same distance the lower primitive index wins. Because the
-    /// order of testing does not matter, every accelerator (brute force included) returns the
-    /// same primitive for a ray, so images are bit-identical between them.
+    /// Nearer wins; at exactly the same distance the lower instance id wins, then the lower
+    /// primitive index. Because the order of testing does not matter, every accelerator
+    /// (brute force included) returns the same primitive for a ray, so images are
+    /// bit-identical between them.
     #[inline(always)]
-    pub fn accepts(&self, t: f32, prim: u32) -> bool {
-        t < self.t || (t == self.t && prim < self.prim)
+    pub fn accepts(&self, t: f32, instance: u32, prim: u32) -> bool {
+        t < self.t || (t == self.t && (instance, prim) < (self.instance, self.prim))
+    }
+
+    /// Record a hit that [`Hit::accepts`] accepted.
+    #[inline(always)]
+    pub fn set(&mut self, t: f32, instance: u32, prim: u32, u: f32, v: f32) {
+        *self = Self {
+            t,
+            prim,
+            instance,
+            u,
+            v,
+        };
     }
 }
 
@@ -97,6 +116,9 @@ pub struct PreparedRay {
     pub sx: f32,
     pub sy: f32,
     pub sz: f32,
+    /// The instance whose space the ray is in ([`Hit::NO_INSTANCE`] for plain geometry): its
+    /// hits carry this id, and ties are settled by it.
+    pub instance: u32,
 }
 
 impl PreparedRay {
@@ -130,6 +152,7 @@ impl PreparedRay {
             sx: d[kx] / d[kz],
             sy: d[ky] / d[kz],
             sz: 1.0 / d[kz],
+            instance: Hit::NO_INSTANCE,
         })
     }
 }

@@ -47,17 +47,13 @@ impl Sphere {
         [t0, t1].into_iter().find(|&t| t >= r.ray.tmin && t <= tmax)
     }
 
-    /// [`Sphere::intersect`] as a [`Hit`] update for primitive `prim`.
+    /// [`Sphere::intersect`] as a [`Hit`] update for primitive `prim` (of the ray's
+    /// instance).
     #[inline]
     pub fn intersect_hit(&self, r: &PreparedRay, prim: u32, hit: &mut Hit) -> bool {
         match self.intersect(r, hit.t) {
-            Some(t) if hit.accepts(t, prim) => {
-                *hit = Hit {
-                    t,
-                    prim,
-                    u: 0.0,
-                    v: 0.0,
-                };
+            Some(t) if hit.accepts(t, r.instance, prim) => {
+                hit.set(t, r.instance, prim, 0.0, 0.0);
                 true
             }
             _ => false,

@@ -107,13 +107,13 @@ impl Triangle {
         (t as f32, (v / det) as f32, (w / det) as f32)
     }
 
-    /// [`Triangle::intersect`] as a [`Hit`] update for primitive `prim`: returns whether `hit`
-    /// was replaced.
+    /// [`Triangle::intersect`] as a [`Hit`] update for primitive `prim` (of the ray's
+    /// instance): returns whether `hit` was replaced.
     #[inline(always)]
     pub fn intersect_hit(&self, r: &PreparedRay, prim: u32, hit: &mut Hit) -> bool {
         match self.intersect(r, hit.t) {
-            Some((t, u, v)) if hit.accepts(t, prim) => {
-                *hit = Hit { t, prim, u, v };
+            Some((t, u, v)) if hit.accepts(t, r.instance, prim) => {
+                hit.set(t, r.instance, prim, u, v);
                 true
             }
             _ => false,

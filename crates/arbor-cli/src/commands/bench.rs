@@ -1,9 +1,9 @@
 use std::path::PathBuf;
 
 use anyhow::{bail, Result};
+use arbor_bench::run::{run, scenes_in, Plan};
+use arbor_bench::workloads::Workload;
 use arbor_bvh::BuilderKind;
-use arbor_cli::bench::{run, scenes_in, Plan};
-use arbor_cli::workloads::Workload;
 
 #[derive(clap::Args)]
 pub struct Args {

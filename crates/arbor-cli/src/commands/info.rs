@@ -31,6 +31,7 @@ pub fn run(a: Args) -> Result<()> {
             "bounds_min": b.min.to_array(),
             "bounds_max": b.max.to_array(),
             "accel": a.build.accel.to_string(),
+            "layout": accel.layout().to_string(),
             "build_ms": build_ms,
         });
         if let Some(s) = &stats {
@@ -45,6 +46,7 @@ pub fn run(a: Args) -> Result<()> {
             m.insert("leaf_histogram".into(), s.leaf_histogram.clone().into());
             m.insert("sah_cost".into(), s.sah_cost.into());
             m.insert("bytes".into(), s.bytes.into());
+            m.insert("accel_bytes".into(), accel.bytes().into());
         }
         println!("{v}");
         return Ok(());
@@ -85,9 +87,11 @@ pub fn run(a: Args) -> Result<()> {
             s.sah_cost, costs.traversal, costs.intersection
         );
         println!(
-            "bytes      {} ({:.1} per primitive)",
+            "bytes      {} ({:.1} per primitive); {} with the {} layout's copy",
             s.bytes,
-            s.bytes as f64 / arbor_bvh::Primitives::len(g).max(1) as f64
+            s.bytes as f64 / arbor_bvh::Primitives::len(g).max(1) as f64,
+            accel.bytes(),
+            accel.layout()
         );
     } else {
         println!("accel      brute force: no structure");

@@ -6,8 +6,8 @@ pub mod render;
 pub mod trace;
 
 use anyhow::{Context, Result};
-use arbor_bvh::{Accel, AccelKind, BuildOptions, BuilderKind};
-use arbor_render::Scene;
+use arbor_bvh::{Accel, AccelKind, BuildOptions, Builder, BuilderKind, Layout};
+use arbor_render::{Scene, SceneGeometry};
 
 /// The options every command that builds a tree takes.
 #[derive(clap::Args, Clone, Debug)]
@@ -15,8 +15,8 @@ pub struct BuildArgs {
     /// Acceleration: a BVH, or brute force (every primitive for every ray).
     #[arg(long, default_value = "bvh")]
     pub accel: AccelKind,
-    /// The BVH builder.
-    #[arg(long, default_value = "midpoint")]
+    /// The BVH builder (`sah` traces fastest; `midpoint` is the reference tracer's method).
+    #[arg(long, default_value = "sah")]
     pub builder: BuilderKind,
     /// Worker threads (default: all cores).
     #[arg(long)]
@@ -25,22 +25,31 @@ pub struct BuildArgs {
     #[arg(long)]
     pub optimize: bool,
     /// Bins per axis for `--builder sah` (2 to 64).
-    #[arg(long, default_value_t = BuildOptions::default().bins)]
+    #[arg(long, default_value_t = Builder::DEFAULT_BINS)]
     pub bins: usize,
     /// Neighbour search radius for `--builder ploc`.
-    #[arg(long, default_value_t = BuildOptions::default().ploc_radius)]
+    #[arg(long, default_value_t = Builder::DEFAULT_PLOC_RADIUS)]
     pub ploc_radius: usize,
     /// Largest leaf (default: 3 for midpoint, 8 for the SAH-driven builders).
     #[arg(long)]
     pub max_leaf: Option<usize>,
+    /// How the tree reaches the primitives: `ordered` copies them into leaf order (faster; the
+    /// copy counts in build time and bytes), `indexed` reads the scene's own.
+    #[arg(long, default_value = "ordered")]
+    pub layout: Layout,
 }
 
 impl BuildArgs {
     pub fn options(&self) -> BuildOptions {
         let mut o = BuildOptions::new(self.builder);
         o.optimize = self.optimize;
-        o.bins = self.bins;
-        o.ploc_radius = self.ploc_radius;
+        o.builder = match o.builder {
+            Builder::Sah { .. } => Builder::Sah { bins: self.bins },
+            Builder::Ploc { .. } => Builder::Ploc {
+                radius: self.ploc_radius,
+            },
+            b => b,
+        };
         if let Some(m) = self.max_leaf {
             o.max_leaf_size = m;
         }
@@ -50,9 +59,9 @@ impl BuildArgs {
     /// Check the numbers a user gave.
     pub fn check(&self) -> Result<()> {
         anyhow::ensure!(
-            (2..=arbor_bvh::build::MAX_BINS).contains(&self.bins),
+            (2..=arbor_bvh::MAX_BINS).contains(&self.bins),
             "--bins must be between 2 and {}",
-            arbor_bvh::build::MAX_BINS
+            arbor_bvh::MAX_BINS
         );
         anyhow::ensure!(self.ploc_radius >= 1, "--ploc-radius must be at least 1");
         anyhow::ensure!(self.max_leaf != Some(0), "--max-leaf must be at least 1");
@@ -80,14 +89,16 @@ pub fn load_scene(spec: &str) -> Result<Scene> {
     Ok(scene)
 }
 
-/// Build the acceleration, timed, in milliseconds.
-pub fn build_accel(scene: &Scene, args: &BuildArgs) -> Result<(Accel, f64)> {
+/// Build the acceleration in its layout, timed (the leaf-order copy included), in
+/// milliseconds.
+pub fn build_accel(scene: &Scene, args: &BuildArgs) -> Result<(Accel<SceneGeometry>, f64)> {
     let start = std::time::Instant::now();
-    let accel = Accel::build(args.accel, &scene.geometry, &args.options()).with_context(|| {
-        format!(
-            "cannot build an acceleration structure over `{}`",
-            scene.name
-        )
-    })?;
+    let accel = Accel::build_with_layout(args.accel, &scene.geometry, &args.options(), args.layout)
+        .with_context(|| {
+            format!(
+                "cannot build an acceleration structure over `{}`",
+                scene.name
+            )
+        })?;
     Ok((accel, start.elapsed().as_secs_f64() * 1e3))
 }

@@ -1,6 +1,7 @@
 use std::path::PathBuf;
 
 use anyhow::{Context, Result};
+use arbor_bvh::Vec3;
 use arbor_render::{render, RenderOptions};
 
 use super::{build_accel, load_scene, BuildArgs};
@@ -28,12 +29,44 @@ pub struct Args {
     /// Seed of the per-pixel random streams.
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
+    /// Put the camera at X,Y,Z (default: the scene's; an OBJ is framed from outside).
+    #[arg(long, value_name = "X,Y,Z", value_parser = parse_point, allow_hyphen_values = true)]
+    pub camera: Option<Vec3>,
+    /// Aim the camera at X,Y,Z (default: the scene's).
+    #[arg(long, value_name = "X,Y,Z", value_parser = parse_point, allow_hyphen_values = true)]
+    pub look_at: Option<Vec3>,
+    /// Vertical field of view in degrees (default: the scene's, else 45).
+    #[arg(long, value_name = "DEG")]
+    pub fov: Option<f32>,
     #[command(flatten)]
     pub build: BuildArgs,
 }
 
+/// A point given as `X,Y,Z`.
+fn parse_point(s: &str) -> Result<Vec3, String> {
+    let parts: Vec<&str> = s.split(',').map(str::trim).collect();
+    let [x, y, z] = parts[..] else {
+        return Err(format!(
+            "`{s}` is not X,Y,Z (three numbers separated by commas)"
+        ));
+    };
+    let num = |p: &str| -> Result<f32, String> {
+        match p.parse::<f32>() {
+            Ok(v) if v.is_finite() => Ok(v),
+            _ => Err(format!("`{p}` in `{s}` is not a finite number")),
+        }
+    };
+    Ok(Vec3::new(num(x)?, num(y)?, num(z)?))
+}
+
 pub fn run(a: Args) -> Result<()> {
-    let scene = load_scene(&a.scene)?;
+    let mut scene = load_scene(&a.scene)?;
+    let cam = &mut scene.camera;
+    cam.position = a.camera.unwrap_or(cam.position);
+    cam.look_at = a.look_at.unwrap_or(cam.look_at);
+    cam.fov = a.fov.unwrap_or(cam.fov);
+    cam.check()
+        .map_err(|e| anyhow::anyhow!("--camera, --look-at and --fov: {e}"))?;
     let pool = a.build.pool()?;
     let mut opt = RenderOptions::for_scene(&scene);
     opt.width = a.width.unwrap_or(opt.width);

@@ -5,8 +5,8 @@ use arbor_bvh::{Primitives, SahCosts};
 use serde::Serialize;
 
 use super::{build_accel, load_scene, BuildArgs};
-use arbor_cli::trace::{strided, write_answers, Layout, Prepared};
-use arbor_cli::workloads::{generate, ray_hash, Frame, Workload};
+use arbor_bench::trace::{strided, trace, write_answers};
+use arbor_bench::workloads::{generate, ray_hash, Frame, Workload};
 
 #[derive(clap::Args)]
 pub struct Args {
@@ -29,9 +29,6 @@ pub struct Args {
     /// Print one JSON object instead of text.
     #[arg(long)]
     pub json: bool,
-    /// How the trace loop reaches the triangles (the copy counts in build_ms and bytes).
-    #[arg(long, value_enum, default_value = "ordered")]
-    pub layout: Layout,
 }
 
 /// What `arbor trace --json` prints: a public contract, extend it, never break it.
@@ -79,22 +76,18 @@ pub fn run(a: Args) -> Result<()> {
         None => (all, 1),
     };
     let g = &scene.geometry;
-    let start = std::time::Instant::now();
-    let (accel, _) = pool.install(|| build_accel(&scene, &a.build))?;
-    let prepared = Prepared::new(accel, g, a.layout);
-    let build_ms = start.elapsed().as_secs_f64() * 1e3;
+    let (accel, build_ms) = pool.install(|| build_accel(&scene, &a.build))?;
     let shadow = a.workload.is_shadow();
     // One warm-up, then the timed runs; the counted pass is separate and untimed.
-    let mut traced = pool.install(|| prepared.trace(g, &rays, shadow, false));
+    let mut traced = pool.install(|| trace(&accel, g, &rays, shadow, false));
     let mut times = Vec::with_capacity(a.runs);
     for _ in 0..a.runs {
-        traced = pool.install(|| prepared.trace(g, &rays, shadow, false));
+        traced = pool.install(|| trace(&accel, g, &rays, shadow, false));
         times.push(traced.seconds * 1e3);
     }
     times.sort_by(f64::total_cmp);
-    let trace_ms = times[times.len() / 2];
-    let counted = pool.install(|| prepared.trace(g, &rays, shadow, true));
-    let accel = &prepared.accel;
+    let trace_ms = arbor_bench::median(&times).expect("--runs is at least 1");
+    let counted = pool.install(|| trace(&accel, g, &rays, shadow, true));
     let (hits, t_sum) = traced.checksum();
     if let Some(path) = &a.answers {
         write_answers(path, &traced.answers)
@@ -111,11 +104,7 @@ pub fn run(a: Args) -> Result<()> {
             Some(_) => a.build.builder.to_string(),
             None => "none".to_string(),
         },
-        layout: match prepared.layout() {
-            Layout::Indexed => "indexed",
-            Layout::Ordered => "ordered",
-        }
-        .to_string(),
+        layout: accel.layout().to_string(),
         workload: a.workload.to_string(),
         rays: rays.len(),
         ray_stride: stride,
@@ -130,7 +119,7 @@ pub fn run(a: Args) -> Result<()> {
         t_sum,
         ray_hash: format!("{hash:016x}"),
         nodes: bvh.map_or(0, |b| b.nodes.len()),
-        bytes: prepared.bytes(),
+        bytes: accel.bytes(),
         sah_cost: bvh.map_or(0.0, |b| b.sah_cost(SahCosts::default())),
         box_tests_per_ray: counted.stats.box_tests as f64 / n,
         prim_tests_per_ray: counted.stats.prim_tests as f64 / n,

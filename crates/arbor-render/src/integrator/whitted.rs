@@ -2,17 +2,23 @@
 //! lights with shadow rays, mirror reflection, and Fresnel-weighted reflection and refraction
 //! for glass, recursively up to a depth limit.
 
-use arbor_bvh::{Accel, Hit, Ray, Vec3};
+use arbor_bvh::{Hit, Query, Ray, Vec3};
 
-use super::offset_ray_origin;
-use crate::rng::SplitMix64;
-use crate::{Light, Material, Scene};
+use super::{offset_ray_origin, Integrator};
+use crate::{Material, Scene, SceneGeometry};
+use arbor_bvh::SplitMix64;
 
-/// The Whitted integrator over a scene and its acceleration structure.
+/// The Whitted integrator over a scene and any structure built over its geometry.
 pub struct Whitted<'a> {
     pub scene: &'a Scene,
-    pub accel: &'a Accel,
+    pub accel: &'a dyn Query<SceneGeometry>,
     pub max_depth: u32,
+}
+
+impl Integrator for Whitted<'_> {
+    fn radiance(&self, ray: &Ray, rng: &mut SplitMix64) -> Vec3 {
+        self.trace(ray, 0, rng)
+    }
 }
 
 /// What shading needs to know of a hit.
@@ -27,8 +33,9 @@ struct Surface<'a> {
 }
 
 impl Whitted<'_> {
-    /// The light arriving along `ray`. `rng` supplies the area-light samples.
-    pub fn radiance(&self, ray: &Ray, depth: u32, rng: &mut SplitMix64) -> Vec3 {
+    /// The light arriving along `ray` at recursion depth `depth`. `rng` supplies the
+    /// area-light samples.
+    pub fn trace(&self, ray: &Ray, depth: u32, rng: &mut SplitMix64) -> Vec3 {
         let g = &self.scene.geometry;
         let Some(hit) = self.accel.closest_hit(g, ray) else {
             return self.scene.settings.background;
@@ -45,15 +52,15 @@ impl Whitted<'_> {
         }
         let d = ray.dir;
         if m.mirror != Vec3::ZERO {
-            color += m.mirror * self.radiance(&spawn(s.p, s.n, reflect(d, s.n)), depth + 1, rng);
+            color += m.mirror * self.trace(&spawn(s.p, s.n, reflect(d, s.n)), depth + 1, rng);
         }
         if let Some(ior) = m.ior {
             let (n1, n2) = if s.front { (1.0, ior) } else { (ior, 1.0) };
             let cos_i = -d.dot(s.n);
             let (r, refracted) = fresnel(d, s.n, cos_i, n1 / n2);
-            color += r * self.radiance(&spawn(s.p, s.n, reflect(d, s.n)), depth + 1, rng);
+            color += r * self.trace(&spawn(s.p, s.n, reflect(d, s.n)), depth + 1, rng);
             if let Some(t) = refracted {
-                let through = self.radiance(&spawn(s.p, -s.n, t), depth + 1, rng);
+                let through = self.trace(&spawn(s.p, -s.n, t), depth + 1, rng);
                 color += (1.0 - r) * m.transmission * through;
             }
         }
@@ -80,7 +87,7 @@ impl Whitted<'_> {
             p,
             n: if front { outward } else { -outward },
             front,
-            material: &self.scene.materials[self.scene.material[i] as usize],
+            material: &self.scene.materials[self.scene.material_of[i] as usize],
         }
     }
 
@@ -89,61 +96,11 @@ impl Whitted<'_> {
     fn direct(&self, s: &Surface, rng: &mut SplitMix64) -> Vec3 {
         let g = &self.scene.geometry;
         let origin = offset_ray_origin(s.p, s.n);
-        let visible =
-            |dir: Vec3, tmax: f32| !self.accel.any_hit(g, &Ray::segment(origin, dir, 0.0, tmax));
         let mut sum = Vec3::ZERO;
         for light in &self.scene.lights {
-            match *light {
-                Light::Point {
-                    position,
-                    intensity,
-                } => {
-                    let to = position - s.p;
-                    let cos = s.n.dot(to);
-                    if cos > 0.0 && visible(to, 1.0) {
-                        let r2 = to.length_squared();
-                        sum += intensity * (cos / r2.sqrt()) / r2;
-                    }
-                }
-                Light::Directional {
-                    direction,
-                    radiance,
-                } => {
-                    let cos = -s.n.dot(direction);
-                    if cos > 0.0 && visible(-direction, f32::INFINITY) {
-                        sum += radiance * cos;
-                    }
-                }
-                Light::Area {
-                    corner,
-                    u,
-                    v,
-                    radiance,
-                    samples,
-                } => {
-                    let area_n = u.cross(v);
-                    let area = area_n.length();
-                    let ln = area_n / area;
-                    let k = samples as f32;
-                    let mut e = Vec3::ZERO;
-                    for i in 0..samples {
-                        for j in 0..samples {
-                            let a = (i as f32 + rng.next_f32()) / k;
-                            let b = (j as f32 + rng.next_f32()) / k;
-                            let to = corner + u * a + v * b - s.p;
-                            let r2 = to.length_squared();
-                            let r = r2.sqrt();
-                            let cos_s = s.n.dot(to) / r;
-                            let cos_l = -ln.dot(to) / r;
-                            // Stop short of the light's own surface, where a lamp panel may be.
-                            if cos_s > 0.0 && cos_l > 0.0 && visible(to, 1.0 - 1e-4) {
-                                e += radiance * (cos_s * cos_l / r2);
-                            }
-                        }
-                    }
-                    sum += e * (area / (k * k));
-                }
-            }
+            sum += light.irradiance(s.p, s.n, rng, |dir, tmax| {
+                !self.accel.any_hit(g, &Ray::segment(origin, dir, 0.0, tmax))
+            });
         }
         sum / std::f32::consts::PI
     }

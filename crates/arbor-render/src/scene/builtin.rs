@@ -5,8 +5,8 @@ use std::path::Path;
 use arbor_bvh::{Sphere, Triangle, Vec3};
 
 use super::{Scene, SceneError, SceneGeometry};
-use crate::rng::SplitMix64;
 use crate::Material;
+use arbor_bvh::SplitMix64;
 
 const DEFAULT_SCENE: &str = include_str!("default.toml");
 

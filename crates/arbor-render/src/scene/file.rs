@@ -49,12 +49,12 @@ use std::collections::HashMap;
 use std::path::Path;
 
 use arbor_bvh::{Sphere, Triangle, Vec3};
-use glam::{Mat3, Quat};
+
 use serde::Deserialize;
 use toml::Spanned;
 
 use super::error::line_of;
-use super::{Scene, SceneError, SceneGeometry};
+use super::{Mesh, Scene, SceneError, SceneGeometry, Transform};
 use crate::{Camera, Light, Material, RenderSettings};
 
 type V3 = [f32; 3];
@@ -191,6 +191,7 @@ pub(crate) fn parse(text: &str, path: &Path, name: &str) -> Result<Scene, SceneE
         geometry: SceneGeometry::default(),
         tri_material: Vec::new(),
         sphere_material: Vec::new(),
+        meshes: Vec::new(),
         warnings: Vec::new(),
     }
     .build(file, name)
@@ -204,6 +205,7 @@ struct Builder<'a> {
     geometry: SceneGeometry,
     tri_material: Vec<u32>,
     sphere_material: Vec<u32>,
+    meshes: Vec<Mesh>,
     warnings: Vec<String>,
 }
 
@@ -342,12 +344,13 @@ impl Builder<'_> {
             }
             None => Camera::framing(&self.geometry.scene_bounds()),
         };
-        let mut material = self.tri_material;
-        material.extend(self.sphere_material);
+        let mut material_of = self.tri_material;
+        material_of.extend(self.sphere_material);
         Ok(Scene {
             name: name.to_string(),
             geometry: self.geometry,
-            material,
+            meshes: self.meshes,
+            material_of,
             materials: self.materials,
             lights,
             camera,
@@ -406,16 +409,26 @@ impl Builder<'_> {
         let scale = self.v3(&span, "scale", scale.to_array())?;
         let r = self.v3(&span, "rotate", d.rotate.unwrap_or_default())?;
         let t = self.v3(&span, "translate", d.translate.unwrap_or_default())?;
-        let rot = Mat3::from_quat(
-            Quat::from_rotation_z(r.z.to_radians())
-                * Quat::from_rotation_y(r.y.to_radians())
-                * Quat::from_rotation_x(r.x.to_radians()),
-        );
-        let xf = |p: Vec3| rot * (p * scale) + t;
+        let transform = Transform {
+            scale,
+            rotate: r,
+            translate: t,
+        };
+        let xf = transform.point_map();
         let tris: Vec<Triangle> = tris
             .iter()
-            .map(|tri| Triangle { v: tri.v.map(xf) })
+            .map(|tri| Triangle { v: tri.v.map(&xf) })
             .collect();
+        let first = self.geometry.triangles.len();
+        self.meshes.push(Mesh {
+            source: d
+                .file
+                .clone()
+                .or_else(|| d.shape.as_ref().map(|s| format!("shape {s}")))
+                .unwrap_or_default(),
+            transform,
+            triangles: first..first + tris.len(),
+        });
         match override_material {
             Some(m) => self.push_triangles(tris, m),
             None => {

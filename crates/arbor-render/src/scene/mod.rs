@@ -8,7 +8,8 @@ mod shapes;
 
 use std::path::Path;
 
-use arbor_bvh::{Aabb, Hit, PreparedRay, Primitives, Sphere, Triangle, Vec3};
+use arbor_bvh::{Aabb, Hit, Permute, PreparedRay, Primitives, Sphere, Triangle, Vec3};
+use glam::{Mat3, Quat};
 
 pub use error::SceneError;
 pub use obj::{load_obj, ObjMesh};
@@ -47,14 +48,62 @@ impl Default for RenderSettings {
 pub struct Scene {
     pub name: String,
     pub geometry: SceneGeometry,
-    /// Material index per primitive (triangles first, then spheres).
-    pub material: Vec<u32>,
+    /// The meshes the triangles came from, each with its transform.
+    pub meshes: Vec<Mesh>,
+    /// The index into [`Scene::materials`] of each primitive (triangles first, then spheres).
+    pub material_of: Vec<u32>,
+    /// The materials, by index; index 0 is the default.
     pub materials: Vec<Material>,
     pub lights: Vec<Light>,
     pub camera: Camera,
     pub settings: RenderSettings,
     /// Things the user should know that did not stop loading (a missing MTL file, say).
     pub warnings: Vec<String>,
+}
+
+/// A mesh as the scene placed it: where its triangles lie in [`SceneGeometry::triangles`]
+/// (already moved into the scene by `transform`), and the transform itself, as data.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Mesh {
+    /// The file or shape it came from.
+    pub source: String,
+    pub transform: Transform,
+    /// Its triangles' indices in [`SceneGeometry::triangles`].
+    pub triangles: std::ops::Range<usize>,
+}
+
+/// Scale, then rotate (degrees about x, then y, then z), then translate: the transform of a
+/// scene file's `[[mesh]]`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Transform {
+    pub scale: Vec3,
+    /// Degrees about x, then y, then z.
+    pub rotate: Vec3,
+    pub translate: Vec3,
+}
+
+impl Transform {
+    pub const IDENTITY: Transform = Transform {
+        scale: Vec3::ONE,
+        rotate: Vec3::ZERO,
+        translate: Vec3::ZERO,
+    };
+
+    /// The rotation as a matrix.
+    pub fn rotation(&self) -> Mat3 {
+        let r = self.rotate;
+        Mat3::from_quat(
+            Quat::from_rotation_z(r.z.to_radians())
+                * Quat::from_rotation_y(r.y.to_radians())
+                * Quat::from_rotation_x(r.x.to_radians()),
+        )
+    }
+
+    /// A function that moves points of the mesh into the scene.
+    pub fn point_map(&self) -> impl Fn(Vec3) -> Vec3 {
+        let (rot, scale, t) = (self.rotation(), self.scale, self.translate);
+        move |p| rot * (p * scale) + t
+    }
 }
 
 /// The primitives of a scene: triangles first (in file order for an OBJ), then spheres.
@@ -87,7 +136,7 @@ impl Primitives for SceneGeometry {
 
     fn bounds(&self, i: usize) -> Aabb {
         match self.triangles.get(i) {
-            Some(t) => arbor_bvh::primitives::triangle_bounds(t),
+            Some(t) => arbor_bvh::triangle_bounds(t),
             None => self.spheres[i - self.triangles.len()].bounds(),
         }
     }
@@ -100,11 +149,41 @@ impl Primitives for SceneGeometry {
     }
 
     #[inline(always)]
-    fn intersect(&self, i: u32, ray: &PreparedRay, hit: &mut Hit) -> bool {
+    fn intersect_as(&self, i: u32, id: u32, ray: &PreparedRay, hit: &mut Hit) -> bool {
         match self.triangles.get(i as usize) {
-            Some(t) => t.intersect_hit(ray, i, hit),
-            None => self.spheres[i as usize - self.triangles.len()].intersect_hit(ray, i, hit),
+            Some(t) => t.intersect_hit(ray, id, hit),
+            None => self.spheres[i as usize - self.triangles.len()].intersect_hit(ray, id, hit),
         }
+    }
+}
+
+impl Permute for SceneGeometry {
+    /// Triangles stay before spheres: each kind is copied in the order given.
+    fn permuted(&self, order: &[u32]) -> (Self, Vec<u32>) {
+        let n = self.triangles.len() as u32;
+        let mut out = SceneGeometry {
+            triangles: Vec::with_capacity(self.triangles.len()),
+            spheres: Vec::with_capacity(self.spheres.len()),
+        };
+        let tris = order.iter().filter(|&&i| i < n).count() as u32;
+        let position = order
+            .iter()
+            .map(|&i| match self.triangles.get(i as usize) {
+                Some(t) => {
+                    out.triangles.push(*t);
+                    out.triangles.len() as u32 - 1
+                }
+                None => {
+                    out.spheres.push(self.spheres[(i - n) as usize]);
+                    tris + out.spheres.len() as u32 - 1
+                }
+            })
+            .collect();
+        (out, position)
+    }
+
+    fn bytes(&self) -> usize {
+        std::mem::size_of_val(&self.triangles[..]) + std::mem::size_of_val(&self.spheres[..])
     }
 }
 
@@ -141,6 +220,11 @@ impl Scene {
     /// An OBJ file with the benchmark's framing, a light at the camera and a sun.
     pub fn from_obj(path: &Path) -> Result<Scene, SceneError> {
         let mesh = load_obj(path)?;
+        let meshes = vec![Mesh {
+            source: path.display().to_string(),
+            transform: Transform::IDENTITY,
+            triangles: 0..mesh.triangles.len(),
+        }];
         let geometry = SceneGeometry {
             triangles: mesh.triangles,
             spheres: Vec::new(),
@@ -148,13 +232,10 @@ impl Scene {
         let name = path
             .file_stem()
             .map_or_else(|| "obj".to_string(), |s| s.to_string_lossy().into_owned());
-        Ok(Self::lit_by_default(
-            name,
-            geometry,
-            mesh.material,
-            mesh.materials,
-            mesh.warnings,
-        ))
+        let mut scene =
+            Self::lit_by_default(name, geometry, mesh.material, mesh.materials, mesh.warnings);
+        scene.meshes = meshes;
+        Ok(scene)
     }
 
     /// A scene of loose geometry, framed like the benchmark's primary workload, lit by a
@@ -162,7 +243,7 @@ impl Scene {
     pub(crate) fn lit_by_default(
         name: String,
         geometry: SceneGeometry,
-        material: Vec<u32>,
+        material_of: Vec<u32>,
         materials: Vec<Material>,
         warnings: Vec<String>,
     ) -> Scene {
@@ -182,7 +263,8 @@ impl Scene {
         Scene {
             name,
             geometry,
-            material,
+            meshes: Vec::new(),
+            material_of,
             materials,
             lights,
             camera,

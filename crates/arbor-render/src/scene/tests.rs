@@ -185,7 +185,7 @@ fn scene_file_meshes_are_relative_to_the_file() {
 fn built_in_scenes_load() {
     let d = Scene::load("default").unwrap();
     assert!(d.geometry.spheres.len() >= 3 && d.geometry.triangles.len() > 100);
-    assert_eq!(d.material.len(), arbor_bvh::Primitives::len(&d.geometry));
+    assert_eq!(d.material_of.len(), arbor_bvh::Primitives::len(&d.geometry));
     assert!(d.lights.len() >= 3);
     assert_eq!(
         Scene::load("soup:1000").unwrap().geometry.triangles.len(),
@@ -195,4 +195,25 @@ fn built_in_scenes_load() {
         Scene::load("spheres:50").unwrap().geometry.spheres.len(),
         50
     );
+}
+
+#[test]
+fn meshes_keep_their_transform_as_data() {
+    let s = Scene::load("default").unwrap();
+    let torus = s
+        .meshes
+        .iter()
+        .find(|m| m.source == "shape torus")
+        .expect("the default scene's torus");
+    assert_ne!(torus.transform, crate::Transform::IDENTITY);
+    // The triangles in the scene are the mesh's own moved by its transform.
+    let own = crate::scene::torus(1.0, 0.35, 48, 24);
+    assert_eq!(torus.triangles.len(), own.len());
+    let xf = torus.transform.point_map();
+    for (placed, local) in s.geometry.triangles[torus.triangles.clone()]
+        .iter()
+        .zip(&own)
+    {
+        assert_eq!(placed.v, local.v.map(&xf));
+    }
 }

@@ -1,144 +1,16 @@
-//! Insertion (Bittner, Hapala and Havran 2015, "Incremental BVH construction for ray
-//! tracing"; Goldsmith and Salmon 1987): one primitive at a time into the place that adds the
-//! least surface area, found by a branch-and-bound search. [`DynamicBvh`] also removes
-//! primitives, so a tree can change at run time without being rebuilt.
+//! [`DynamicBvh`]: a tree that primitives can be added to and removed from one at a time, so
+//! geometry can change at run time without a rebuild, queried in place.
 
-use std::cmp::Ordering;
-use std::collections::BinaryHeap;
-
-use super::arena::{Arena, ArenaNode, NONE};
-use crate::{Aabb, BuildError, BuildInput, BuildOptions, Bvh, SahCosts};
-
-/// A search candidate: a node and the area its ancestors would grow by, ordered so the
-/// heap pops the lowest bound first (ties by node id, so searches are deterministic).
-#[derive(PartialEq)]
-struct Candidate {
-    bound: f32,
-    node: u32,
-    inherited: f32,
-}
-
-impl Eq for Candidate {}
-
-impl Ord for Candidate {
-    fn cmp(&self, o: &Self) -> Ordering {
-        o.bound.total_cmp(&self.bound).then(o.node.cmp(&self.node))
-    }
-}
-
-impl PartialOrd for Candidate {
-    fn partial_cmp(&self, o: &Self) -> Option<Ordering> {
-        Some(self.cmp(o))
-    }
-}
-
-impl Arena {
-    /// The node that, as the sibling of a new subtree with box `b`, adds the least total
-    /// surface area to the tree. Branch and bound: a node's cost is the area of its union
-    /// with `b` plus what its ancestors grow by; no descendant can cost less than
-    /// `A(b) + inherited`, which prunes the search.
-    pub(crate) fn best_sibling(&self, b: &Aabb) -> u32 {
-        let area_b = b.area();
-        let root = &self.nodes[self.root as usize];
-        let mut best = (root.bounds.union(*b).area(), self.root);
-        let mut heap = BinaryHeap::new();
-        heap.push(Candidate {
-            bound: area_b,
-            node: self.root,
-            inherited: 0.0,
-        });
-        while let Some(c) = heap.pop() {
-            if c.bound >= best.0 {
-                break;
-            }
-            let n = &self.nodes[c.node as usize];
-            let direct = n.bounds.union(*b).area();
-            let cost = direct + c.inherited;
-            if cost < best.0 || (cost == best.0 && c.node < best.1) {
-                best = (cost, c.node);
-            }
-            if !n.is_leaf() {
-                let inherited = c.inherited + direct - n.bounds.area();
-                let bound = area_b + inherited;
-                if bound < best.0 {
-                    for child in [n.left, n.right] {
-                        heap.push(Candidate {
-                            bound,
-                            node: child,
-                            inherited,
-                        });
-                    }
-                }
-            }
-        }
-        best.1
-    }
-
-    /// Attach the detached subtree `sub` beside its best sibling, using `parent` (a node not
-    /// in the tree) as their new common parent.
-    pub(crate) fn insert_subtree(&mut self, sub: u32, parent: u32) {
-        if self.root == NONE {
-            self.root = sub;
-            self.nodes[sub as usize].parent = NONE;
-            return;
-        }
-        let b = self.nodes[sub as usize].bounds;
-        let s = self.best_sibling(&b);
-        let grand = self.nodes[s as usize].parent;
-        self.nodes[parent as usize] =
-            ArenaNode::inner(self.nodes[s as usize].bounds.union(b), s, sub);
-        self.link(parent, s, sub);
-        self.nodes[parent as usize].parent = grand;
-        if grand == NONE {
-            self.root = parent;
-        } else {
-            self.replace_child(grand, s, parent);
-            self.refit_up(grand);
-        }
-    }
-
-    /// Take the subtree `node` out of the tree. Its parent is spliced out (the sibling takes
-    /// its place) and returned, free for reuse; `NONE` when `node` was the root.
-    pub(crate) fn detach(&mut self, node: u32) -> u32 {
-        let p = self.nodes[node as usize].parent;
-        self.nodes[node as usize].parent = NONE;
-        if p == NONE {
-            self.root = NONE;
-            return NONE;
-        }
-        let pn = self.nodes[p as usize];
-        let sibling = if pn.left == node { pn.right } else { pn.left };
-        let grand = pn.parent;
-        self.nodes[sibling as usize].parent = grand;
-        if grand == NONE {
-            self.root = sibling;
-        } else {
-            self.replace_child(grand, p, sibling);
-            self.refit_up(grand);
-        }
-        p
-    }
-
-    fn replace_child(&mut self, parent: u32, old: u32, new: u32) {
-        let p = &mut self.nodes[parent as usize];
-        if p.left == old {
-            p.left = new;
-        } else {
-            p.right = new;
-        }
-        self.nodes[new as usize].parent = parent;
-    }
-
-    /// The SAH cost of the tree as it would be laid out (leaves as they are).
-    pub(crate) fn sah_cost(&self, c: SahCosts) -> f64 {
-        self.to_bvh(None).sah_cost(c)
-    }
-}
+use crate::builders::arena::{Arena, ArenaNode, NONE};
+use crate::bvh::traverse::{dispatch, BinaryTree};
+use crate::{Aabb, BuildError, Bvh, Hit, PreparedRay, Primitives, Query, SahCosts, TraversalStats};
 
 /// A tree that primitives can be added to and removed from one at a time.
 ///
-/// Each primitive is a leaf of its own; [`DynamicBvh::to_bvh`] lays the tree out for queries,
-/// merging small subtrees into leaves where the SAH says so, in time linear in its size.
+/// Each primitive is a leaf of its own. The tree answers queries in place ([`Query`], the
+/// same traversal as [`Bvh`]'s, with a stack that grows since insertion order can make the
+/// tree deep); [`DynamicBvh::to_bvh`] lays it out as a flat tree that traces faster, merging
+/// small subtrees into leaves where the SAH says so, in time linear in its size.
 #[derive(Clone, Debug)]
 pub struct DynamicBvh {
     arena: Arena,
@@ -311,11 +183,50 @@ impl DynamicBvh {
     }
 }
 
-pub(crate) fn build(input: &BuildInput, o: &BuildOptions) -> Bvh {
-    let mut t = DynamicBvh::new();
-    for (i, b) in input.boxes.iter().enumerate() {
-        t.insert(i as u32, *b)
-            .expect("BuildInput boxes are checked");
+impl BinaryTree for Arena {
+    type Stack = Vec<(u32, f32)>;
+
+    #[inline(always)]
+    fn root(&self) -> Option<u32> {
+        (self.root != NONE).then_some(self.root)
     }
-    t.to_bvh(o.costs, o.max_leaf_size)
+
+    #[inline(always)]
+    fn bounds(&self, node: u32) -> Aabb {
+        self.nodes[node as usize].bounds
+    }
+
+    #[inline(always)]
+    fn children(&self, node: u32) -> Option<(u32, u32)> {
+        let n = &self.nodes[node as usize];
+        (!n.is_leaf()).then_some((n.left, n.right))
+    }
+
+    #[inline(always)]
+    fn leaf(&self, node: u32) -> &[u32] {
+        let n = &self.nodes[node as usize];
+        &self.order[n.first as usize..(n.first + n.count) as usize]
+    }
+}
+
+impl<P: Primitives + ?Sized> Query<P> for DynamicBvh {
+    fn closest_hit_from(
+        &self,
+        prims: &P,
+        ray: &PreparedRay,
+        hit: &mut Hit,
+        stats: Option<&mut TraversalStats>,
+    ) -> bool {
+        dispatch::<_, P, false>(&self.arena, prims, ray, hit, stats)
+    }
+
+    fn any_hit_from(
+        &self,
+        prims: &P,
+        ray: &PreparedRay,
+        hit: &mut Hit,
+        stats: Option<&mut TraversalStats>,
+    ) -> bool {
+        dispatch::<_, P, true>(&self.arena, prims, ray, hit, stats)
+    }
 }

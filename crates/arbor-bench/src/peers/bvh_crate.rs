@@ -57,10 +57,6 @@ pub fn build(tris: &[Triangle]) -> Result<Box<dyn Peer>, String> {
 }
 
 impl Peer for BvhCrate {
-    fn name(&self) -> String {
-        "bvh-0.13".into()
-    }
-
     fn bytes(&self) -> Option<usize> {
         Some(self.bvh.nodes.len() * std::mem::size_of_val(&self.bvh.nodes[0]))
     }

@@ -1,5 +1,5 @@
 //! Median build time of each builder over a scene: `cargo run --release --example buildtime -- SCENE [RUNS]`.
-use arbor_bvh::{BuildInput, BuildOptions, BuilderKind, Bvh, SahCosts};
+use arbor_bvh::{BuildInput, BuildOptions, Builder, BuilderKind, Bvh, SahCosts};
 fn main() {
     let args: Vec<String> = std::env::args().collect();
     let scene = arbor_render::Scene::load(&args[1]).expect("scene");
@@ -12,12 +12,15 @@ fn main() {
     {
         let mut opt = BuildOptions::new(b);
         opt.optimize = std::env::var("OPTIMIZE").is_ok();
-        if let Ok(r) = std::env::var("RADIUS") {
-            opt.ploc_radius = r.parse().unwrap();
-        }
-        if let Ok(r) = std::env::var("BINS") {
-            opt.bins = r.parse().unwrap();
-        }
+        opt.builder = match opt.builder {
+            Builder::Ploc { radius } => Builder::Ploc {
+                radius: std::env::var("RADIUS").map_or(radius, |r| r.parse().unwrap()),
+            },
+            Builder::Sah { bins } => Builder::Sah {
+                bins: std::env::var("BINS").map_or(bins, |b| b.parse().unwrap()),
+            },
+            b => b,
+        };
         let mut times = Vec::new();
         let mut bvh = Bvh::default();
         for _ in 0..runs {

@@ -17,7 +17,7 @@ use rayon::prelude::*;
 use super::arena::{Arena, ArenaNode, NONE};
 use crate::{BuildInput, BuildOptions, Bvh};
 
-pub(crate) fn build(input: &BuildInput, o: &BuildOptions) -> Bvh {
+pub(crate) fn build(input: &BuildInput, o: &BuildOptions, radius: usize) -> Bvh {
     let n = input.len();
     if n == 0 {
         return Bvh::default();
@@ -33,7 +33,7 @@ pub(crate) fn build(input: &BuildInput, o: &BuildOptions) -> Bvh {
         root: NONE,
     };
     arena.nodes.reserve(n);
-    let radius = o.ploc_radius.max(1);
+    let radius = radius.max(1);
     let mut clusters: Vec<u32> = (0..n as u32).collect();
     while clusters.len() > 1 {
         let boxes: Vec<_> = clusters

@@ -7,10 +7,10 @@
 
 use std::path::PathBuf;
 
-use arbor_bvh::{Accel, AccelKind, BuildOptions, BuilderKind, Primitives};
-use arbor_cli::trace::{strided, trace, Layout, Prepared};
-use arbor_cli::workloads::{generate, ray_hash, Frame, Workload};
-use arbor_render::Scene;
+use arbor_bench::trace::{strided, trace};
+use arbor_bench::workloads::{generate, ray_hash, Frame, Workload};
+use arbor_bvh::{Accel, AccelKind, Brute, BuildOptions, BuilderKind, Bvh, Layout, Primitives};
+use arbor_render::{Scene, SceneGeometry};
 
 /// A workload's reference: ray hash, hits and t_sum (0 for shadow rays, which have no t).
 type Expected = (u64, u64, f64);
@@ -113,21 +113,26 @@ fn check_scene(dir: &std::path::Path, name: &str, reference: &[Expected; 3]) {
     let g = &scene.geometry;
     let frame = Frame::of(g);
     let boxes: Vec<_> = (0..g.len()).map(|i| g.bounds(i)).collect();
-    let default = Accel::build(AccelKind::Bvh, g, &BuildOptions::default()).unwrap();
+    // The default builder over the scene's own triangles (the indexed layout); every other
+    // tree below reads a leaf-ordered copy, so the comparisons cover both layouts.
+    let default =
+        Accel::build_with_layout(AccelKind::Bvh, g, &BuildOptions::default(), Layout::Indexed)
+            .unwrap();
     default.bvh().unwrap().validate(&boxes).unwrap();
-    let trees: Vec<(String, Accel)> = BuilderKind::ALL
+    let trees: Vec<(String, Accel<SceneGeometry>)> = BuilderKind::ALL
         .iter()
         .flat_map(|&b| [(b, false), (b, true)])
         .map(|(b, optimize)| {
             let mut o = BuildOptions::new(b);
             o.optimize = optimize;
-            let accel = Accel::build(AccelKind::Bvh, g, &o).unwrap();
+            let accel = Accel::build_with_layout(AccelKind::Bvh, g, &o, Layout::Ordered).unwrap();
             let label = format!("{b}{}", if optimize { " --optimize" } else { "" });
-            accel
-                .bvh()
-                .unwrap()
+            // The leaf-ordered tree indexes the copy; validate it against the copy's boxes.
+            let indexed = Bvh::build_primitives(g, &o).unwrap();
+            indexed
                 .validate(&boxes)
                 .unwrap_or_else(|e| panic!("{name} {label}: {e}"));
+            assert_eq!(accel.bvh().unwrap().nodes, indexed.nodes, "{name} {label}");
             (label, accel)
         })
         .collect();
@@ -145,7 +150,7 @@ fn check_scene(dir: &std::path::Path, name: &str, reference: &[Expected; 3]) {
         }
         // Brute force on a strided sample: the same answer, ray by ray.
         let (sample, stride) = strided(&rays, BRUTE_SAMPLE);
-        let brute = trace(&Accel::Brute, g, &sample, w.is_shadow(), false);
+        let brute = trace(&Brute, g, &sample, w.is_shadow(), false);
         let (ours, _) = strided(&all.answers, BRUTE_SAMPLE);
         assert!(stride > 1 && ours.len() == BRUTE_SAMPLE);
         for (i, (x, y)) in ours.iter().zip(&brute.answers).enumerate() {
@@ -166,11 +171,6 @@ fn check_scene(dir: &std::path::Path, name: &str, reference: &[Expected; 3]) {
                 assert_eq!(x, y, "{name} {w} {label}: ray {}", i * stride);
             }
         }
-        // The leaf-ordered layout answers exactly as the indexed one.
-        let ordered = Prepared::new(default.clone(), g, Layout::Ordered);
-        assert_eq!(ordered.layout(), Layout::Ordered);
-        let got = ordered.trace(g, &sample, w.is_shadow(), false);
-        assert_eq!(got.answers, expected, "{name} {w}: leaf-ordered layout");
     }
 }
 

@@ -8,9 +8,8 @@
 use std::fmt;
 use std::str::FromStr;
 
-use arbor_bvh::{Ray, Vec3};
-use arbor_render::rng::SplitMix64;
-use arbor_render::SceneGeometry;
+use arbor_bvh::SplitMix64;
+use arbor_bvh::{Primitives, Ray, Vec3};
 
 /// One of the three ray sets.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
@@ -86,18 +85,15 @@ fn cross(a: V, b: V) -> V {
 }
 
 impl Frame {
-    /// The frame of a scene's geometry: triangle corners (and, for spheres, their box corners).
-    pub fn of(g: &SceneGeometry) -> Frame {
+    /// The frame of a primitive set: the corners of its primitives' boxes (for triangles the
+    /// extremes of their vertices, which is what WORKLOADS.md bounds).
+    pub fn of<P: Primitives + ?Sized>(prims: &P) -> Frame {
         let mut lo = [f32::INFINITY; 3];
         let mut hi = [f32::NEG_INFINITY; 3];
-        let points = g
-            .triangles
-            .iter()
-            .flat_map(|t| t.v)
-            .chain(g.spheres.iter().flat_map(|s| {
-                let b = s.bounds();
-                [b.min, b.max]
-            }));
+        let points = (0..prims.len()).flat_map(|i| {
+            let b = prims.bounds(i);
+            [b.min, b.max]
+        });
         for p in points {
             for k in 0..3 {
                 lo[k] = lo[k].min(p[k]);

@@ -18,6 +18,8 @@ pub const MAX_BINS: usize = 64;
 
 pub(crate) struct BinnedSah<'a> {
     pub options: &'a BuildOptions,
+    /// Bins per axis.
+    pub bins: usize,
 }
 
 /// A bin's box in SIMD registers: a union is two instructions.
@@ -71,7 +73,7 @@ impl SplitRule for BinnedSah<'_> {
         // A small range gains nothing from more bins than primitives. The bin arrays are
         // sized at compile time to the next power of two, so small ranges do not pay for
         // clearing (and moving) 64 bins per axis.
-        let bins = self.options.bins.clamp(2, MAX_BINS).min(prims.len().max(4));
+        let bins = self.bins.clamp(2, MAX_BINS).min(prims.len().max(4));
         match bins {
             0..=4 => self.split_with::<4>(prims, bounds, cb, bins),
             5..=8 => self.split_with::<8>(prims, bounds, cb, bins),

@@ -1,7 +1,7 @@
 //! Builders. Each sees only primitive boxes and centroids ([`BuildInput`]) and produces the
 //! same [`Bvh`], so one tree type serves triangles, spheres and any later primitive.
 
-mod arena;
+pub(crate) mod arena;
 mod insertion;
 mod lbvh;
 mod median;
@@ -9,12 +9,12 @@ mod midpoint;
 mod morton;
 mod optimize;
 mod ploc;
+pub(crate) mod reinsert;
 mod sah;
 mod sweep;
 mod topdown;
 
-pub use insertion::DynamicBvh;
-pub use optimize::optimize;
+pub use optimize::{optimize, Optimized};
 pub use sah::MAX_BINS;
 
 use std::fmt;
@@ -150,43 +150,118 @@ impl FromStr for BuilderKind {
     }
 }
 
+/// A builder with the parameters that only it takes.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum Builder {
+    Midpoint,
+    Median,
+    /// Binned SAH over `bins` equal-width bins per axis (2 to [`MAX_BINS`]).
+    Sah {
+        bins: usize,
+    },
+    Sweep,
+    Lbvh,
+    /// PLOC, each cluster searching `radius` neighbours on either side.
+    Ploc {
+        radius: usize,
+    },
+    Insertion,
+}
+
+impl Builder {
+    /// Bins per axis of `sah` unless told otherwise: Wald (2007) finds 16 to 32 bins lose
+    /// almost nothing against a full sweep.
+    pub const DEFAULT_BINS: usize = 32;
+    /// The neighbourhood of `ploc` unless told otherwise: Meister and Bittner (2018) find
+    /// radii from 10 to 25 give about the same quality.
+    pub const DEFAULT_PLOC_RADIUS: usize = 16;
+
+    /// A builder with its default parameters.
+    pub fn new(kind: BuilderKind) -> Self {
+        match kind {
+            BuilderKind::Midpoint => Builder::Midpoint,
+            BuilderKind::Median => Builder::Median,
+            BuilderKind::Sah => Builder::Sah {
+                bins: Self::DEFAULT_BINS,
+            },
+            BuilderKind::Sweep => Builder::Sweep,
+            BuilderKind::Lbvh => Builder::Lbvh,
+            BuilderKind::Ploc => Builder::Ploc {
+                radius: Self::DEFAULT_PLOC_RADIUS,
+            },
+            BuilderKind::Insertion => Builder::Insertion,
+        }
+    }
+
+    /// The builder's name, without its parameters.
+    pub fn kind(&self) -> BuilderKind {
+        match self {
+            Builder::Midpoint => BuilderKind::Midpoint,
+            Builder::Median => BuilderKind::Median,
+            Builder::Sah { .. } => BuilderKind::Sah,
+            Builder::Sweep => BuilderKind::Sweep,
+            Builder::Lbvh => BuilderKind::Lbvh,
+            Builder::Ploc { .. } => BuilderKind::Ploc,
+            Builder::Insertion => BuilderKind::Insertion,
+        }
+    }
+}
+
 /// A build preset: which builder and its parameters, as plain data.
 #[derive(Clone, Debug, PartialEq)]
 pub struct BuildOptions {
-    pub builder: BuilderKind,
+    pub builder: Builder,
     /// Largest leaf the builder makes. `midpoint` makes every leaf it can this large; the
     /// SAH-driven builders make smaller leaves where the SAH says so.
     pub max_leaf_size: usize,
-    /// Bins per axis of `sah` (2 to [`MAX_BINS`]).
-    pub bins: usize,
     /// The SAH constants the cost-driven builders optimise for.
     pub costs: SahCosts,
-    /// How many clusters on either side `ploc` searches for a nearest neighbour.
-    pub ploc_radius: usize,
     /// Run the insertion-based optimiser on the built tree.
     pub optimize: bool,
 }
 
 impl Default for BuildOptions {
+    /// The builder whose trees trace fastest on the shared scenes: binned SAH.
     fn default() -> Self {
-        Self::new(BuilderKind::Midpoint)
+        Self::new(BuilderKind::Sah)
     }
 }
 
 impl BuildOptions {
     /// The default preset of a builder.
-    pub fn new(builder: BuilderKind) -> Self {
+    pub fn new(kind: BuilderKind) -> Self {
         Self {
-            builder,
-            max_leaf_size: match builder {
+            builder: Builder::new(kind),
+            max_leaf_size: match kind {
                 BuilderKind::Midpoint => 3,
                 _ => 8,
             },
-            bins: 32,
             costs: SahCosts::default(),
-            ploc_radius: 16,
             optimize: false,
         }
+    }
+
+    /// The fastest build, for geometry that changes every frame: `lbvh`.
+    pub fn fast() -> Self {
+        Self::new(BuilderKind::Lbvh)
+    }
+
+    /// The best trees, for geometry built once and traced long: `sah` and the optimiser.
+    pub fn quality() -> Self {
+        Self {
+            optimize: true,
+            ..Self::new(BuilderKind::Sah)
+        }
+    }
+
+    /// The reference tracer's method, with its faults fixed: `midpoint`.
+    pub fn reference() -> Self {
+        Self::new(BuilderKind::Midpoint)
+    }
+
+    /// The builder's name.
+    pub fn kind(&self) -> BuilderKind {
+        self.builder.kind()
     }
 }
 
@@ -195,7 +270,7 @@ impl Bvh {
     pub fn build(input: &BuildInput, options: &BuildOptions) -> Bvh {
         let bvh = Self::build_unoptimized(input, options);
         if options.optimize {
-            optimize(&bvh, options.costs).0
+            optimize(&bvh, options.costs).bvh
         } else {
             bvh
         }
@@ -203,13 +278,13 @@ impl Bvh {
 
     fn build_unoptimized(input: &BuildInput, options: &BuildOptions) -> Bvh {
         match options.builder {
-            BuilderKind::Midpoint => topdown::build(input, &midpoint::Midpoint { options }),
-            BuilderKind::Median => topdown::build(input, &median::Median { options }),
-            BuilderKind::Sah => topdown::build(input, &sah::BinnedSah { options }),
-            BuilderKind::Sweep => topdown::build(input, &sweep::Sweep { options }),
-            BuilderKind::Lbvh => lbvh::build(input, options),
-            BuilderKind::Ploc => ploc::build(input, options),
-            BuilderKind::Insertion => insertion::build(input, options),
+            Builder::Midpoint => topdown::build(input, &midpoint::Midpoint { options }),
+            Builder::Median => topdown::build(input, &median::Median { options }),
+            Builder::Sah { bins } => topdown::build(input, &sah::BinnedSah { options, bins }),
+            Builder::Sweep => topdown::build(input, &sweep::Sweep { options }),
+            Builder::Lbvh => lbvh::build(input, options),
+            Builder::Ploc { radius } => ploc::build(input, options, radius),
+            Builder::Insertion => insertion::build(input, options),
         }
     }
 

@@ -4,66 +4,7 @@ use std::io::Write;
 use std::path::Path;
 use std::time::Instant;
 
-use arbor_bvh::{Accel, LeafOrderedTriangles, Primitives, Ray, TraversalStats};
-use arbor_render::SceneGeometry;
-use rayon::prelude::*;
-
-/// How the trace loop reaches the triangles of a tree.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
-pub enum Layout {
-    /// The tree indexes the scene's triangles through its primitive order.
-    Indexed,
-    /// The triangles are copied into the order of the tree's leaves (triangle-only scenes;
-    /// others fall back to `indexed`).
-    Ordered,
-}
-
-/// An acceleration structure ready for the trace loop, in a [`Layout`].
-pub struct Prepared {
-    /// The structure to trace with: with the leaf-ordered layout, the tree indexes `ordered`.
-    pub accel: Accel,
-    ordered: Option<LeafOrderedTriangles>,
-}
-
-impl Prepared {
-    pub fn new(accel: Accel, g: &SceneGeometry, layout: Layout) -> Self {
-        match accel {
-            Accel::Bvh(b) if layout == Layout::Ordered && g.spheres.is_empty() => {
-                let (tree, tris) = LeafOrderedTriangles::new(b, &g.triangles);
-                Self {
-                    accel: Accel::Bvh(tree),
-                    ordered: Some(tris),
-                }
-            }
-            accel => Self {
-                accel,
-                ordered: None,
-            },
-        }
-    }
-
-    /// The layout in use.
-    pub fn layout(&self) -> Layout {
-        if self.ordered.is_some() {
-            Layout::Ordered
-        } else {
-            Layout::Indexed
-        }
-    }
-
-    /// Bytes of the structure, the leaf-ordered copy of the triangles included.
-    pub fn bytes(&self) -> usize {
-        self.accel.bytes() + self.ordered.as_ref().map_or(0, LeafOrderedTriangles::bytes)
-    }
-
-    /// [`trace`] in this layout.
-    pub fn trace(&self, g: &SceneGeometry, rays: &[Ray], shadow: bool, count: bool) -> Traced {
-        match &self.ordered {
-            Some(tris) => trace(&self.accel, tris, rays, shadow, count),
-            None => trace(&self.accel, g, rays, shadow, count),
-        }
-    }
-}
+use arbor_bvh::{batch, BatchOptions, Primitives, Query, Ray, TraversalStats};
 
 /// The answer to one ray: `t` (+inf on a miss; 1.0 for an occluded shadow ray) and the
 /// primitive's index (`u32::MAX` on a miss and for every shadow ray).
@@ -106,47 +47,40 @@ pub fn checksum(answers: &[Answer]) -> (u64, f64) {
         .fold((0, 0.0), |(n, s), a| (n + 1, s + a.t as f64))
 }
 
-const CHUNK: usize = 1024;
-
-/// Trace `rays` on the current rayon pool: closest hit, or any hit when `shadow`.
-/// With `count`, box and primitive tests are counted (a slower loop: time the uncounted one).
-pub fn trace<P: Primitives + ?Sized>(
-    accel: &Accel,
+/// Trace `rays` with the library's batch queries on the current rayon pool: closest hit, or
+/// any hit when `shadow`. With `count`, box and primitive tests are counted (a slower loop:
+/// time the uncounted one). The time is that of the batch query alone.
+pub fn trace<P: Primitives + Sync + ?Sized>(
+    accel: &dyn Query<P>,
     prims: &P,
     rays: &[Ray],
     shadow: bool,
     count: bool,
 ) -> Traced {
-    let one = |r: &Ray, stats: &mut TraversalStats| -> Answer {
-        match (shadow, count) {
-            (true, false) => occluded(accel.any_hit(prims, r)),
-            (true, true) => occluded(accel.any_hit_counted(prims, r, stats)),
-            (false, false) => closest(accel.closest_hit(prims, r)),
-            (false, true) => closest(accel.closest_hit_counted(prims, r, stats)),
-        }
+    let options = BatchOptions {
+        threads: None,
+        count,
     };
-    // Small sets (brute force's samples) still spread over every thread.
-    let chunk = (rays.len() / (8 * rayon::current_num_threads())).clamp(1, CHUNK);
+    // Batches on the current pool cannot fail (only starting a pool of their own can).
+    const ON_CURRENT_POOL: &str = "a batch on the current pool";
+    // The conversion to answers is cheap next to tracing, but stays outside the time.
     let start = Instant::now();
-    let parts: Vec<(Vec<Answer>, TraversalStats)> = rays
-        .par_chunks(chunk)
-        .map(|chunk| {
-            let mut stats = TraversalStats::default();
-            let answers = chunk.iter().map(|r| one(r, &mut stats)).collect();
-            (answers, stats)
-        })
-        .collect();
-    let seconds = start.elapsed().as_secs_f64();
-    let mut answers = Vec::with_capacity(rays.len());
-    let mut stats = TraversalStats::default();
-    for (a, s) in parts {
-        answers.extend(a);
-        stats += s;
-    }
-    Traced {
-        answers,
-        seconds,
-        stats,
+    if shadow {
+        let b = batch::any_hits(accel, prims, rays, &options).expect(ON_CURRENT_POOL);
+        let seconds = start.elapsed().as_secs_f64();
+        Traced {
+            answers: b.answers.into_iter().map(occluded).collect(),
+            seconds,
+            stats: b.stats,
+        }
+    } else {
+        let b = batch::closest_hits(accel, prims, rays, &options).expect(ON_CURRENT_POOL);
+        let seconds = start.elapsed().as_secs_f64();
+        Traced {
+            answers: b.answers.into_iter().map(closest).collect(),
+            seconds,
+            stats: b.stats,
+        }
     }
 }
 

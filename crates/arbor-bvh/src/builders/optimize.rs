@@ -14,14 +14,28 @@ const PATIENCE: usize = 3;
 /// At most this many rounds.
 const MAX_ROUNDS: usize = 100;
 
+/// What [`optimize`] made of a tree.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Optimized {
+    pub bvh: Bvh,
+    /// SAH cost of the tree given.
+    pub cost_before: f64,
+    /// SAH cost of `bvh`, never above `cost_before`.
+    pub cost_after: f64,
+}
+
 /// The optimised tree, and its SAH cost before and after. A round of reinsertions can make
 /// the tree worse (each choice is greedy); the best tree seen is the one returned, so the
 /// cost never rises.
-pub fn optimize(bvh: &Bvh, costs: SahCosts) -> (Bvh, f64, f64) {
+pub fn optimize(bvh: &Bvh, costs: SahCosts) -> Optimized {
     let mut arena = Arena::from_bvh(bvh);
     let before = arena.sah_cost(costs);
     if arena.root == NONE || arena.nodes.len() < 7 {
-        return (bvh.clone(), before, before);
+        return Optimized {
+            bvh: bvh.clone(),
+            cost_before: before,
+            cost_after: before,
+        };
     }
     let mut cost = before;
     let mut best = (before, arena.clone());
@@ -72,5 +86,9 @@ pub fn optimize(bvh: &Bvh, costs: SahCosts) -> (Bvh, f64, f64) {
         }
         cost = new;
     }
-    (best.1.to_bvh(None), before, best.0)
+    Optimized {
+        bvh: best.1.to_bvh(None),
+        cost_before: before,
+        cost_after: best.0,
+    }
 }

@@ -7,12 +7,12 @@ mod obvhs_peer;
 
 use arbor_bvh::{Ray, Triangle};
 
+use crate::contender::{Library, PeerId};
+use crate::results::PeerVersion;
 use crate::trace::Answer;
 
 /// A built peer structure that traces rays.
 pub trait Peer: Send + Sync {
-    /// Contender name in reports, e.g. `embree-medium`.
-    fn name(&self) -> String;
     /// Bytes of the acceleration structure, where the library tells.
     fn bytes(&self) -> Option<usize>;
     /// Closest hits (or occlusion when `shadow`) of `rays`, in parallel on the current rayon
@@ -26,7 +26,7 @@ pub type BuildFn = fn(&[Triangle], usize) -> Result<Box<dyn Peer>, String>;
 /// One way to build a peer. The Rust crates build on the current rayon pool; Embree on its
 /// own threads, as many as asked.
 pub struct PeerKind {
-    pub name: &'static str,
+    pub id: PeerId,
     /// Packet tracers answer only the primary workload (its rays come in 4x4 pixel tiles).
     pub primary_only: bool,
     /// A slow tracer times only every k-th ray of a workload, at most this many, and its rate
@@ -40,34 +40,62 @@ pub struct PeerKind {
 pub fn all() -> Vec<PeerKind> {
     vec![
         PeerKind {
-            name: "embree-medium",
+            id: PeerId::EmbreeMedium,
             primary_only: false,
             max_rays: None,
             build: |t, n| embree::EmbreeScene::build(t, n, embree::Quality::Medium, false),
         },
         PeerKind {
-            name: "embree-high",
+            id: PeerId::EmbreeHigh,
             primary_only: false,
             max_rays: None,
             build: |t, n| embree::EmbreeScene::build(t, n, embree::Quality::High, false),
         },
         PeerKind {
-            name: "embree-medium-packet16",
+            id: PeerId::EmbreeMediumPacket16,
             primary_only: true,
             max_rays: None,
             build: |t, n| embree::EmbreeScene::build(t, n, embree::Quality::Medium, true),
         },
         PeerKind {
-            name: "obvhs-cwbvh",
+            id: PeerId::ObvhsCwbvh,
             primary_only: false,
             max_rays: None,
             build: |t, _| obvhs_peer::build(t),
         },
         PeerKind {
-            name: "bvh-0.13",
+            id: PeerId::Bvh013,
             primary_only: false,
             max_rays: Some(1 << 16),
             build: |t, _| bvh_crate::build(t),
         },
     ]
+}
+
+/// The version of a peer library that runs: Embree's from Embree itself, the crates' from
+/// the Cargo.lock they were built from.
+pub fn version(library: Library) -> String {
+    match library {
+        Library::Embree => embree::version(),
+        Library::Obvhs => env!("ARBOR_OBVHS_VERSION").to_string(),
+        Library::BvhCrate => env!("ARBOR_BVH_CRATE_VERSION").to_string(),
+    }
+}
+
+/// Every peer library with its version, in report order.
+pub fn versions() -> Vec<PeerVersion> {
+    let mut libraries: Vec<Library> = Vec::new();
+    for k in all() {
+        let l = k.id.library();
+        if !libraries.contains(&l) {
+            libraries.push(l);
+        }
+    }
+    libraries
+        .into_iter()
+        .map(|l| PeerVersion {
+            library: l.name(),
+            version: version(l),
+        })
+        .collect()
 }

@@ -101,6 +101,7 @@ extern "C" {
     fn rtcNewDevice(config: *const i8) -> RTCDevice;
     fn rtcReleaseDevice(device: RTCDevice);
     fn rtcGetDeviceError(device: RTCDevice) -> u32;
+    fn rtcGetDeviceProperty(device: RTCDevice, prop: u32) -> isize;
     fn rtcSetDeviceMemoryMonitorFunction(device: RTCDevice, f: MemoryMonitor, user: *mut c_void);
     fn rtcNewScene(device: RTCDevice) -> RTCScene;
     fn rtcSetSceneBuildQuality(scene: RTCScene, quality: u32);
@@ -137,6 +138,31 @@ extern "C" fn monitor(_user: *mut c_void, bytes: isize, _post: bool) -> bool {
     true
 }
 
+/// `RTC_DEVICE_PROPERTY_VERSION_MAJOR`, `_MINOR` and `_PATCH` of Embree 3's rtcore_device.h.
+const RTC_DEVICE_PROPERTY_VERSION_MAJOR: u32 = 1;
+const RTC_DEVICE_PROPERTY_VERSION_MINOR: u32 = 2;
+const RTC_DEVICE_PROPERTY_VERSION_PATCH: u32 = 3;
+
+/// The version of the Embree library loaded, as it reports itself.
+pub fn version() -> String {
+    let config = CString::new("threads=1,verbose=0").expect("no NUL");
+    // SAFETY: a device made and released here, asked only for its version properties.
+    unsafe {
+        let device = rtcNewDevice(config.as_ptr());
+        if device.is_null() {
+            return "unknown".into();
+        }
+        let [major, minor, patch] = [
+            RTC_DEVICE_PROPERTY_VERSION_MAJOR,
+            RTC_DEVICE_PROPERTY_VERSION_MINOR,
+            RTC_DEVICE_PROPERTY_VERSION_PATCH,
+        ]
+        .map(|p| rtcGetDeviceProperty(device, p));
+        rtcReleaseDevice(device);
+        format!("{major}.{minor}.{patch}")
+    }
+}
+
 #[derive(Clone, Copy)]
 pub enum Quality {
     Medium,
@@ -147,7 +173,6 @@ pub enum Quality {
 pub struct EmbreeScene {
     device: RTCDevice,
     scene: RTCScene,
-    quality: Quality,
     packets: bool,
     bytes: usize,
 }
@@ -219,7 +244,6 @@ impl EmbreeScene {
             Ok(Box::new(EmbreeScene {
                 device,
                 scene,
-                quality,
                 packets,
                 bytes,
             }))
@@ -329,18 +353,6 @@ impl EmbreeScene {
 }
 
 impl Peer for EmbreeScene {
-    fn name(&self) -> String {
-        let q = match self.quality {
-            Quality::Medium => "medium",
-            Quality::High => "high",
-        };
-        if self.packets {
-            format!("embree-{q}-packet16")
-        } else {
-            format!("embree-{q}")
-        }
-    }
-
     fn bytes(&self) -> Option<usize> {
         Some(self.bytes)
     }

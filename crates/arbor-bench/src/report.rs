@@ -6,8 +6,10 @@ use std::path::Path;
 
 use anyhow::{Context, Result};
 
-use super::charts::{self, Bars, Scatter};
-use super::{Results, SceneResult, Traced};
+use crate::charts::{self, Bars, Scatter};
+use crate::contender::{ContenderId, REFERENCE_PEER};
+use crate::median;
+use crate::results::Results;
 
 /// The machine, as the report states it.
 pub fn machine() -> String {
@@ -44,54 +46,6 @@ pub fn date() -> String {
         .unwrap_or_default()
 }
 
-const REFERENCE_PEER: &str = "embree-medium";
-
-impl SceneResult {
-    fn traced(&self, contender: &str, workload: &str) -> Option<&Traced> {
-        self.traced
-            .iter()
-            .find(|t| t.contender == contender && t.workload == workload)
-    }
-
-    /// Median Mrays/s of a contender at a thread count.
-    fn rate(&self, contender: &str, workload: &str, threads: usize) -> Option<f64> {
-        self.traced(contender, workload)?
-            .mrays_per_s
-            .iter()
-            .find(|s| s.0 == threads)
-            .map(|s| s.1)
-    }
-
-    fn workloads(&self) -> Vec<String> {
-        let mut w: Vec<String> = Vec::new();
-        for t in &self.traced {
-            if !w.contains(&t.workload) {
-                w.push(t.workload.clone());
-            }
-        }
-        w
-    }
-
-    fn contenders(&self) -> Vec<String> {
-        self.built.iter().map(|b| b.contender.clone()).collect()
-    }
-}
-
-fn threads_of(r: &Results) -> Vec<usize> {
-    let mut t: Vec<usize> = r
-        .scenes
-        .iter()
-        .flat_map(|s| {
-            s.traced
-                .iter()
-                .flat_map(|t| t.mrays_per_s.iter().map(|x| x.0))
-        })
-        .collect();
-    t.sort_unstable();
-    t.dedup();
-    t
-}
-
 fn fmt_rate(x: f64) -> String {
     if x >= 100.0 {
         format!("{x:.0}")
@@ -102,29 +56,27 @@ fn fmt_rate(x: f64) -> String {
     }
 }
 
-fn median(mut v: Vec<f64>) -> Option<f64> {
-    if v.is_empty() {
-        return None;
-    }
-    v.sort_by(f64::total_cmp);
-    Some(v[v.len() / 2])
-}
-
-fn is_arbor(name: &str) -> bool {
-    name.starts_with("arbor-")
-}
-
-/// The arbor contender with the highest median rate on a workload at a thread count.
-fn best_arbor(s: &SceneResult, w: &str, threads: usize) -> Option<(String, f64)> {
-    s.contenders()
-        .into_iter()
-        .filter(|c| is_arbor(c))
-        .filter_map(|c| s.rate(&c, w, threads).map(|r| (c, r)))
-        .max_by(|a, b| a.1.total_cmp(&b.1))
+/// The peers' paragraph of the report, with the versions that ran.
+fn peers_note(r: &Results) -> String {
+    let v = |lib: &str| r.version_of(lib).unwrap_or("(version unknown)").to_string();
+    format!(
+        "- Peers: `embree-*` is Intel Embree {} (rtcIntersect1/rtcOccluded1 single rays; \
+         `-packet16` is rtcIntersect16 over 4x4 pixel tiles, primary rays only); its bytes are what \
+         its memory monitor reports beyond the geometry buffers. `obvhs-cwbvh` is obvhs {}'s \
+         compressed wide BVH (PLOC, medium preset). `bvh-0.13` is the bvh crate ({}), whose traversal \
+         returns every primitive whose box the ray crosses; candidates are tested with arbor's \
+         triangle test, as its own culls back faces. It is slow, so like brute force it traces \
+         every k-th ray (65,536 per workload at most) and its rate is extrapolated; its primary \
+         rays are then less coherent than the full image's, which if anything slows it. arbor's bytes include its copy of the \
+         triangles in leaf order (`--layout ordered`), as Embree's include its own triangle data.",
+        v("Embree"),
+        v("obvhs"),
+        v("bvh"),
+    )
 }
 
 pub fn report_md(r: &Results, charts_note: &str) -> String {
-    let threads = threads_of(r);
+    let threads = r.threads();
     let one = threads.first().copied().unwrap_or(1);
     let mut m = String::new();
     let _ = writeln!(m, "# arbor bench\n");
@@ -151,18 +103,9 @@ pub fn report_md(r: &Results, charts_note: &str) -> String {
          contender are checked against the first arbor builder's by the agreement rule of WORKLOADS.md \
          (99.99 % agree on hit/miss and on t within 1e-4 of the scene diagonal)."
     );
-    let _ = writeln!(
-        m,
-        "- Peers: `embree-*` is Intel Embree 3.13.5 (rtcIntersect1/rtcOccluded1 single rays; \
-         `-packet16` is rtcIntersect16 over 4x4 pixel tiles, primary rays only); its bytes are what \
-         its memory monitor reports beyond the geometry buffers. `obvhs-cwbvh` is obvhs 0.4's \
-         compressed wide BVH (PLOC, medium preset). `bvh-0.13` is the bvh crate, whose traversal \
-         returns every primitive whose box the ray crosses; candidates are tested with arbor's \
-         triangle test, as its own culls back faces. It is slow, so like brute force it traces \
-         every k-th ray (65,536 per workload at most) and its rate is extrapolated; its primary \
-         rays are then less coherent than the full image's, which if anything slows it. arbor's bytes include its copy of the \
-         triangles in leaf order (`--layout ordered`), as Embree's include its own triangle data."
-    );
+    if !r.peers.is_empty() {
+        let _ = writeln!(m, "{}", peers_note(r));
+    }
     let _ = writeln!(
         m,
         "- SAH cost with traversal and intersection costs of 1. Box and primitive tests are counted in a \
@@ -187,9 +130,9 @@ pub fn report_md(r: &Results, charts_note: &str) -> String {
     for s in &r.scenes {
         let mut line = format!("| {} | {} |", s.scene, s.triangles);
         for (i, w) in workloads.iter().enumerate() {
-            match best_arbor(s, w, one) {
+            match s.best_arbor(w, one) {
                 Some((c, rate)) => {
-                    let brute = s.rate("brute", w, one);
+                    let brute = s.rate(ContenderId::Brute, w, one);
                     let embree = s.rate(REFERENCE_PEER, w, one);
                     let sp = brute.map_or("–".into(), |b| format!("{:.0}×", rate / b));
                     let re = embree.map_or("–".into(), |e| {
@@ -199,7 +142,7 @@ pub fn report_md(r: &Results, charts_note: &str) -> String {
                     let _ = write!(
                         line,
                         " {} {} | {sp} | {re} |",
-                        c.trim_start_matches("arbor-"),
+                        c.short_name(),
                         fmt_rate(rate)
                     );
                 }
@@ -214,7 +157,7 @@ pub fn report_md(r: &Results, charts_note: &str) -> String {
             let _ = write!(
                 line,
                 " | | **{}** |",
-                median(v.clone()).map_or("–".into(), |x| format!("{x:.2}"))
+                median(v).map_or("–".into(), |x| format!("{x:.2}"))
             );
         }
         let _ = writeln!(m, "{line}");
@@ -247,7 +190,7 @@ pub fn report_md(r: &Results, charts_note: &str) -> String {
         for b in &s.built {
             let mut line = format!("| {} |", b.contender);
             for t in &threads {
-                let ms = b.build_ms.iter().find(|x| x.0 == *t).map(|x| x.1);
+                let ms = b.build_ms_at(*t);
                 let _ = write!(line, " {} |", ms.map_or("–".into(), |x| format!("{x:.1}")));
             }
             let _ = write!(
@@ -259,7 +202,7 @@ pub fn report_md(r: &Results, charts_note: &str) -> String {
                 b.sah_cost.map_or("–".into(), |x| format!("{x:.2}"))
             );
             for w in s.workloads() {
-                let t = s.traced(&b.contender, &w);
+                let t = s.traced(b.contender, &w);
                 let cell = match t.map(|t| (t.box_tests_per_ray, t.prim_tests_per_ray)) {
                     Some((Some(bx), Some(p))) => format!("{bx:.1} / {p:.1}"),
                     Some((Some(bx), None)) => format!("{bx:.1} / –"),
@@ -289,7 +232,7 @@ pub fn report_md(r: &Results, charts_note: &str) -> String {
             let mut line = format!("| {c} |");
             let mut verdict = Vec::new();
             for w in s.workloads() {
-                let t = s.traced(&c, &w);
+                let t = s.traced(c, &w);
                 if let Some(t) = t {
                     let a = &t.agreement;
                     if !a.agrees {
@@ -300,11 +243,15 @@ pub fn report_md(r: &Results, charts_note: &str) -> String {
                     }
                 }
                 for th in &threads {
-                    let stat = t.and_then(|t| t.mrays_per_s.iter().find(|x| x.0 == *th));
-                    match stat {
-                        Some(&(_, med, lo, hi)) => {
+                    match t.and_then(|t| t.rate_at(*th)) {
+                        Some(rate) => {
+                            let (med, lo, hi) = (
+                                rate.median_mrays_per_s,
+                                rate.min_mrays_per_s,
+                                rate.max_mrays_per_s,
+                            );
                             let sp = s
-                                .rate("brute", &w, *th)
+                                .rate(ContenderId::Brute, &w, *th)
                                 .map_or("–".into(), |b| format!("{:.0}×", med / b));
                             let re = s
                                 .rate(REFERENCE_PEER, &w, *th)
@@ -357,33 +304,23 @@ fn csv(r: &Results) -> String {
 /// Draw every chart; returns a note for the report.
 fn draw_charts(out: &Path, r: &Results) -> Result<String> {
     charts::register_font()?;
-    let threads = threads_of(r);
+    let threads = r.threads();
     let one = threads.first().copied().unwrap_or(1);
     let groups: Vec<String> = r.scenes.iter().map(|s| s.scene.clone()).collect();
-    let contenders: Vec<String> = {
-        let mut v: Vec<String> = Vec::new();
-        for s in &r.scenes {
-            for c in s.contenders() {
-                if !v.contains(&c) {
-                    v.push(c);
-                }
-            }
-        }
-        v
-    };
+    let contenders = r.contenders();
     let workloads = r.scenes.first().map(|s| s.workloads()).unwrap_or_default();
     let mut files = Vec::new();
     for w in &workloads {
         let series: Vec<(String, Vec<Option<f64>>)> = contenders
             .iter()
-            .filter(|c| is_arbor(c))
-            .map(|c| {
+            .filter(|c| c.is_arbor())
+            .map(|&c| {
                 let v = r
                     .scenes
                     .iter()
-                    .map(|s| Some(s.rate(c, w, one)? / s.rate("brute", w, one)?))
+                    .map(|s| Some(s.rate(c, w, one)? / s.rate(ContenderId::Brute, w, one)?))
                     .collect();
-                (c.trim_start_matches("arbor-").to_string(), v)
+                (c.short_name(), v)
             })
             .collect();
         let stem = out.join(format!("speedup-{w}"));
@@ -400,10 +337,10 @@ fn draw_charts(out: &Path, r: &Results) -> Result<String> {
         files.push(format!("speedup-{w}"));
         let series: Vec<(String, Vec<Option<f64>>)> = contenders
             .iter()
-            .filter(|c| c.as_str() != "brute")
-            .map(|c| {
+            .filter(|c| !c.is_brute())
+            .map(|&c| {
                 (
-                    c.clone(),
+                    c.name(),
                     r.scenes.iter().map(|s| s.rate(c, w, one)).collect(),
                 )
             })
@@ -425,8 +362,8 @@ fn draw_charts(out: &Path, r: &Results) -> Result<String> {
     let max_threads = threads.last().copied().unwrap_or(1);
     let series: Vec<(String, Vec<(f64, f64)>)> = contenders
         .iter()
-        .filter(|c| is_arbor(c))
-        .map(|c| {
+        .filter(|c| c.is_arbor())
+        .map(|&c| {
             let pts = r
                 .scenes
                 .iter()
@@ -436,12 +373,12 @@ fn draw_charts(out: &Path, r: &Results) -> Result<String> {
                         .iter()
                         .filter_map(|b| b.sah_cost)
                         .fold(f64::INFINITY, f64::min);
-                    let b = s.built.iter().find(|b| &b.contender == c)?;
-                    let ms = b.build_ms.iter().find(|x| x.0 == max_threads)?.1;
+                    let b = s.built.iter().find(|b| b.contender == c)?;
+                    let ms = b.build_ms_at(max_threads)?;
                     Some((ms.max(1e-3), b.sah_cost? / best))
                 })
                 .collect();
-            (c.trim_start_matches("arbor-").to_string(), pts)
+            (c.short_name(), pts)
         })
         .collect();
     charts::scatter(
@@ -458,19 +395,19 @@ fn draw_charts(out: &Path, r: &Results) -> Result<String> {
     files.push("build-vs-sah".into());
     let series: Vec<(String, Vec<Option<f64>>)> = contenders
         .iter()
-        .filter(|c| c.as_str() != "brute")
-        .map(|c| {
+        .filter(|c| !c.is_brute())
+        .map(|&c| {
             let v = r
                 .scenes
                 .iter()
                 .map(|s| {
                     s.built
                         .iter()
-                        .find(|b| &b.contender == c)?
+                        .find(|b| b.contender == c)?
                         .bytes_per_triangle
                 })
                 .collect();
-            (c.clone(), v)
+            (c.name(), v)
         })
         .collect();
     charts::bars(

@@ -37,10 +37,6 @@ pub fn build(tris: &[Triangle]) -> Result<Box<dyn Peer>, String> {
 }
 
 impl Peer for Obvhs {
-    fn name(&self) -> String {
-        "obvhs-cwbvh".into()
-    }
-
     fn bytes(&self) -> Option<usize> {
         Some(
             self.bvh.nodes.len() * std::mem::size_of_val(&self.bvh.nodes[0])

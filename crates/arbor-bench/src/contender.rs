@@ -1,0 +1,137 @@
+//! Who takes part in a benchmark, by typed id: brute force, an arbor builder (with or without
+//! the optimiser), or a peer library. Reports and results name them by [`ContenderId::name`].
+
+use std::fmt;
+
+use arbor_bvh::BuilderKind;
+use serde::{Serialize, Serializer};
+
+/// A peer library's contender.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub enum PeerId {
+    /// Embree 3, medium build quality, single rays (`rtcIntersect1` / `rtcOccluded1`).
+    EmbreeMedium,
+    /// Embree 3, high build quality (spatial splits), single rays.
+    EmbreeHigh,
+    /// Embree 3, medium quality, 16-ray packets over 4x4 pixel tiles (primary rays only).
+    EmbreeMediumPacket16,
+    /// obvhs's compressed wide BVH.
+    ObvhsCwbvh,
+    /// The bvh crate, version 0.13.
+    Bvh013,
+}
+
+impl PeerId {
+    pub const ALL: [PeerId; 5] = [
+        PeerId::EmbreeMedium,
+        PeerId::EmbreeHigh,
+        PeerId::EmbreeMediumPacket16,
+        PeerId::ObvhsCwbvh,
+        PeerId::Bvh013,
+    ];
+
+    pub fn name(self) -> &'static str {
+        match self {
+            PeerId::EmbreeMedium => "embree-medium",
+            PeerId::EmbreeHigh => "embree-high",
+            PeerId::EmbreeMediumPacket16 => "embree-medium-packet16",
+            PeerId::ObvhsCwbvh => "obvhs-cwbvh",
+            PeerId::Bvh013 => "bvh-0.13",
+        }
+    }
+
+    /// The library it runs.
+    pub fn library(self) -> Library {
+        match self {
+            PeerId::EmbreeMedium | PeerId::EmbreeHigh | PeerId::EmbreeMediumPacket16 => {
+                Library::Embree
+            }
+            PeerId::ObvhsCwbvh => Library::Obvhs,
+            PeerId::Bvh013 => Library::BvhCrate,
+        }
+    }
+}
+
+/// A peer library, whose version the report states.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize)]
+pub enum Library {
+    Embree,
+    Obvhs,
+    BvhCrate,
+}
+
+impl Library {
+    pub fn name(self) -> &'static str {
+        match self {
+            Library::Embree => "Embree",
+            Library::Obvhs => "obvhs",
+            Library::BvhCrate => "bvh",
+        }
+    }
+}
+
+/// One contender of the benchmark.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum ContenderId {
+    /// Every primitive against every ray.
+    Brute,
+    /// An arbor tree from a builder, with or without `--optimize`.
+    Arbor {
+        builder: BuilderKind,
+        optimize: bool,
+    },
+    Peer(PeerId),
+}
+
+impl ContenderId {
+    /// The name in reports, results and charts: `brute`, `arbor-sah`, `arbor-sah+opt`,
+    /// `embree-medium`, ...
+    pub fn name(&self) -> String {
+        match self {
+            ContenderId::Brute => "brute".into(),
+            ContenderId::Arbor { builder, optimize } => {
+                format!("arbor-{builder}{}", if *optimize { "+opt" } else { "" })
+            }
+            ContenderId::Peer(p) => p.name().into(),
+        }
+    }
+
+    /// The name without the `arbor-` prefix, for arbor's own rows in tables and charts.
+    pub fn short_name(&self) -> String {
+        let n = self.name();
+        n.strip_prefix("arbor-").map_or(n.clone(), str::to_string)
+    }
+
+    pub fn is_arbor(&self) -> bool {
+        matches!(self, ContenderId::Arbor { .. })
+    }
+
+    pub fn is_brute(&self) -> bool {
+        matches!(self, ContenderId::Brute)
+    }
+
+    /// `brute`, `arbor` or `peer`: what `results.json` labels each contender as.
+    pub fn family(&self) -> &'static str {
+        match self {
+            ContenderId::Brute => "brute",
+            ContenderId::Arbor { .. } => "arbor",
+            ContenderId::Peer(_) => "peer",
+        }
+    }
+}
+
+impl fmt::Display for ContenderId {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(&self.name())
+    }
+}
+
+/// Serialised by name, as `results.json` has always named contenders.
+impl Serialize for ContenderId {
+    fn serialize<S: Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        s.serialize_str(&self.name())
+    }
+}
+
+/// The contender the "÷ Embree" columns divide by.
+pub const REFERENCE_PEER: ContenderId = ContenderId::Peer(PeerId::EmbreeMedium);

@@ -1,0 +1,224 @@
+//! The traversal of binary trees that closest-hit and any-hit queries share, written once
+//! for every binary layout ([`Bvh`]'s flat array with sibling pairs, and the arena that
+//! [`crate::DynamicBvh`] edits in place) through the small [`BinaryTree`] view.
+//!
+//! The traversal keeps a fixed-size stack of `(node, entry distance)`, visits the nearer child
+//! first, and skips a popped node whose entry distance is beyond the closest hit found since it
+//! was pushed. An any-hit query returns at the first primitive hit within the segment.
+
+use super::MAX_DEPTH;
+use crate::{Aabb, Bvh, Hit, PreparedRay, Primitives, Query, TraversalStats};
+
+/// How far past the closest hit a box may start and still be visited, relative to the hit's
+/// distance: the box's slab distances and the primitive's `t` are computed differently and
+/// can differ by a few ulps, and a box culled by rounding could hide a hit at the same or a
+/// hair shorter distance. Without this slack the tree and brute force can disagree in the
+/// last bit or on a tie (seen on sibenik and conference). 2^-16 costs no measurable speed.
+const CULL_SLACK: f32 = 1.0 / 65536.0;
+
+/// The farthest entry distance at which a box can still hold a hit that beats `t`.
+#[inline(always)]
+pub(crate) fn cull_limit(t: f32) -> f32 {
+    t + t.abs() * CULL_SLACK
+}
+
+/// What traversal needs of a binary tree whose leaves cover ranges of a primitive order.
+pub(crate) trait BinaryTree {
+    /// The root, or `None` for an empty tree.
+    fn root(&self) -> Option<u32>;
+    fn bounds(&self, node: u32) -> Aabb;
+    /// The two children of an inner node; `None` for a leaf.
+    fn children(&self, node: u32) -> Option<(u32, u32)>;
+    /// The primitives of a leaf.
+    fn leaf(&self, node: u32) -> &[u32];
+    /// The stack of nodes still to visit: fixed for trees whose depth is bounded, growable
+    /// for trees that edits can make deep.
+    type Stack: TraversalStack;
+}
+
+/// A stack of `(node, entry distance)`.
+pub(crate) trait TraversalStack: Default {
+    fn push(&mut self, entry: (u32, f32));
+    fn pop(&mut self) -> Option<(u32, f32)>;
+}
+
+/// A stack of [`MAX_DEPTH`] entries, enough for any tree that passes [`Bvh::validate`].
+pub(crate) struct FixedStack {
+    entries: [(u32, f32); MAX_DEPTH],
+    len: usize,
+}
+
+impl Default for FixedStack {
+    #[inline(always)]
+    fn default() -> Self {
+        Self {
+            entries: [(0, 0.0); MAX_DEPTH],
+            len: 0,
+        }
+    }
+}
+
+impl TraversalStack for FixedStack {
+    #[inline(always)]
+    fn push(&mut self, entry: (u32, f32)) {
+        self.entries[self.len] = entry;
+        self.len += 1;
+    }
+
+    #[inline(always)]
+    fn pop(&mut self) -> Option<(u32, f32)> {
+        self.len = self.len.checked_sub(1)?;
+        Some(self.entries[self.len])
+    }
+}
+
+impl TraversalStack for Vec<(u32, f32)> {
+    #[inline(always)]
+    fn push(&mut self, entry: (u32, f32)) {
+        Vec::push(self, entry);
+    }
+
+    #[inline(always)]
+    fn pop(&mut self) -> Option<(u32, f32)> {
+        Vec::pop(self)
+    }
+}
+
+impl BinaryTree for Bvh {
+    type Stack = FixedStack;
+
+    #[inline(always)]
+    fn root(&self) -> Option<u32> {
+        (!self.nodes.is_empty()).then_some(0)
+    }
+
+    #[inline(always)]
+    fn bounds(&self, node: u32) -> Aabb {
+        self.nodes[node as usize].bounds()
+    }
+
+    #[inline(always)]
+    fn children(&self, node: u32) -> Option<(u32, u32)> {
+        let n = &self.nodes[node as usize];
+        (!n.is_leaf()).then_some((n.first, n.first + 1))
+    }
+
+    #[inline(always)]
+    fn leaf(&self, node: u32) -> &[u32] {
+        let n = &self.nodes[node as usize];
+        &self.order[n.first as usize..(n.first + n.count) as usize]
+    }
+}
+
+impl<P: Primitives + ?Sized> Query<P> for Bvh {
+    fn closest_hit_from(
+        &self,
+        prims: &P,
+        ray: &PreparedRay,
+        hit: &mut Hit,
+        stats: Option<&mut TraversalStats>,
+    ) -> bool {
+        dispatch::<_, P, false>(self, prims, ray, hit, stats)
+    }
+
+    fn any_hit_from(
+        &self,
+        prims: &P,
+        ray: &PreparedRay,
+        hit: &mut Hit,
+        stats: Option<&mut TraversalStats>,
+    ) -> bool {
+        dispatch::<_, P, true>(self, prims, ray, hit, stats)
+    }
+}
+
+/// Pick the counted or the uncounted traversal once per query.
+#[inline(always)]
+pub(crate) fn dispatch<T: BinaryTree, P: Primitives + ?Sized, const ANY: bool>(
+    tree: &T,
+    prims: &P,
+    ray: &PreparedRay,
+    hit: &mut Hit,
+    stats: Option<&mut TraversalStats>,
+) -> bool {
+    match stats {
+        Some(s) => traverse::<T, P, ANY, true>(tree, prims, ray, hit, s),
+        None => traverse::<T, P, ANY, false>(tree, prims, ray, hit, &mut TraversalStats::default()),
+    }
+}
+
+/// The traversal both queries share. Returns whether `hit` was updated.
+#[inline(always)]
+fn traverse<T: BinaryTree, P: Primitives + ?Sized, const ANY: bool, const STATS: bool>(
+    tree: &T,
+    prims: &P,
+    r: &PreparedRay,
+    hit: &mut Hit,
+    stats: &mut TraversalStats,
+) -> bool {
+    let Some(root) = tree.root() else {
+        return false;
+    };
+    if STATS {
+        stats.box_tests += 1;
+    }
+    if tree.bounds(root).intersect(r, cull_limit(hit.t)).is_none() {
+        return false;
+    }
+    let mut stack = T::Stack::default();
+    let mut current = root;
+    let mut found = false;
+    loop {
+        match tree.children(current) {
+            None => {
+                for &p in tree.leaf(current) {
+                    if STATS {
+                        stats.prim_tests += 1;
+                    }
+                    if prims.intersect(p, r, hit) {
+                        found = true;
+                        if ANY {
+                            return true;
+                        }
+                    }
+                }
+            }
+            Some((a, b)) => {
+                if STATS {
+                    stats.box_tests += 2;
+                }
+                let limit = cull_limit(hit.t);
+                let ta = tree.bounds(a).intersect(r, limit);
+                let tb = tree.bounds(b).intersect(r, limit);
+                match (ta, tb) {
+                    (Some(ta), Some(tb)) => {
+                        let (near, far, tfar) = if ta <= tb { (a, b, tb) } else { (b, a, ta) };
+                        stack.push((far, tfar));
+                        current = near;
+                        continue;
+                    }
+                    (Some(_), None) => {
+                        current = a;
+                        continue;
+                    }
+                    (None, Some(_)) => {
+                        current = b;
+                        continue;
+                    }
+                    (None, None) => {}
+                }
+            }
+        }
+        // Pop the next node still in front of the closest hit (with the slack above: a
+        // box at the hit distance may hold a lower-indexed primitive, which wins the tie).
+        loop {
+            let Some((n, t)) = stack.pop() else {
+                return found;
+            };
+            if t <= cull_limit(hit.t) {
+                current = n;
+                break;
+            }
+        }
+    }
+}

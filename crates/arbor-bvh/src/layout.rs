@@ -1,0 +1,155 @@
+//! Layouts: how a query reaches a tree's primitives.
+//!
+//! With [`Layout::Indexed`] a leaf indexes the caller's primitives through the tree's order,
+//! so neighbouring slots of a leaf jump around the caller's array. [`Layout::Ordered`] copies
+//! the primitives into the order of the leaves ([`LeafOrdered`]), so a leaf reads memory in
+//! sequence. Hits still report the caller's index, and ties still go by it, so the answers are
+//! exactly those of the indexed layout; the copy costs memory and a little build time.
+
+use std::fmt;
+use std::str::FromStr;
+
+use crate::primitives::Permute;
+use crate::{Aabb, Bvh, Hit, PreparedRay, Primitives, Query, TraversalStats, Vec3};
+
+/// How a tree reaches its primitives.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
+pub enum Layout {
+    /// Through the tree's primitive order into the caller's primitives.
+    Indexed,
+    /// Through a copy of the primitives in leaf order (the default: it traces faster).
+    #[default]
+    Ordered,
+}
+
+impl Layout {
+    pub const ALL: [Layout; 2] = [Layout::Indexed, Layout::Ordered];
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Layout::Indexed => "indexed",
+            Layout::Ordered => "ordered",
+        }
+    }
+}
+
+impl fmt::Display for Layout {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+impl FromStr for Layout {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        Self::ALL
+            .into_iter()
+            .find(|l| l.name() == s)
+            .ok_or_else(|| format!("unknown layout `{s}`; known: indexed, ordered"))
+    }
+}
+
+/// A primitive set copied into another order, each primitive answering with its original
+/// index.
+#[derive(Clone, Debug)]
+pub struct LeafOrdered<P> {
+    prims: P,
+    /// The original index of the primitive at each position of `prims`.
+    ids: Vec<u32>,
+}
+
+impl<P: Permute> LeafOrdered<P> {
+    /// The original index of the primitive at position `i`.
+    pub fn original_index(&self, i: usize) -> u32 {
+        self.ids[i]
+    }
+
+    /// Bytes of the copy and its indices.
+    pub fn bytes(&self) -> usize {
+        self.prims.bytes() + self.ids.len() * 4
+    }
+}
+
+impl<P: Primitives> Primitives for LeafOrdered<P> {
+    fn len(&self) -> usize {
+        self.prims.len()
+    }
+
+    fn bounds(&self, i: usize) -> Aabb {
+        self.prims.bounds(i)
+    }
+
+    fn centroid(&self, i: usize) -> Vec3 {
+        self.prims.centroid(i)
+    }
+
+    #[inline(always)]
+    fn intersect_as(&self, i: u32, _id: u32, ray: &PreparedRay, hit: &mut Hit) -> bool {
+        self.prims.intersect_as(i, self.ids[i as usize], ray, hit)
+    }
+}
+
+/// A tree with its primitives copied into leaf order: a structure of its own, which answers
+/// every query from its copy (the primitive set passed to a query is not read).
+#[derive(Clone, Debug)]
+pub struct OrderedBvh<P> {
+    /// The tree, its order turned to index `prims`.
+    bvh: Bvh,
+    prims: LeafOrdered<P>,
+}
+
+impl<P: Permute> OrderedBvh<P> {
+    /// Copy the primitives of `prims` into the leaf order of `bvh` (built over `prims`).
+    pub fn new(mut bvh: Bvh, prims: &P) -> Self {
+        let (copy, position) = prims.permuted(&bvh.order);
+        let ids = {
+            let mut ids = vec![0u32; position.len()];
+            for (&original, &at) in bvh.order.iter().zip(&position) {
+                ids[at as usize] = original;
+            }
+            ids
+        };
+        bvh.order = position;
+        Self {
+            bvh,
+            prims: LeafOrdered { prims: copy, ids },
+        }
+    }
+
+    /// The tree (its order indexes the copy, not the caller's primitives).
+    pub fn bvh(&self) -> &Bvh {
+        &self.bvh
+    }
+
+    /// The copy of the primitives.
+    pub fn primitives(&self) -> &LeafOrdered<P> {
+        &self.prims
+    }
+
+    /// Bytes of the tree and the copy.
+    pub fn bytes(&self) -> usize {
+        self.bvh.bytes() + self.prims.bytes()
+    }
+}
+
+impl<P: Permute + Send + Sync, Q: Primitives + ?Sized> Query<Q> for OrderedBvh<P> {
+    fn closest_hit_from(
+        &self,
+        _prims: &Q,
+        ray: &PreparedRay,
+        hit: &mut Hit,
+        stats: Option<&mut TraversalStats>,
+    ) -> bool {
+        self.bvh.closest_hit_from(&self.prims, ray, hit, stats)
+    }
+
+    fn any_hit_from(
+        &self,
+        _prims: &Q,
+        ray: &PreparedRay,
+        hit: &mut Hit,
+        stats: Option<&mut TraversalStats>,
+    ) -> bool {
+        self.bvh.any_hit_from(&self.prims, ray, hit, stats)
+    }
+}

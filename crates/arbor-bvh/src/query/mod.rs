@@ -1,0 +1,126 @@
+//! One query interface for every structure: closest hit and any hit for a single ray, which
+//! continue from a given hit (so a query can be resumed, or nested inside another structure's
+//! query), take an optional statistics sink, and have batch forms over slices of rays.
+//!
+//! A structure implements [`Query`] once, by its two `*_from` methods; the single-ray
+//! conveniences and the batch queries ([`batch`]) come with the trait.
+
+pub mod batch;
+mod stats;
+
+pub use batch::{BatchError, BatchOptions, Batched};
+pub use stats::TraversalStats;
+
+use crate::{Hit, PreparedRay, Primitives, Ray};
+
+/// Closest-hit and any-hit queries over a primitive set `P`.
+///
+/// `P` is the set the structure was built over; the structure never owns it (a leaf-ordered
+/// layout reads its own copy, and ignores the set it is given). The trait is object safe, so
+/// `Box<dyn Query<P>>` holds any structure.
+pub trait Query<P: Primitives + ?Sized>: Send + Sync {
+    /// Continue a closest-hit search. `hit` is the best hit so far: [`Hit::none`] with the
+    /// ray's `tmax` to start afresh, or the answer of an earlier query (another structure's,
+    /// say) to improve on; only hits that [`Hit::accepts`] replace it. Returns whether `hit`
+    /// was replaced. With `stats`, the box and primitive tests are added to it (a slower path:
+    /// time the one without).
+    fn closest_hit_from(
+        &self,
+        prims: &P,
+        ray: &PreparedRay,
+        hit: &mut Hit,
+        stats: Option<&mut TraversalStats>,
+    ) -> bool;
+
+    /// Continue an any-hit search: look for any primitive hit within `[ray.tmin, hit.t]` and
+    /// return at the first, writing it into `hit` (which primitive is found first depends on
+    /// the structure; only the yes or no is the same for all).
+    fn any_hit_from(
+        &self,
+        prims: &P,
+        ray: &PreparedRay,
+        hit: &mut Hit,
+        stats: Option<&mut TraversalStats>,
+    ) -> bool;
+
+    /// The nearest hit of the ray segment, or `None` (also for an invalid ray, see
+    /// [`Ray::is_valid`]).
+    fn closest_hit(&self, prims: &P, ray: &Ray) -> Option<Hit> {
+        let r = PreparedRay::new(ray)?;
+        let mut hit = Hit::none(ray.tmax);
+        self.closest_hit_from(prims, &r, &mut hit, None)
+            .then_some(hit)
+    }
+
+    /// Whether any primitive is hit within `[tmin, tmax]` (shadow rays).
+    fn any_hit(&self, prims: &P, ray: &Ray) -> bool {
+        PreparedRay::new(ray)
+            .is_some_and(|r| self.any_hit_from(prims, &r, &mut Hit::none(ray.tmax), None))
+    }
+
+    /// [`Query::closest_hit`], adding the work done to `stats`.
+    fn closest_hit_counted(&self, prims: &P, ray: &Ray, stats: &mut TraversalStats) -> Option<Hit> {
+        let r = PreparedRay::new(ray)?;
+        let mut hit = Hit::none(ray.tmax);
+        self.closest_hit_from(prims, &r, &mut hit, Some(stats))
+            .then_some(hit)
+    }
+
+    /// [`Query::any_hit`], adding the work done to `stats`.
+    fn any_hit_counted(&self, prims: &P, ray: &Ray, stats: &mut TraversalStats) -> bool {
+        PreparedRay::new(ray)
+            .is_some_and(|r| self.any_hit_from(prims, &r, &mut Hit::none(ray.tmax), Some(stats)))
+    }
+
+    /// Closest hits of many rays, in parallel, answers in input order (see [`batch`]).
+    fn closest_hits(
+        &self,
+        prims: &P,
+        rays: &[Ray],
+        options: &BatchOptions,
+    ) -> Result<Batched<Option<Hit>>, BatchError>
+    where
+        Self: Sized,
+        P: Sync,
+    {
+        batch::closest_hits(self, prims, rays, options)
+    }
+
+    /// Any-hit answers of many rays, in parallel, in input order (see [`batch`]).
+    fn any_hits(
+        &self,
+        prims: &P,
+        rays: &[Ray],
+        options: &BatchOptions,
+    ) -> Result<Batched<bool>, BatchError>
+    where
+        Self: Sized,
+        P: Sync,
+    {
+        batch::any_hits(self, prims, rays, options)
+    }
+}
+
+/// Structures behind a box answer as the structure does, so `Box<dyn Query<P>>` is a query
+/// (and has the batch forms too).
+impl<P: Primitives + ?Sized, Q: Query<P> + ?Sized> Query<P> for Box<Q> {
+    fn closest_hit_from(
+        &self,
+        prims: &P,
+        ray: &PreparedRay,
+        hit: &mut Hit,
+        stats: Option<&mut TraversalStats>,
+    ) -> bool {
+        (**self).closest_hit_from(prims, ray, hit, stats)
+    }
+
+    fn any_hit_from(
+        &self,
+        prims: &P,
+        ray: &PreparedRay,
+        hit: &mut Hit,
+        stats: Option<&mut TraversalStats>,
+    ) -> bool {
+        (**self).any_hit_from(prims, ray, hit, stats)
+    }
+}
