@@ -2,13 +2,12 @@
 
 use std::path::Path;
 
-use arbor_bvh::{Query, Vec3};
+use arbor_bvh::{batch, BatchOptions, Query, SplitMix64, Vec3};
 use indicatif::{ProgressBar, ProgressStyle};
 use rayon::prelude::*;
 
 use crate::integrator::{Integrator, Whitted};
 use crate::{Camera, Scene, SceneGeometry};
-use arbor_bvh::SplitMix64;
 
 /// How to render.
 #[derive(Clone, Debug, PartialEq)]
@@ -104,15 +103,19 @@ pub fn render_with(camera: &Camera, integrator: &dyn Integrator, opt: &RenderOpt
     } else {
         ProgressBar::hidden()
     };
+    let (accel, prims) = integrator.scene();
     let tiles: Vec<(u32, u32, Vec<Vec3>)> = (0..tx * ty)
         .into_par_iter()
         .map(|t| {
             let (x0, y0) = ((t % tx) * TILE, (t / tx) * TILE);
-            let mut out = Vec::with_capacity((TILE * TILE) as usize);
+            // Every pixel's stream first gives its samples' positions in the pixel; the camera
+            // rays of the whole tile are then traced as one batch; the same stream goes on to
+            // give the shading samples, sample by sample.
+            let mut pixels = Vec::with_capacity((TILE * TILE) as usize);
+            let mut rays = Vec::with_capacity((TILE * TILE * spp) as usize);
             for y in y0..(y0 + TILE).min(h) {
                 for x in x0..(x0 + TILE).min(w) {
                     let mut rng = SplitMix64::for_index(opt.seed, (y as u64) << 32 | x as u64);
-                    let mut sum = Vec3::ZERO;
                     for s in 0..spp {
                         let (jx, jy) = if stratified {
                             (
@@ -124,12 +127,28 @@ pub fn render_with(camera: &Camera, integrator: &dyn Integrator, opt: &RenderOpt
                         } else {
                             (rng.next_f32(), rng.next_f32())
                         };
-                        let ray = projector.ray(x as f32 + jx, y as f32 + jy);
-                        sum += integrator.radiance(&ray, &mut rng);
+                        rays.push(projector.ray(x as f32 + jx, y as f32 + jy));
                     }
-                    out.push(sum / spp as f32);
+                    pixels.push(rng);
                 }
             }
+            let hits = batch::closest_hits(accel, prims, &rays, &BatchOptions::default())
+                .expect("a batch on the current pool")
+                .answers;
+            let out: Vec<Vec3> = pixels
+                .iter_mut()
+                .enumerate()
+                .map(|(i, rng)| {
+                    let at = i * spp as usize..(i + 1) * spp as usize;
+                    let sum = rays[at.clone()]
+                        .iter()
+                        .zip(&hits[at])
+                        .fold(Vec3::ZERO, |sum, (ray, hit)| {
+                            sum + integrator.radiance_of(ray, hit.as_ref(), rng)
+                        });
+                    sum / spp as f32
+                })
+                .collect();
             bar.inc(1);
             (x0, y0, out)
         })

@@ -61,12 +61,13 @@ fn parse_point(s: &str) -> Result<Vec3, String> {
 
 pub fn run(a: Args) -> Result<()> {
     let mut scene = load_scene(&a.scene)?;
-    let cam = &mut scene.camera;
+    let mut cam = scene.camera.clone();
     cam.position = a.camera.unwrap_or(cam.position);
     cam.look_at = a.look_at.unwrap_or(cam.look_at);
     cam.fov = a.fov.unwrap_or(cam.fov);
     cam.check()
         .map_err(|e| anyhow::anyhow!("--camera, --look-at and --fov: {e}"))?;
+    scene.set_camera(cam);
     let pool = a.build.pool()?;
     let mut opt = RenderOptions::for_scene(&scene);
     opt.width = a.width.unwrap_or(opt.width);

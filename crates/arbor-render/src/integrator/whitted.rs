@@ -2,11 +2,10 @@
 //! lights with shadow rays, mirror reflection, and Fresnel-weighted reflection and refraction
 //! for glass, recursively up to a depth limit.
 
-use arbor_bvh::{Hit, Query, Ray, Vec3};
+use arbor_bvh::{Hit, Query, Ray, SplitMix64, Vec3};
 
 use super::{offset_ray_origin, Integrator};
 use crate::{Material, Scene, SceneGeometry};
-use arbor_bvh::SplitMix64;
 
 /// The Whitted integrator over a scene and any structure built over its geometry.
 pub struct Whitted<'a> {
@@ -16,8 +15,12 @@ pub struct Whitted<'a> {
 }
 
 impl Integrator for Whitted<'_> {
-    fn radiance(&self, ray: &Ray, rng: &mut SplitMix64) -> Vec3 {
-        self.trace(ray, 0, rng)
+    fn scene(&self) -> (&dyn Query<SceneGeometry>, &SceneGeometry) {
+        (self.accel, &self.scene.geometry)
+    }
+
+    fn radiance_of(&self, ray: &Ray, hit: Option<&Hit>, rng: &mut SplitMix64) -> Vec3 {
+        self.shade(ray, hit, 0, rng)
     }
 }
 
@@ -36,11 +39,17 @@ impl Whitted<'_> {
     /// The light arriving along `ray` at recursion depth `depth`. `rng` supplies the
     /// area-light samples.
     pub fn trace(&self, ray: &Ray, depth: u32, rng: &mut SplitMix64) -> Vec3 {
-        let g = &self.scene.geometry;
-        let Some(hit) = self.accel.closest_hit(g, ray) else {
+        let hit = self.accel.closest_hit(&self.scene.geometry, ray);
+        self.shade(ray, hit.as_ref(), depth, rng)
+    }
+
+    /// The light arriving along `ray`, whose closest hit is `hit` (`None`: it leaves the
+    /// scene).
+    fn shade(&self, ray: &Ray, hit: Option<&Hit>, depth: u32, rng: &mut SplitMix64) -> Vec3 {
+        let Some(hit) = hit else {
             return self.scene.settings.background;
         };
-        let s = self.surface(ray, &hit);
+        let s = self.surface(ray, hit);
         let m = s.material;
         let mut color = m.emission;
         if m.diffuse != Vec3::ZERO {

@@ -353,6 +353,7 @@ impl Builder<'_> {
             material_of,
             materials: self.materials,
             lights,
+            headlight: None,
             camera,
             settings,
             warnings: self.warnings,

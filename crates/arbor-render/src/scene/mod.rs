@@ -55,6 +55,9 @@ pub struct Scene {
     /// The materials, by index; index 0 is the default.
     pub materials: Vec<Material>,
     pub lights: Vec<Light>,
+    /// The light that travels with the camera, if the scene has one: the point light beside
+    /// the camera that lights an OBJ or a built-in soup.
+    pub headlight: Option<usize>,
     pub camera: Camera,
     pub settings: RenderSettings,
     /// Things the user should know that did not stop loading (a missing MTL file, say).
@@ -188,6 +191,27 @@ impl Permute for SceneGeometry {
 }
 
 impl Scene {
+    /// Look from somewhere else. A headlight moves to the new camera, so a scene lit by it
+    /// stays lit from the viewer's side wherever the camera goes (inside an interior its
+    /// usual place above the framing camera would be outside the roof), and its power scales
+    /// with the square of the viewing distance, so what the camera looks at is lit as
+    /// brightly as before.
+    pub fn set_camera(&mut self, camera: Camera) {
+        if camera.position != self.camera.position || camera.look_at != self.camera.look_at {
+            let reach = |c: &Camera| (c.look_at - c.position).length_squared();
+            let scale = reach(&camera) / reach(&self.camera);
+            if let Some(Light::Point {
+                position,
+                intensity,
+            }) = self.headlight.and_then(|i| self.lights.get_mut(i))
+            {
+                *position = camera.position;
+                *intensity *= scale;
+            }
+        }
+        self.camera = camera;
+    }
+
     /// Load a scene by name: an `.obj` file, a `.toml` scene file, or a built-in (`default`,
     /// `soup:N`, `spheres:N`).
     pub fn load(spec: &str) -> Result<Scene, SceneError> {
@@ -267,6 +291,7 @@ impl Scene {
             material_of,
             materials,
             lights,
+            headlight: Some(0),
             camera,
             settings: RenderSettings::default(),
             warnings,

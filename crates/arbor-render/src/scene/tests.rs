@@ -217,3 +217,31 @@ fn meshes_keep_their_transform_as_data() {
         assert_eq!(placed.v, local.v.map(&xf));
     }
 }
+
+#[test]
+fn the_headlight_follows_a_moved_camera() {
+    let mut s = Scene::load("soup:100").unwrap();
+    let before = s.lights.clone();
+    let mut cam = s.camera.clone();
+    s.set_camera(cam.clone());
+    assert_eq!(s.lights, before, "an unchanged camera moves nothing");
+    cam.position = cam.look_at + (cam.position - cam.look_at) * 0.5;
+    s.set_camera(cam.clone());
+    match (&s.lights[0], &before[0]) {
+        (
+            Light::Point {
+                position,
+                intensity,
+            },
+            Light::Point { intensity: old, .. },
+        ) => {
+            assert_eq!(*position, cam.position);
+            // Half the viewing distance, a quarter of the power.
+            assert!((*intensity * 4.0 - *old).abs().max_element() < 1e-3 * old.max_element());
+        }
+        other => panic!("not point lights: {other:?}"),
+    }
+    assert_eq!(s.lights[1..], before[1..], "other lights stay");
+    // A scene file's lights are its own: none of them follows the camera.
+    assert_eq!(Scene::load("default").unwrap().headlight, None);
+}
