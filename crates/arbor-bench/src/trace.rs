@@ -4,7 +4,7 @@ use std::io::Write;
 use std::path::Path;
 use std::time::Instant;
 
-use arbor_bvh::{batch, BatchOptions, Primitives, Query, Ray, TraversalStats};
+use arbor_bvh::{BatchOptions, Primitives, Query, Ray, TraversalStats};
 
 /// The answer to one ray: `t` (+inf on a miss; 1.0 for an occluded shadow ray) and the
 /// primitive's index (`u32::MAX` on a miss and for every shadow ray).
@@ -66,7 +66,9 @@ pub fn trace<P: Primitives + Sync + ?Sized>(
     // The conversion to answers is cheap next to tracing, but stays outside the time.
     let start = Instant::now();
     if shadow {
-        let b = batch::any_hits(accel, prims, rays, &options).expect(ON_CURRENT_POOL);
+        let b = accel
+            .any_hits(prims, rays, &options)
+            .expect(ON_CURRENT_POOL);
         let seconds = start.elapsed().as_secs_f64();
         Traced {
             answers: b.answers.into_iter().map(occluded).collect(),
@@ -74,7 +76,9 @@ pub fn trace<P: Primitives + Sync + ?Sized>(
             stats: b.stats,
         }
     } else {
-        let b = batch::closest_hits(accel, prims, rays, &options).expect(ON_CURRENT_POOL);
+        let b = accel
+            .closest_hits(prims, rays, &options)
+            .expect(ON_CURRENT_POOL);
         let seconds = start.elapsed().as_secs_f64();
         Traced {
             answers: b.answers.into_iter().map(closest).collect(),

@@ -9,9 +9,10 @@ use std::str::FromStr;
 
 use crate::layout::OrderedBvh;
 use crate::primitives::Permute;
+use crate::query::forward_batches;
 use crate::{
-    Brute, BuildError, BuildInput, BuildOptions, Bvh, Hit, Layout, PreparedRay, Primitives, Query,
-    TraversalStats,
+    BatchError, BatchOptions, Batched, Brute, BuildError, BuildInput, BuildOptions, Bvh, Hit,
+    Layout, PreparedRay, Primitives, Query, Ray, TraversalStats,
 };
 
 /// Which acceleration to use.
@@ -122,10 +123,9 @@ impl<P: Permute + Send + Sync + 'static> Accel<P> {
                 return Ok(Self::from_structure(kind, Layout::Indexed, Box::new(Brute)));
             }
             (AccelKind::Bvh, Layout::Indexed) => Box::new(Bvh::build_primitives(prims, options)?),
-            (AccelKind::Bvh, Layout::Ordered) => Box::new(OrderedBvh::new(
-                Bvh::build_primitives(prims, options)?,
-                prims,
-            )),
+            (AccelKind::Bvh, Layout::Ordered) => {
+                prims.leaf_ordered(Bvh::build_primitives(prims, options)?)
+            }
         };
         Ok(Self::from_structure(kind, layout, structure))
     }
@@ -186,4 +186,6 @@ impl<P: Primitives + ?Sized> Query<P> for Accel<P> {
     ) -> bool {
         self.structure.any_hit_from(prims, ray, hit, stats)
     }
+
+    forward_batches!(self => self.structure);
 }

@@ -2,7 +2,7 @@
 //! geometry can change at run time without a rebuild, queried in place.
 
 use crate::builders::arena::{Arena, ArenaNode, NONE};
-use crate::bvh::traverse::{dispatch, BinaryTree};
+use crate::bvh::traverse::{dispatch, BinaryTree, Visit};
 use crate::{Aabb, BuildError, Bvh, Hit, PreparedRay, Primitives, Query, SahCosts, TraversalStats};
 
 /// A tree that primitives can be added to and removed from one at a time.
@@ -197,15 +197,13 @@ impl BinaryTree for Arena {
     }
 
     #[inline(always)]
-    fn children(&self, node: u32) -> Option<(u32, u32)> {
+    fn visit(&self, node: u32) -> Visit<'_> {
         let n = &self.nodes[node as usize];
-        (!n.is_leaf()).then_some((n.left, n.right))
-    }
-
-    #[inline(always)]
-    fn leaf(&self, node: u32) -> &[u32] {
-        let n = &self.nodes[node as usize];
-        &self.order[n.first as usize..(n.first + n.count) as usize]
+        if n.is_leaf() {
+            Visit::Leaf(&self.order[n.first as usize..(n.first + n.count) as usize])
+        } else {
+            Visit::Inner(n.left, n.right)
+        }
     }
 }
 

@@ -100,8 +100,14 @@ pub struct OrderedBvh<P> {
 
 impl<P: Permute> OrderedBvh<P> {
     /// Copy the primitives of `prims` into the leaf order of `bvh` (built over `prims`).
-    pub fn new(mut bvh: Bvh, prims: &P) -> Self {
+    pub fn new(bvh: Bvh, prims: &P) -> Self {
         let (copy, position) = prims.permuted(&bvh.order);
+        Self::from_copy(bvh, copy, position)
+    }
+
+    /// A tree and a copy of its primitives made by [`Permute::permuted`] of its order:
+    /// `position[slot]` is where the primitive of order slot `slot` went in `copy`.
+    pub fn from_copy(mut bvh: Bvh, copy: P, position: Vec<u32>) -> Self {
         let ids = {
             let mut ids = vec![0u32; position.len()];
             for (&original, &at) in bvh.order.iter().zip(&position) {
@@ -132,7 +138,7 @@ impl<P: Permute> OrderedBvh<P> {
     }
 }
 
-impl<P: Permute + Send + Sync, Q: Primitives + ?Sized> Query<Q> for OrderedBvh<P> {
+impl<P: Primitives + Send + Sync, Q: Primitives + ?Sized> Query<Q> for OrderedBvh<P> {
     fn closest_hit_from(
         &self,
         _prims: &Q,

@@ -41,7 +41,7 @@ pub use dynamic::DynamicBvh;
 pub use geometry::{Aabb, Hit, PreparedRay, Ray, Sphere, Triangle};
 pub use layout::{Layout, LeafOrdered, OrderedBvh};
 pub use primitives::{triangle_bounds, Permute, Primitives, TriangleMesh};
-pub use query::{batch, BatchError, BatchOptions, Batched, Query, TraversalStats};
+pub use query::{BatchError, BatchOptions, Batched, Query, TraversalStats};
 pub use rng::SplitMix64;
 
 /// Re-exported so users name the same vector type as the library.

@@ -2,7 +2,7 @@
 
 use glam::Vec3;
 
-use crate::{Aabb, Hit, PreparedRay, Triangle};
+use crate::{Aabb, Bvh, Hit, OrderedBvh, PreparedRay, Structure, Triangle};
 
 /// A set of primitives a tree can be built over and queried against.
 ///
@@ -49,6 +49,16 @@ pub trait Permute: Primitives + Sized {
 
     /// Bytes the set takes in memory, as the benchmark counts a layout's copy.
     fn bytes(&self) -> usize;
+
+    /// The leaf-ordered structure of a tree built over this set: [`OrderedBvh`] over a
+    /// [`Permute::permuted`] copy. A set of several kinds that holds only one may return a
+    /// copy of a plainer type that tests its primitives without asking which kind each is.
+    fn leaf_ordered(&self, bvh: Bvh) -> Box<dyn Structure<Self>>
+    where
+        Self: Send + Sync + 'static,
+    {
+        Box::new(OrderedBvh::new(bvh, self))
+    }
 }
 
 /// Triangles by their corners, indexed in the order given (file order for a loaded mesh).

@@ -2,7 +2,7 @@
 
 use std::path::Path;
 
-use arbor_bvh::{batch, BatchOptions, Query, SplitMix64, Vec3};
+use arbor_bvh::{BatchOptions, Query, SplitMix64, Vec3};
 use indicatif::{ProgressBar, ProgressStyle};
 use rayon::prelude::*;
 
@@ -132,7 +132,8 @@ pub fn render_with(camera: &Camera, integrator: &dyn Integrator, opt: &RenderOpt
                     pixels.push(rng);
                 }
             }
-            let hits = batch::closest_hits(accel, prims, &rays, &BatchOptions::default())
+            let hits = accel
+                .closest_hits(prims, &rays, &BatchOptions::default())
                 .expect("a batch on the current pool")
                 .answers;
             let out: Vec<Vec3> = pixels

@@ -27,13 +27,17 @@ pub(crate) trait BinaryTree {
     /// The root, or `None` for an empty tree.
     fn root(&self) -> Option<u32>;
     fn bounds(&self, node: u32) -> Aabb;
-    /// The two children of an inner node; `None` for a leaf.
-    fn children(&self, node: u32) -> Option<(u32, u32)>;
-    /// The primitives of a leaf.
-    fn leaf(&self, node: u32) -> &[u32];
+    /// What a node holds: its two children, or a leaf's primitives.
+    fn visit(&self, node: u32) -> Visit<'_>;
     /// The stack of nodes still to visit: fixed for trees whose depth is bounded, growable
     /// for trees that edits can make deep.
     type Stack: TraversalStack;
+}
+
+/// What a node holds, read with one look-up.
+pub(crate) enum Visit<'a> {
+    Inner(u32, u32),
+    Leaf(&'a [u32]),
 }
 
 /// A stack of `(node, entry distance)`.
@@ -98,15 +102,13 @@ impl BinaryTree for Bvh {
     }
 
     #[inline(always)]
-    fn children(&self, node: u32) -> Option<(u32, u32)> {
+    fn visit(&self, node: u32) -> Visit<'_> {
         let n = &self.nodes[node as usize];
-        (!n.is_leaf()).then_some((n.first, n.first + 1))
-    }
-
-    #[inline(always)]
-    fn leaf(&self, node: u32) -> &[u32] {
-        let n = &self.nodes[node as usize];
-        &self.order[n.first as usize..(n.first + n.count) as usize]
+        if n.is_leaf() {
+            Visit::Leaf(&self.order[n.first as usize..(n.first + n.count) as usize])
+        } else {
+            Visit::Inner(n.first, n.first + 1)
+        }
     }
 }
 
@@ -169,9 +171,9 @@ fn traverse<T: BinaryTree, P: Primitives + ?Sized, const ANY: bool, const STATS:
     let mut current = root;
     let mut found = false;
     loop {
-        match tree.children(current) {
-            None => {
-                for &p in tree.leaf(current) {
+        match tree.visit(current) {
+            Visit::Leaf(prims_of_leaf) => {
+                for &p in prims_of_leaf {
                     if STATS {
                         stats.prim_tests += 1;
                     }
@@ -183,7 +185,7 @@ fn traverse<T: BinaryTree, P: Primitives + ?Sized, const ANY: bool, const STATS:
                     }
                 }
             }
-            Some((a, b)) => {
+            Visit::Inner(a, b) => {
                 if STATS {
                     stats.box_tests += 2;
                 }

@@ -60,7 +60,7 @@ pub struct Batched<T> {
 const MAX_CHUNK: usize = 1024;
 
 /// Closest hits of `rays`.
-pub fn closest_hits<P, Q>(
+pub(super) fn closest_hits<P, Q>(
     query: &Q,
     prims: &P,
     rays: &[Ray],
@@ -80,7 +80,7 @@ where
 }
 
 /// Whether each of `rays` hits anything (shadow rays).
-pub fn any_hits<P, Q>(
+pub(super) fn any_hits<P, Q>(
     query: &Q,
     prims: &P,
     rays: &[Ray],
@@ -105,15 +105,23 @@ where
     let work = || {
         // Small batches (brute force's samples) still spread over every thread.
         let chunk = (rays.len() / (8 * rayon::current_num_threads())).clamp(1, MAX_CHUNK);
+        if !options.count {
+            // Answers go straight into their place in the output: no per-task buffers.
+            let mut answers = Vec::with_capacity(rays.len());
+            rays.par_iter()
+                .with_min_len(chunk)
+                .map(|r| one(r, None))
+                .collect_into_vec(&mut answers);
+            return Batched {
+                answers,
+                stats: TraversalStats::default(),
+            };
+        }
         let parts: Vec<(Vec<T>, TraversalStats)> = rays
             .par_chunks(chunk)
             .map(|chunk| {
                 let mut stats = TraversalStats::default();
-                let answers = if options.count {
-                    chunk.iter().map(|r| one(r, Some(&mut stats))).collect()
-                } else {
-                    chunk.iter().map(|r| one(r, None)).collect()
-                };
+                let answers = chunk.iter().map(|r| one(r, Some(&mut stats))).collect();
                 (answers, stats)
             })
             .collect();

@@ -3,9 +3,10 @@
 //! query), take an optional statistics sink, and have batch forms over slices of rays.
 //!
 //! A structure implements [`Query`] once, by its two `*_from` methods; the single-ray
-//! conveniences and the batch queries ([`batch`]) come with the trait.
+//! conveniences and the batch queries ([`Query::closest_hits`], [`Query::any_hits`]) come
+//! with the trait.
 
-pub mod batch;
+mod batch;
 mod stats;
 
 pub use batch::{BatchError, BatchOptions, Batched};
@@ -72,7 +73,10 @@ pub trait Query<P: Primitives + ?Sized>: Send + Sync {
             .is_some_and(|r| self.any_hit_from(prims, &r, &mut Hit::none(ray.tmax), Some(stats)))
     }
 
-    /// Closest hits of many rays, in parallel, answers in input order (see [`batch`]).
+    /// Closest hits of many rays, in parallel over chunks of the slice with rayon, answers in
+    /// input order. Each structure gets its own compiled copy, so the rays of a batch call
+    /// its traversal directly; a wrapper ([`crate::Accel`], `Box`, `&`) passes the whole batch
+    /// to the structure it wraps, one dynamic call a batch rather than a ray.
     fn closest_hits(
         &self,
         prims: &P,
@@ -80,13 +84,12 @@ pub trait Query<P: Primitives + ?Sized>: Send + Sync {
         options: &BatchOptions,
     ) -> Result<Batched<Option<Hit>>, BatchError>
     where
-        Self: Sized,
         P: Sync,
     {
         batch::closest_hits(self, prims, rays, options)
     }
 
-    /// Any-hit answers of many rays, in parallel, in input order (see [`batch`]).
+    /// Whether each of many rays hits anything (shadow rays), in parallel, in input order.
     fn any_hits(
         &self,
         prims: &P,
@@ -94,11 +97,67 @@ pub trait Query<P: Primitives + ?Sized>: Send + Sync {
         options: &BatchOptions,
     ) -> Result<Batched<bool>, BatchError>
     where
-        Self: Sized,
         P: Sync,
     {
         batch::any_hits(self, prims, rays, options)
     }
+}
+
+/// The batch methods of a wrapper: hand the batch to the wrapped structure.
+macro_rules! forward_batches {
+    ($this:ident => $inner:expr) => {
+        fn closest_hits(
+            &$this,
+            prims: &P,
+            rays: &[Ray],
+            options: &BatchOptions,
+        ) -> Result<Batched<Option<Hit>>, BatchError>
+        where
+            P: Sync,
+        {
+            $inner.closest_hits(prims, rays, options)
+        }
+
+        fn any_hits(
+            &$this,
+            prims: &P,
+            rays: &[Ray],
+            options: &BatchOptions,
+        ) -> Result<Batched<bool>, BatchError>
+        where
+            P: Sync,
+        {
+            $inner.any_hits(prims, rays, options)
+        }
+    };
+}
+pub(crate) use forward_batches;
+
+/// A reference to a query is a query, so `&dyn Query<P>` has the batch forms too.
+impl<P: Primitives + ?Sized, Q: Query<P> + ?Sized> Query<P> for &Q {
+    #[inline(always)]
+    fn closest_hit_from(
+        &self,
+        prims: &P,
+        ray: &PreparedRay,
+        hit: &mut Hit,
+        stats: Option<&mut TraversalStats>,
+    ) -> bool {
+        (**self).closest_hit_from(prims, ray, hit, stats)
+    }
+
+    #[inline(always)]
+    fn any_hit_from(
+        &self,
+        prims: &P,
+        ray: &PreparedRay,
+        hit: &mut Hit,
+        stats: Option<&mut TraversalStats>,
+    ) -> bool {
+        (**self).any_hit_from(prims, ray, hit, stats)
+    }
+
+    forward_batches!(self => (**self));
 }
 
 /// Structures behind a box answer as the structure does, so `Box<dyn Query<P>>` is a query
@@ -123,4 +182,6 @@ impl<P: Primitives + ?Sized, Q: Query<P> + ?Sized> Query<P> for Box<Q> {
     ) -> bool {
         (**self).any_hit_from(prims, ray, hit, stats)
     }
+
+    forward_batches!(self => (**self));
 }

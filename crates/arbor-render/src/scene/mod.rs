@@ -8,7 +8,10 @@ mod shapes;
 
 use std::path::Path;
 
-use arbor_bvh::{Aabb, Hit, Permute, PreparedRay, Primitives, Sphere, Triangle, Vec3};
+use arbor_bvh::{
+    Aabb, Bvh, Hit, OrderedBvh, Permute, PreparedRay, Primitives, Sphere, Structure, Triangle,
+    TriangleMesh, Vec3,
+};
 use glam::{Mat3, Quat};
 
 pub use error::SceneError;
@@ -187,6 +190,23 @@ impl Permute for SceneGeometry {
 
     fn bytes(&self) -> usize {
         std::mem::size_of_val(&self.triangles[..]) + std::mem::size_of_val(&self.spheres[..])
+    }
+
+    /// A scene of triangles only copies them as a plain [`TriangleMesh`], whose test does not
+    /// first ask whether each primitive is a triangle or a sphere.
+    fn leaf_ordered(&self, bvh: Bvh) -> Box<dyn Structure<Self>> {
+        if !self.spheres.is_empty() {
+            return Box::new(OrderedBvh::new(bvh, self));
+        }
+        let mesh = TriangleMesh {
+            triangles: bvh
+                .order
+                .iter()
+                .map(|&i| self.triangles[i as usize])
+                .collect(),
+        };
+        let position = (0..bvh.order.len() as u32).collect();
+        Box::new(OrderedBvh::from_copy(bvh, mesh, position))
     }
 }
 
