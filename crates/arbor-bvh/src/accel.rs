@@ -11,24 +11,63 @@ use crate::layout::OrderedBvh;
 use crate::primitives::Permute;
 use crate::query::forward_batches;
 use crate::{
-    BatchError, BatchOptions, Batched, Brute, BuildError, BuildInput, BuildOptions, Bvh, Hit,
-    Layout, PreparedRay, Primitives, Query, Ray, TraversalStats,
+    BatchError, BatchOptions, Batched, Brute, BuildError, BuildInput, BuildOptions, Bvh, Hit, Isa,
+    Layout, PreparedRay, Primitives, Query, Ray, SahCosts, TraversalStats, WideBvh,
 };
 
 /// Which acceleration to use.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum AccelKind {
+    /// The fastest tree: today the 8-wide one ([`AccelKind::FASTEST`]).
     Bvh,
+    /// The binary tree the builders make, traversed one box at a time.
+    Bvh2,
+    /// The binary tree collapsed to 4 children a node, tested in SSE lanes.
+    Bvh4,
+    /// The binary tree collapsed to 8 children a node, tested in AVX2 lanes.
+    Bvh8,
+    /// No structure: every primitive for every ray.
     Brute,
 }
 
 impl AccelKind {
-    pub const ALL: [AccelKind; 2] = [AccelKind::Bvh, AccelKind::Brute];
+    pub const ALL: [AccelKind; 5] = [
+        AccelKind::Bvh,
+        AccelKind::Bvh2,
+        AccelKind::Bvh4,
+        AccelKind::Bvh8,
+        AccelKind::Brute,
+    ];
+
+    /// What `bvh` stands for: the width that traced fastest on the shared scenes in the
+    /// benchmark (see the README's Performance section).
+    pub const FASTEST: AccelKind = AccelKind::Bvh8;
 
     pub fn name(self) -> &'static str {
         match self {
             AccelKind::Bvh => "bvh",
+            AccelKind::Bvh2 => "bvh2",
+            AccelKind::Bvh4 => "bvh4",
+            AccelKind::Bvh8 => "bvh8",
             AccelKind::Brute => "brute",
+        }
+    }
+
+    /// The kind `bvh` stands for resolved; others as they are.
+    pub fn resolved(self) -> AccelKind {
+        match self {
+            AccelKind::Bvh => Self::FASTEST,
+            k => k,
+        }
+    }
+
+    /// Children per node (0 for brute force).
+    pub fn width(self) -> usize {
+        match self.resolved() {
+            AccelKind::Bvh2 => 2,
+            AccelKind::Bvh4 => 4,
+            AccelKind::Bvh8 => 8,
+            _ => 0,
         }
     }
 }
@@ -45,7 +84,9 @@ impl FromStr for AccelKind {
         Self::ALL
             .into_iter()
             .find(|k| k.name() == s)
-            .ok_or_else(|| format!("unknown accelerator `{s}`; known: bvh, brute"))
+            .ok_or_else(|| {
+                format!("unknown accelerator `{s}`; known: bvh, bvh2, bvh4, bvh8, brute")
+            })
     }
 }
 
@@ -53,8 +94,28 @@ impl FromStr for AccelKind {
 pub trait Structure<P: Primitives + ?Sized>: Query<P> {
     /// Bytes of the structure, with any copy of the primitives it keeps (0 for brute force).
     fn bytes(&self) -> usize;
-    /// The binary tree it traverses, if it has one (for node counts and the SAH cost).
+    /// The binary tree it traverses, if it has one (for its statistics).
     fn tree(&self) -> Option<&Bvh>;
+    /// Children per node: 2 for a binary tree, 0 for brute force.
+    fn width(&self) -> usize {
+        if self.tree().is_some() {
+            2
+        } else {
+            0
+        }
+    }
+    /// The instruction set its queries run on.
+    fn isa(&self) -> Isa {
+        Isa::Scalar
+    }
+    /// Nodes of the tree it traverses.
+    fn nodes(&self) -> usize {
+        self.tree().map_or(0, |t| t.nodes.len())
+    }
+    /// The SAH cost of the tree it traverses.
+    fn sah_cost(&self, costs: SahCosts) -> Option<f64> {
+        self.tree().map(|t| t.sah_cost(costs))
+    }
 }
 
 impl<P: Primitives + ?Sized> Structure<P> for Brute {
@@ -74,6 +135,34 @@ impl<P: Primitives + ?Sized> Structure<P> for Bvh {
         Some(self)
     }
 }
+
+macro_rules! wide_structure {
+    ($n:literal) => {
+        impl<P: Permute + Send + Sync, Q: Primitives + ?Sized> Structure<Q> for WideBvh<$n, P> {
+            fn bytes(&self) -> usize {
+                WideBvh::bytes(self)
+            }
+            fn tree(&self) -> Option<&Bvh> {
+                None
+            }
+            fn width(&self) -> usize {
+                $n
+            }
+            fn isa(&self) -> Isa {
+                WideBvh::isa(self)
+            }
+            fn nodes(&self) -> usize {
+                WideBvh::nodes(self).len()
+            }
+            fn sah_cost(&self, costs: SahCosts) -> Option<f64> {
+                Some(WideBvh::sah_cost(self, costs))
+            }
+        }
+    };
+}
+
+wide_structure!(4);
+wide_structure!(8);
 
 impl<P: Permute + Send + Sync, Q: Primitives + ?Sized> Structure<Q> for OrderedBvh<P> {
     fn bytes(&self) -> usize {
@@ -107,23 +196,62 @@ impl<P: Permute + Send + Sync + 'static> Accel<P> {
         Self::build_with_layout(kind, prims, options, Layout::default())
     }
 
-    /// Build the chosen acceleration over `prims`. A tree reaches its primitives in `layout`;
-    /// brute force reads the caller's primitives as they are (its layout is `indexed`).
+    /// Build the chosen acceleration over `prims`. A binary tree reaches its primitives in
+    /// `layout`; a wide tree always reads a leaf-ordered copy; brute force reads the caller's
+    /// primitives as they are (its layout is `indexed`). A wide tree runs on the ISA that
+    /// [`Isa::from_env`] picks (an `ARBOR_ISA` the machine lacks is an error).
     pub fn build_with_layout(
         kind: AccelKind,
         prims: &P,
         options: &BuildOptions,
         layout: Layout,
     ) -> Result<Self, BuildError> {
-        let structure: Box<dyn Structure<P>> = match (kind, layout) {
+        let isa = Isa::from_env().map_err(BuildError::Isa)?;
+        Self::build_on(kind, prims, options, layout, isa)
+    }
+
+    /// [`Accel::build_with_layout`] with the ISA of a wide tree given (lowered to one that
+    /// fits its width and the machine has; binary trees and brute force are scalar).
+    pub fn build_on(
+        kind: AccelKind,
+        prims: &P,
+        options: &BuildOptions,
+        layout: Layout,
+        isa: Isa,
+    ) -> Result<Self, BuildError> {
+        let isa = if isa.available() { isa } else { Isa::best() };
+        let wide = |prims: &P| -> Result<(Bvh, Isa), BuildError> {
+            // A wide node marks leaves with the top bit of a slot index.
+            if prims.len() >= crate::wide::MAX_PRIMITIVES {
+                return Err(BuildError::TooMany(prims.len()));
+            }
+            Ok((Bvh::build_primitives(prims, options)?, isa))
+        };
+        let structure: Box<dyn Structure<P>> = match (kind.resolved(), layout) {
+            (AccelKind::Bvh4, _) => {
+                let (bvh, isa) = wide(prims)?;
+                return Ok(Self::from_structure(
+                    kind,
+                    Layout::Ordered,
+                    Box::new(WideBvh::<4, P>::new(&bvh, prims, isa)),
+                ));
+            }
+            (AccelKind::Bvh8 | AccelKind::Bvh, _) => {
+                let (bvh, isa) = wide(prims)?;
+                return Ok(Self::from_structure(
+                    kind,
+                    Layout::Ordered,
+                    Box::new(WideBvh::<8, P>::new(&bvh, prims, isa)),
+                ));
+            }
             (AccelKind::Brute, _) => {
                 // Refuse the same input a tree would, so both accelerators agree on what is
                 // valid.
                 BuildInput::from_primitives(prims)?;
                 return Ok(Self::from_structure(kind, Layout::Indexed, Box::new(Brute)));
             }
-            (AccelKind::Bvh, Layout::Indexed) => Box::new(Bvh::build_primitives(prims, options)?),
-            (AccelKind::Bvh, Layout::Ordered) => {
+            (AccelKind::Bvh2, Layout::Indexed) => Box::new(Bvh::build_primitives(prims, options)?),
+            (AccelKind::Bvh2, Layout::Ordered) => {
                 prims.leaf_ordered(Bvh::build_primitives(prims, options)?)
             }
         };
@@ -161,6 +289,26 @@ impl<P: Primitives + ?Sized> Accel<P> {
     /// Bytes of the structure (0 for brute force), any copy of the primitives included.
     pub fn bytes(&self) -> usize {
         self.structure.bytes()
+    }
+
+    /// Children per node (0 for brute force).
+    pub fn width(&self) -> usize {
+        self.structure.width()
+    }
+
+    /// The instruction set the queries run on.
+    pub fn isa(&self) -> Isa {
+        self.structure.isa()
+    }
+
+    /// Nodes of the tree traversed (0 for brute force).
+    pub fn nodes(&self) -> usize {
+        self.structure.nodes()
+    }
+
+    /// SAH cost of the tree traversed (`None` for brute force).
+    pub fn sah_cost(&self, costs: SahCosts) -> Option<f64> {
+        self.structure.sah_cost(costs)
     }
 }
 

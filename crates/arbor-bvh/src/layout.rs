@@ -58,6 +58,18 @@ pub struct LeafOrdered<P> {
     ids: Vec<u32>,
 }
 
+impl<P> LeafOrdered<P> {
+    /// A copy and the original index of each of its primitives.
+    pub(crate) fn from_parts(prims: P, ids: Vec<u32>) -> Self {
+        Self { prims, ids }
+    }
+
+    /// The original index of the primitive at position `i`.
+    pub(crate) fn original_index_of(&self, i: usize) -> u32 {
+        self.ids[i]
+    }
+}
+
 impl<P: Permute> LeafOrdered<P> {
     /// The original index of the primitive at position `i`.
     pub fn original_index(&self, i: usize) -> u32 {
@@ -118,7 +130,7 @@ impl<P: Permute> OrderedBvh<P> {
         bvh.order = position;
         Self {
             bvh,
-            prims: LeafOrdered { prims: copy, ids },
+            prims: LeafOrdered::from_parts(copy, ids),
         }
     }
 

@@ -16,6 +16,8 @@
 //!   continuing from a given hit, with an optional [`TraversalStats`] sink, and batch queries
 //!   over slices of rays in parallel ([`BatchOptions`]).
 //! - [`Layout`]: whether a tree reads the caller's primitives or a leaf-ordered copy.
+//! - [`WideBvh`]: 4- or 8-wide trees collapsed from any binary tree, their child boxes
+//!   tested in SIMD on the [`Isa`] chosen at run time (`ARBOR_ISA` forces one).
 //! - [`Accel`]: any structure behind one type, chosen at run time by [`AccelKind`].
 //! - [`SplitMix64`]: the seeded random stream of the benchmark's rays, the procedural scenes
 //!   and the renderer's samples.
@@ -30,6 +32,7 @@ mod layout;
 mod primitives;
 mod query;
 mod rng;
+mod wide;
 
 pub use accel::{Accel, AccelKind, Structure};
 pub use brute::Brute;
@@ -43,6 +46,7 @@ pub use layout::{Layout, LeafOrdered, OrderedBvh};
 pub use primitives::{triangle_bounds, Permute, Primitives, TriangleMesh};
 pub use query::{BatchError, BatchOptions, Batched, Query, TraversalStats};
 pub use rng::SplitMix64;
+pub use wide::{Isa, WideBvh, WideNode, WideValidationError};
 
 /// Re-exported so users name the same vector type as the library.
 pub use glam::Vec3;

@@ -4,8 +4,8 @@ mod common;
 
 use arbor_bvh::{
     Aabb, Accel, AccelKind, BatchError, BatchOptions, Brute, BuildOptions, BuilderKind, Bvh,
-    DynamicBvh, Hit, Layout, Node, OrderedBvh, PreparedRay, Query, Ray, Sphere, Triangle,
-    TriangleMesh, ValidationError, Vec3,
+    DynamicBvh, Hit, Isa, Layout, Node, OrderedBvh, PreparedRay, Query, Ray, Sphere, Triangle,
+    TriangleMesh, ValidationError, Vec3, WideBvh,
 };
 use common::{boxes, rays, soup, Masked};
 use proptest::prelude::*;
@@ -41,17 +41,37 @@ proptest! {
             dynamic.insert(i as u32, b).unwrap();
         }
         let accels: Vec<Accel<TriangleMesh>> = [
-            (AccelKind::Bvh, Layout::Indexed),
+            (AccelKind::Bvh2, Layout::Indexed),
+            (AccelKind::Bvh2, Layout::Ordered),
+            (AccelKind::Bvh4, Layout::Ordered),
+            (AccelKind::Bvh8, Layout::Ordered),
             (AccelKind::Bvh, Layout::Ordered),
             (AccelKind::Brute, Layout::Ordered),
         ]
         .into_iter()
         .map(|(k, l)| Accel::build_with_layout(k, &mesh, &o, l).unwrap())
         .collect();
-        let mut structures: Vec<(&str, &dyn Query<TriangleMesh>)> =
-            vec![("bvh", &bvh), ("ordered", &ordered), ("dynamic", &dynamic)];
+        let mut structures: Vec<(String, &dyn Query<TriangleMesh>)> = vec![
+            ("bvh".into(), &bvh),
+            ("ordered".into(), &ordered),
+            ("dynamic".into(), &dynamic),
+        ];
         for a in &accels {
-            structures.push(("accel", a));
+            structures.push(("accel".into(), a));
+        }
+        // Every width on every ISA this machine has, the scalar reference included.
+        let isas: Vec<Isa> = Isa::ALL.into_iter().filter(|i| i.available()).collect();
+        let w4: Vec<WideBvh<4, TriangleMesh>> =
+            isas.iter().map(|&i| WideBvh::new(&bvh, &mesh, i)).collect();
+        let w8: Vec<WideBvh<8, TriangleMesh>> =
+            isas.iter().map(|&i| WideBvh::new(&bvh, &mesh, i)).collect();
+        for w in &w4 {
+            w.validate(&boxes(&mesh)).unwrap();
+            structures.push((format!("bvh4 {}", w.isa()), w));
+        }
+        for w in &w8 {
+            w.validate(&boxes(&mesh)).unwrap();
+            structures.push((format!("bvh8 {}", w.isa()), w));
         }
         for r in &rays {
             let want = Brute.closest_hit(&mesh, r);

@@ -42,6 +42,8 @@ pub enum BuildError {
     LengthMismatch { boxes: usize, centroids: usize },
     #[error("{0} primitives is more than a tree indexes (u32)")]
     TooMany(usize),
+    #[error("{0}")]
+    Isa(String),
 }
 
 impl BuildInput {

@@ -16,7 +16,8 @@ pub struct Aabb {
 /// `1 + 2 * gamma(3)` with `gamma(n) = n * eps / (1 - n * eps)` and `eps = 2^-24`: widening the
 /// far slab distance by this keeps the box test conservative under rounding (Ize 2013,
 /// "Robust BVH Ray Traversal").
-const FAR_SCALE: f32 = 1.0 + 2.0 * (3.0 * f32::EPSILON * 0.5) / (1.0 - 3.0 * f32::EPSILON * 0.5);
+pub(crate) const FAR_SCALE: f32 =
+    1.0 + 2.0 * (3.0 * f32::EPSILON * 0.5) / (1.0 - 3.0 * f32::EPSILON * 0.5);
 
 impl Aabb {
     /// The box that contains nothing.

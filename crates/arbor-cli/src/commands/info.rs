@@ -34,9 +34,21 @@ pub fn run(a: Args) -> Result<()> {
             "layout": accel.layout().to_string(),
             "build_ms": build_ms,
         });
-        if let Some(s) = &stats {
+        if accel.width() > 0 {
             let m = v.as_object_mut().expect("object");
             m.insert("builder".into(), a.build.builder.to_string().into());
+            m.insert("width".into(), accel.width().into());
+            m.insert("isa".into(), accel.isa().to_string().into());
+            m.insert("nodes".into(), accel.nodes().into());
+            m.insert("bytes".into(), accel.bytes().into());
+            m.insert("accel_bytes".into(), accel.bytes().into());
+            m.insert(
+                "sah_cost".into(),
+                accel.sah_cost(costs).unwrap_or(0.0).into(),
+            );
+        }
+        if let Some(s) = &stats {
+            let m = v.as_object_mut().expect("object");
             m.insert("nodes".into(), s.nodes.into());
             m.insert("leaves".into(), s.leaves.into());
             m.insert("depth".into(), s.depth.into());
@@ -63,7 +75,26 @@ pub fn run(a: Args) -> Result<()> {
         b.min.to_array(),
         b.max.to_array()
     );
-    if let Some(s) = stats {
+    if accel.width() > 2 {
+        println!("builder    {} ({:.1} ms)", a.build.builder, build_ms);
+        println!(
+            "tree       {} wide, node tests on {}: {} nodes",
+            accel.width(),
+            accel.isa(),
+            accel.nodes()
+        );
+        println!(
+            "SAH cost   {:.3} (one traversal step per wide node; traversal cost {}, intersection cost {})",
+            accel.sah_cost(costs).unwrap_or(0.0),
+            costs.traversal,
+            costs.intersection
+        );
+        println!(
+            "bytes      {} ({:.1} per primitive), nodes and the leaf-ordered copy",
+            accel.bytes(),
+            accel.bytes() as f64 / arbor_bvh::Primitives::len(g).max(1) as f64
+        );
+    } else if let Some(s) = stats {
         println!("builder    {} ({:.1} ms)", a.build.builder, build_ms);
         println!(
             "nodes      {} ({} leaves), depth {}",

@@ -61,6 +61,10 @@ struct Report {
     sah_cost: f64,
     box_tests_per_ray: f64,
     prim_tests_per_ray: f64,
+    /// Children per node of the tree traced: 2, 4 or 8 (0 for brute force).
+    width: usize,
+    /// The instruction set the node tests ran on: `scalar`, `sse` or `avx2`.
+    isa: String,
 }
 
 pub fn run(a: Args) -> Result<()> {
@@ -94,15 +98,16 @@ pub fn run(a: Args) -> Result<()> {
             .with_context(|| format!("cannot write answers to {}", path.display()))?;
     }
     let n = rays.len().max(1) as f64;
-    let bvh = accel.bvh();
+    let is_tree = accel.width() > 0;
     let report = Report {
         scene: scene.name.clone(),
         triangles: g.triangles.len(),
         primitives: g.len(),
         accel: a.build.accel.to_string(),
-        builder: match bvh {
-            Some(_) => a.build.builder.to_string(),
-            None => "none".to_string(),
+        builder: if is_tree {
+            a.build.builder.to_string()
+        } else {
+            "none".to_string()
         },
         layout: accel.layout().to_string(),
         workload: a.workload.to_string(),
@@ -118,11 +123,13 @@ pub fn run(a: Args) -> Result<()> {
         hits,
         t_sum,
         ray_hash: format!("{hash:016x}"),
-        nodes: bvh.map_or(0, |b| b.nodes.len()),
+        nodes: accel.nodes(),
         bytes: accel.bytes(),
-        sah_cost: bvh.map_or(0.0, |b| b.sah_cost(SahCosts::default())),
+        sah_cost: accel.sah_cost(SahCosts::default()).unwrap_or(0.0),
         box_tests_per_ray: counted.stats.box_tests as f64 / n,
         prim_tests_per_ray: counted.stats.prim_tests as f64 / n,
+        width: accel.width(),
+        isa: accel.isa().to_string(),
     };
     if a.json {
         println!("{}", serde_json::to_string(&report)?);
@@ -143,8 +150,8 @@ pub fn run(a: Args) -> Result<()> {
             r.builder
         );
         println!(
-            "  build {:.1} ms, {} nodes, {} bytes, SAH cost {:.2}",
-            r.build_ms, r.nodes, r.bytes, r.sah_cost
+            "  build {:.1} ms, {} nodes ({} wide, {}), {} bytes, SAH cost {:.2}",
+            r.build_ms, r.nodes, r.width, r.isa, r.bytes, r.sah_cost
         );
         println!(
             "  trace {:.1} ms (median of {}) on {} threads: {:.2} Mrays/s",

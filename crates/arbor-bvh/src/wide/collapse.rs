@@ -1,0 +1,90 @@
+//! Collapsing a binary tree into an N-wide one, so every builder feeds the wide trees.
+//!
+//! Greedy by surface area (the baseline of Ylitie, Karras and Laine 2017, "Efficient
+//! Incoherent Ray Traversal on GPUs Through Compressed Wide BVHs"): a wide node starts with
+//! the two children of a binary node, and while it has room, the inner child with the
+//! largest surface area is opened, its two children taking its place. Opening the largest
+//! child first removes the box a ray most often enters, so it saves the most box tests per
+//! level. Leaves stay as the builder made them (their sizes were chosen by its SAH).
+
+use super::node::{WideNode, LEAF};
+use crate::{Aabb, Bvh};
+
+/// The nodes of the wide tree; leaves keep the binary tree's primitive slots.
+pub(crate) fn collapse<const N: usize>(bvh: &Bvh) -> Vec<WideNode<N>> {
+    let mut nodes = Vec::new();
+    let Some(root) = bvh.nodes.first() else {
+        return nodes;
+    };
+    if root.is_leaf() {
+        // A tree of one leaf: a wide root with that leaf as its only child.
+        let mut n = WideNode::empty();
+        n.set_bounds(0, root.bounds());
+        n.child[0] = LEAF | root.first;
+        n.count[0] = root.count;
+        nodes.push(n);
+        return nodes;
+    }
+    nodes.push(WideNode::empty());
+    // (binary inner node, wide node it becomes); children are laid out after parents.
+    let mut todo = vec![(0usize, 0usize)];
+    while let Some((b, w)) = todo.pop() {
+        let mut kids = vec![bvh.nodes[b].first as usize, bvh.nodes[b].first as usize + 1];
+        while kids.len() < N {
+            let area = |i: usize| bvh.nodes[i].bounds().area();
+            let Some(open) = (0..kids.len())
+                .filter(|&k| !bvh.nodes[kids[k]].is_leaf())
+                .max_by(|&x, &y| area(kids[x]).total_cmp(&area(kids[y])).then(y.cmp(&x)))
+            else {
+                break;
+            };
+            let c = bvh.nodes[kids[open]].first as usize;
+            kids[open] = c;
+            kids.insert(open + 1, c + 1);
+        }
+        for (slot, &k) in kids.iter().enumerate() {
+            let node = &bvh.nodes[k];
+            nodes[w].set_bounds(slot, node.bounds());
+            if node.is_leaf() {
+                nodes[w].child[slot] = LEAF | node.first;
+                nodes[w].count[slot] = node.count;
+            } else {
+                nodes.push(WideNode::empty());
+                let at = nodes.len() - 1;
+                nodes[w].child[slot] = at as u32;
+                todo.push((k, at));
+            }
+        }
+    }
+    nodes
+}
+
+/// The SAH cost of a wide tree, as [`Bvh::sah_cost`] defines it for a binary one: per node,
+/// `Ct` times the node's area; per leaf, `Ci` times its count and area; over the root's area.
+/// A wide node costs one traversal step however many children it has.
+pub(crate) fn sah_cost<const N: usize>(nodes: &[WideNode<N>], costs: crate::SahCosts) -> f64 {
+    let Some(root) = nodes.first() else {
+        return 0.0;
+    };
+    let root_box = root
+        .slots()
+        .fold(Aabb::EMPTY, |b, s| b.union(root.bounds(s)));
+    let root_area = root_box.area() as f64;
+    if root_area <= 0.0 {
+        return 0.0;
+    }
+    let mut sum = 0.0;
+    // A node's own box is the union of its children's, which its parent holds.
+    sum += costs.traversal as f64 * root_area;
+    for n in nodes {
+        for s in n.slots() {
+            let a = n.bounds(s).area() as f64;
+            if n.is_leaf_slot(s) {
+                sum += costs.intersection as f64 * n.count[s] as f64 * a;
+            } else {
+                sum += costs.traversal as f64 * a;
+            }
+        }
+    }
+    sum / root_area
+}

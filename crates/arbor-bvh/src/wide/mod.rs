@@ -1,0 +1,409 @@
+//! Wide trees: 4 or 8 children a node, made by collapsing any builder's binary tree, their
+//! child boxes tested together in SIMD lanes chosen at run time ([`Isa`]), over a leaf-ordered
+//! copy of the primitives. Answers are exactly those of the binary tree and brute force: the
+//! box test rounds as the scalar one does, and the primitives are tested by the same code.
+
+mod collapse;
+mod lanes;
+mod node;
+mod traverse;
+
+use std::fmt;
+use std::str::FromStr;
+
+pub use node::WideNode;
+use node::LEAF;
+
+use crate::primitives::Permute;
+use crate::{
+    Aabb, Bvh, Hit, LeafOrdered, PreparedRay, Primitives, Query, SahCosts, TraversalStats,
+};
+use lanes::Scalar;
+use traverse::traverse;
+
+/// Primitives a wide tree indexes at most: a leaf slot index must leave the top bit free.
+pub(crate) const MAX_PRIMITIVES: usize = LEAF as usize;
+
+/// The instruction set a wide tree's node test runs on.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum Isa {
+    /// One lane at a time: the reference the SIMD paths are tested against.
+    Scalar,
+    /// SSE4.1, 4 lanes (BVH4).
+    Sse,
+    /// AVX2, 8 lanes (BVH8).
+    Avx2,
+}
+
+impl Isa {
+    pub const ALL: [Isa; 3] = [Isa::Scalar, Isa::Sse, Isa::Avx2];
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Isa::Scalar => "scalar",
+            Isa::Sse => "sse",
+            Isa::Avx2 => "avx2",
+        }
+    }
+
+    /// Whether this machine runs it.
+    pub fn available(self) -> bool {
+        match self {
+            Isa::Scalar => true,
+            #[cfg(target_arch = "x86_64")]
+            Isa::Sse => std::arch::is_x86_feature_detected!("sse4.1"),
+            #[cfg(target_arch = "x86_64")]
+            Isa::Avx2 => std::arch::is_x86_feature_detected!("avx2"),
+            #[cfg(not(target_arch = "x86_64"))]
+            _ => false,
+        }
+    }
+
+    /// The lanes a node of `width` children is tested with on this ISA: SSE tests 4 at a
+    /// time, AVX2 8. A width with no such path (8 wide on SSE, 4 wide on AVX2) uses the
+    /// ISA below it that fits, so every width runs everywhere.
+    pub fn for_width(self, width: usize) -> Isa {
+        match (self, width) {
+            (Isa::Avx2, 4) => Isa::Sse,
+            (Isa::Sse, 8) => Isa::Scalar,
+            (isa, _) => isa,
+        }
+    }
+
+    /// The ISA to run: `ARBOR_ISA` (`scalar`, `sse`, `avx2`) if set, else the best this
+    /// machine has. A forced ISA the machine lacks, or an unknown name, is an error.
+    pub fn from_env() -> Result<Isa, String> {
+        match std::env::var("ARBOR_ISA") {
+            Ok(name) if !name.is_empty() => {
+                let isa: Isa = name.parse()?;
+                if isa.available() {
+                    Ok(isa)
+                } else {
+                    Err(format!(
+                        "ARBOR_ISA={name}: this machine does not have {name}; it has {}",
+                        Isa::ALL
+                            .iter()
+                            .filter(|i| i.available())
+                            .map(|i| i.name())
+                            .collect::<Vec<_>>()
+                            .join(", ")
+                    ))
+                }
+            }
+            _ => Ok(Isa::best()),
+        }
+    }
+
+    /// The best ISA this machine has.
+    pub fn best() -> Isa {
+        *Isa::ALL
+            .iter()
+            .rev()
+            .find(|i| i.available())
+            .expect("scalar is always available")
+    }
+}
+
+impl fmt::Display for Isa {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+impl FromStr for Isa {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        Self::ALL
+            .into_iter()
+            .find(|i| i.name() == s)
+            .ok_or_else(|| format!("unknown ISA `{s}`; known: scalar, sse, avx2"))
+    }
+}
+
+/// An N-wide tree over a leaf-ordered copy of its primitives.
+#[derive(Clone, Debug)]
+pub struct WideBvh<const N: usize, P> {
+    nodes: Vec<WideNode<N>>,
+    /// Leaf slot -> position of its primitive in `prims`.
+    order: Vec<u32>,
+    prims: LeafOrdered<P>,
+    isa: Isa,
+    /// The most stack entries a query can need (see [`WideBvh::stack_need`]).
+    stack_need: usize,
+}
+
+/// Why a wide tree is broken, as [`WideBvh::validate`] finds it.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum WideValidationError {
+    #[error("wide node {node} refers to child {child}, outside the {len} nodes")]
+    ChildOutOfRange {
+        node: usize,
+        child: usize,
+        len: usize,
+    },
+    #[error("wide node {0} is reached twice, or its child comes before it")]
+    BadOrder(usize),
+    #[error("{reached} of {len} wide nodes are reachable from the root")]
+    Unreachable { reached: usize, len: usize },
+    #[error("primitive slot {0} is in no leaf, in two, or out of range")]
+    SlotCoverage(usize),
+    #[error("the box of wide node {node}, slot {slot}, does not enclose what it holds")]
+    NotEnclosed { node: usize, slot: usize },
+}
+
+impl<const N: usize, P: Permute> WideBvh<N, P> {
+    /// Collapse `bvh` (built over `prims`) into N-wide nodes over a leaf-ordered copy of
+    /// `prims`, traversed on `isa` (lowered to one that fits the width, see
+    /// [`Isa::for_width`]).
+    pub fn new(bvh: &Bvh, prims: &P, isa: Isa) -> Self {
+        const { assert!(N == 4 || N == 8, "wide trees are 4 or 8 wide") };
+        let nodes = collapse::collapse::<N>(bvh);
+        let (copy, position) = prims.permuted(&bvh.order);
+        let mut ids = vec![0u32; position.len()];
+        for (&original, &at) in bvh.order.iter().zip(&position) {
+            ids[at as usize] = original;
+        }
+        let mut t = Self {
+            nodes,
+            order: position,
+            prims: LeafOrdered::from_parts(copy, ids),
+            isa: isa.for_width(N),
+            stack_need: 0,
+        };
+        t.stack_need = t.deepest_stack();
+        t
+    }
+
+    /// Bytes of the nodes, the slot order and the copy of the primitives.
+    pub fn bytes(&self) -> usize {
+        std::mem::size_of_val(&self.nodes[..]) + self.order.len() * 4 + self.prims.bytes()
+    }
+}
+
+impl<const N: usize, P: Primitives> WideBvh<N, P> {
+    pub fn nodes(&self) -> &[WideNode<N>] {
+        &self.nodes
+    }
+
+    /// The ISA its queries run on.
+    pub fn isa(&self) -> Isa {
+        self.isa
+    }
+
+    /// The same tree on another ISA (lowered to one that fits the width).
+    pub fn with_isa(mut self, isa: Isa) -> Self {
+        self.isa = isa.for_width(N);
+        self
+    }
+
+    /// The SAH cost, as [`Bvh::sah_cost`] defines it, with one traversal step per wide node.
+    pub fn sah_cost(&self, costs: SahCosts) -> f64 {
+        collapse::sah_cost(&self.nodes, costs)
+    }
+
+    /// The most stack entries any query can hold: over root-to-leaf paths, the sum of each
+    /// node's children less one.
+    pub fn stack_need(&self) -> usize {
+        self.stack_need
+    }
+
+    fn deepest_stack(&self) -> usize {
+        let mut deepest = 0;
+        let mut todo = Vec::new();
+        if !self.nodes.is_empty() {
+            todo.push((0usize, 0usize));
+        }
+        while let Some((n, depth)) = todo.pop() {
+            let node = &self.nodes[n];
+            let here = depth + node.slots().count().saturating_sub(1);
+            deepest = deepest.max(here);
+            for s in node.slots().filter(|&s| !node.is_leaf_slot(s)) {
+                todo.push((node.child[s] as usize, here));
+            }
+        }
+        deepest
+    }
+
+    /// Check the invariants queries rely on, given the boxes of the primitives the tree was
+    /// built over (in the caller's order): every node is reached once and stored after its
+    /// parent, every primitive slot is in exactly one leaf, every child box encloses its
+    /// children's boxes or its primitives' boxes.
+    pub fn validate(&self, boxes: &[Aabb]) -> Result<(), WideValidationError> {
+        let len = self.nodes.len();
+        let mut reached = vec![false; len];
+        let mut covered = vec![false; self.order.len()];
+        let mut todo = if len > 0 { vec![0usize] } else { Vec::new() };
+        let mut n_reached = 0;
+        while let Some(n) = todo.pop() {
+            if std::mem::replace(&mut reached[n], true) {
+                return Err(WideValidationError::BadOrder(n));
+            }
+            n_reached += 1;
+            let node = &self.nodes[n];
+            for s in node.slots() {
+                let b = node.bounds(s);
+                if node.is_leaf_slot(s) {
+                    let first = (node.child[s] & !LEAF) as usize;
+                    for slot in first..first + node.count[s] as usize {
+                        match covered.get_mut(slot) {
+                            Some(c) if !*c => *c = true,
+                            _ => return Err(WideValidationError::SlotCoverage(slot)),
+                        }
+                        let original = self.prims.original_index_of(self.order[slot] as usize);
+                        if !b.contains(&boxes[original as usize]) {
+                            return Err(WideValidationError::NotEnclosed { node: n, slot: s });
+                        }
+                    }
+                } else {
+                    let c = node.child[s] as usize;
+                    if c >= len {
+                        return Err(WideValidationError::ChildOutOfRange {
+                            node: n,
+                            child: c,
+                            len,
+                        });
+                    }
+                    if c <= n {
+                        return Err(WideValidationError::BadOrder(c));
+                    }
+                    let kid = &self.nodes[c];
+                    let inside = kid.slots().fold(Aabb::EMPTY, |u, k| u.union(kid.bounds(k)));
+                    if !b.contains(&inside) {
+                        return Err(WideValidationError::NotEnclosed { node: n, slot: s });
+                    }
+                    todo.push(c);
+                }
+            }
+        }
+        if n_reached != len {
+            return Err(WideValidationError::Unreachable {
+                reached: n_reached,
+                len,
+            });
+        }
+        if let Some(slot) = covered.iter().position(|c| !c) {
+            return Err(WideValidationError::SlotCoverage(slot));
+        }
+        Ok(())
+    }
+
+    /// The query on the chosen lanes, counted or not.
+    #[inline(always)]
+    fn run<L: lanes::Lanes<N>, const ANY: bool>(
+        &self,
+        ray: &PreparedRay,
+        hit: &mut Hit,
+        stats: Option<&mut TraversalStats>,
+    ) -> bool {
+        match stats {
+            Some(s) => {
+                traverse::<N, L, _, ANY, true>(&self.nodes, &self.order, &self.prims, ray, hit, s)
+            }
+            None => traverse::<N, L, _, ANY, false>(
+                &self.nodes,
+                &self.order,
+                &self.prims,
+                ray,
+                hit,
+                &mut TraversalStats::default(),
+            ),
+        }
+    }
+}
+
+/// The SIMD entry points: one function per (width, ISA), compiled with that ISA enabled, so
+/// the generic traversal inlined into it uses the ISA's instructions.
+#[cfg(target_arch = "x86_64")]
+mod simd {
+    use super::lanes::{Avx2, Sse};
+    use super::*;
+
+    /// # Safety
+    /// The machine must have SSE4.1 ([`Isa::available`]).
+    #[target_feature(enable = "sse4.1")]
+    pub(super) unsafe fn sse<P: Primitives, const ANY: bool>(
+        t: &WideBvh<4, P>,
+        ray: &PreparedRay,
+        hit: &mut Hit,
+        stats: Option<&mut TraversalStats>,
+    ) -> bool {
+        t.run::<Sse, ANY>(ray, hit, stats)
+    }
+
+    /// # Safety
+    /// The machine must have AVX2 ([`Isa::available`]).
+    #[target_feature(enable = "avx2")]
+    pub(super) unsafe fn avx2<P: Primitives, const ANY: bool>(
+        t: &WideBvh<8, P>,
+        ray: &PreparedRay,
+        hit: &mut Hit,
+        stats: Option<&mut TraversalStats>,
+    ) -> bool {
+        t.run::<Avx2, ANY>(ray, hit, stats)
+    }
+}
+
+impl<P: Primitives + Send + Sync> WideBvh<4, P> {
+    #[inline]
+    fn query<const ANY: bool>(
+        &self,
+        ray: &PreparedRay,
+        hit: &mut Hit,
+        stats: Option<&mut TraversalStats>,
+    ) -> bool {
+        match self.isa {
+            // SAFETY: `isa` is SSE only when the machine has it (`Isa::from_env` checks it
+            // and `for_width` never raises an ISA).
+            #[cfg(target_arch = "x86_64")]
+            Isa::Sse => unsafe { simd::sse::<P, ANY>(self, ray, hit, stats) },
+            _ => self.run::<Scalar<4>, ANY>(ray, hit, stats),
+        }
+    }
+}
+
+impl<P: Primitives + Send + Sync> WideBvh<8, P> {
+    #[inline]
+    fn query<const ANY: bool>(
+        &self,
+        ray: &PreparedRay,
+        hit: &mut Hit,
+        stats: Option<&mut TraversalStats>,
+    ) -> bool {
+        match self.isa {
+            // SAFETY: as for SSE above, with AVX2.
+            #[cfg(target_arch = "x86_64")]
+            Isa::Avx2 => unsafe { simd::avx2::<P, ANY>(self, ray, hit, stats) },
+            _ => self.run::<Scalar<8>, ANY>(ray, hit, stats),
+        }
+    }
+}
+
+macro_rules! wide_query {
+    ($n:literal) => {
+        /// Answers from the tree's own copy of the primitives; the set passed is not read.
+        impl<P: Primitives + Send + Sync, Q: Primitives + ?Sized> Query<Q> for WideBvh<$n, P> {
+            fn closest_hit_from(
+                &self,
+                _prims: &Q,
+                ray: &PreparedRay,
+                hit: &mut Hit,
+                stats: Option<&mut TraversalStats>,
+            ) -> bool {
+                self.query::<false>(ray, hit, stats)
+            }
+
+            fn any_hit_from(
+                &self,
+                _prims: &Q,
+                ray: &PreparedRay,
+                hit: &mut Hit,
+                stats: Option<&mut TraversalStats>,
+            ) -> bool {
+                self.query::<true>(ray, hit, stats)
+            }
+        }
+    };
+}
+
+wide_query!(4);
+wide_query!(8);

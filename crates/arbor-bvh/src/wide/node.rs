@@ -1,0 +1,62 @@
+//! The wide node: the boxes of up to N children as six rows of N floats (structure of
+//! arrays, so one vector instruction handles one plane of every child), and what each child
+//! is. 256 bytes (four cache lines) for N = 8, 128 bytes for N = 4; both sizes are asserted.
+
+use crate::Aabb;
+
+/// Marks a child slot that holds a leaf: the low bits are the first primitive slot.
+pub const LEAF: u32 = 1 << 31;
+/// An unused child slot (its box is empty, so no ray enters it).
+pub const EMPTY: u32 = u32::MAX;
+
+/// One node of an N-wide tree.
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[repr(C, align(64))]
+pub struct WideNode<const N: usize> {
+    /// `min[axis][child]`.
+    pub min: [[f32; N]; 3],
+    /// `max[axis][child]`.
+    pub max: [[f32; N]; 3],
+    /// An inner child's node index; `LEAF | first slot` for a leaf; [`EMPTY`] when unused.
+    pub child: [u32; N],
+    /// A leaf child's primitive count (0 for inner and unused children).
+    pub count: [u32; N],
+}
+
+const _: () = assert!(std::mem::size_of::<WideNode<8>>() == 256);
+const _: () = assert!(std::mem::size_of::<WideNode<4>>() == 128);
+
+impl<const N: usize> WideNode<N> {
+    /// A node with every slot unused.
+    pub fn empty() -> Self {
+        Self {
+            min: [[f32::INFINITY; N]; 3],
+            max: [[f32::NEG_INFINITY; N]; 3],
+            child: [EMPTY; N],
+            count: [0; N],
+        }
+    }
+
+    pub fn set_bounds(&mut self, slot: usize, b: Aabb) {
+        for axis in 0..3 {
+            self.min[axis][slot] = b.min[axis];
+            self.max[axis][slot] = b.max[axis];
+        }
+    }
+
+    pub fn bounds(&self, slot: usize) -> Aabb {
+        Aabb::new(
+            glam::Vec3::new(self.min[0][slot], self.min[1][slot], self.min[2][slot]),
+            glam::Vec3::new(self.max[0][slot], self.max[1][slot], self.max[2][slot]),
+        )
+    }
+
+    /// The slots in use.
+    pub fn slots(&self) -> impl Iterator<Item = usize> + '_ {
+        (0..N).filter(|&i| self.child[i] != EMPTY)
+    }
+
+    pub fn is_leaf_slot(&self, slot: usize) -> bool {
+        self.child[slot] != EMPTY && self.child[slot] & LEAF != 0
+    }
+}

@@ -1,0 +1,219 @@
+//! Closest-hit and any-hit traversal of an N-wide tree, generic over the lanes that test a
+//! node's N child boxes at once ([`super::lanes`]). Hit children are visited nearest first:
+//! their entry distances are sorted (at most N, by insertion), the nearest is visited next and
+//! the others pushed farthest first. A popped entry farther than the closest hit (with the
+//! binary traversal's slack) is skipped; any-hit returns at the first primitive hit.
+
+use std::mem::MaybeUninit;
+
+use super::lanes::Lanes;
+use super::node::{WideNode, LEAF};
+use crate::bvh::traverse::cull_limit;
+use crate::geometry::FAR_SCALE;
+use crate::{Hit, PreparedRay, Primitives, TraversalStats};
+
+/// A node or leaf to visit: a node index (`count == 0`) or a leaf's first slot and count.
+#[derive(Clone, Copy)]
+pub(crate) struct Entry {
+    pub node: u32,
+    pub count: u32,
+    pub t: f32,
+}
+
+/// Entries the fixed stack holds. A tree whose paths need more (see
+/// [`super::WideBvh::stack_need`]) is traversed with a growable stack instead.
+pub(crate) const STACK: usize = 256;
+
+/// A stack of entries that is not cleared when made: clearing 3 KB per ray would cost more
+/// than a shallow query (the binary traversal's zeroed 1 KB stack was 2.7 % of all
+/// instructions on suzanne's primary rays under callgrind).
+pub(crate) struct Stack {
+    entries: [MaybeUninit<Entry>; STACK],
+    len: usize,
+    spill: Vec<Entry>,
+}
+
+impl Stack {
+    #[inline(always)]
+    pub fn new() -> Self {
+        Self {
+            // SAFETY: an array of `MaybeUninit` needs no initialisation.
+            entries: unsafe { MaybeUninit::uninit().assume_init() },
+            len: 0,
+            spill: Vec::new(),
+        }
+    }
+
+    #[inline(always)]
+    fn push(&mut self, e: Entry) {
+        // The spill holds entries only while the array is full, so order stays last in,
+        // first out.
+        if self.len < STACK && self.spill.is_empty() {
+            self.entries[self.len] = MaybeUninit::new(e);
+            self.len += 1;
+        } else {
+            self.spill.push(e);
+        }
+    }
+
+    #[inline(always)]
+    fn pop(&mut self) -> Option<Entry> {
+        if let Some(e) = self.spill.pop() {
+            return Some(e);
+        }
+        self.len = self.len.checked_sub(1)?;
+        // SAFETY: every slot below `len` was written by `push`.
+        Some(unsafe { self.entries[self.len].assume_init() })
+    }
+}
+
+/// What a node test needs of the ray, in lanes, computed once per query.
+pub(crate) struct RayLanes<L> {
+    org: [L; 3],
+    inv: [L; 3],
+    /// Per axis, whether the near plane is the box's max (a negative direction).
+    negative: [bool; 3],
+    tmin: L,
+}
+
+impl<L> RayLanes<L> {
+    #[inline(always)]
+    pub fn new<const N: usize>(r: &PreparedRay) -> Self
+    where
+        L: Lanes<N>,
+    {
+        let o = r.ray.origin;
+        let inv = r.inv_dir;
+        RayLanes {
+            org: [L::splat(o.x), L::splat(o.y), L::splat(o.z)],
+            inv: [L::splat(inv.x), L::splat(inv.y), L::splat(inv.z)],
+            negative: [inv.x < 0.0, inv.y < 0.0, inv.z < 0.0],
+            tmin: L::splat(r.ray.tmin),
+        }
+    }
+}
+
+/// The slab test of [`crate::Aabb::intersect`] on all N children: the mask of children the
+/// segment `[tmin, limit]` enters, and their entry distances.
+#[inline(always)]
+fn test_children<const N: usize, L: Lanes<N>>(
+    node: &WideNode<N>,
+    r: &RayLanes<L>,
+    limit: f32,
+    tnear: &mut [f32; N],
+) -> u32 {
+    let slab = |axis: usize| {
+        let (near, far) = if r.negative[axis] {
+            (&node.max[axis], &node.min[axis])
+        } else {
+            (&node.min[axis], &node.max[axis])
+        };
+        (
+            L::load(near).sub(r.org[axis]).mul(r.inv[axis]),
+            L::load(far).sub(r.org[axis]).mul(r.inv[axis]),
+        )
+    };
+    let (nx, fx) = slab(0);
+    let (ny, fy) = slab(1);
+    let (nz, fz) = slab(2);
+    let near = r.tmin.max_nan(nx).max_nan(ny).max_nan(nz);
+    let far = L::splat(f32::INFINITY)
+        .min_nan(fx)
+        .min_nan(fy)
+        .min_nan(fz)
+        .mul(L::splat(FAR_SCALE));
+    near.store(tnear);
+    near.le_mask(L::splat(limit).min_nan(far))
+}
+
+/// The traversal both queries share; returns whether `hit` was updated.
+#[inline(always)]
+pub(crate) fn traverse<
+    const N: usize,
+    L: Lanes<N>,
+    P: Primitives + ?Sized,
+    const ANY: bool,
+    const STATS: bool,
+>(
+    nodes: &[WideNode<N>],
+    order: &[u32],
+    prims: &P,
+    r: &PreparedRay,
+    hit: &mut Hit,
+    stats: &mut TraversalStats,
+) -> bool {
+    if nodes.is_empty() {
+        return false;
+    }
+    let lanes = RayLanes::<L>::new::<N>(r);
+    let mut stack = Stack::new();
+    let mut next = Entry {
+        node: 0,
+        count: 0,
+        t: r.ray.tmin,
+    };
+    let mut found = false;
+    let mut tnear = [0f32; N];
+    loop {
+        if next.count > 0 {
+            let first = (next.node & !LEAF) as usize;
+            for &p in &order[first..first + next.count as usize] {
+                if STATS {
+                    stats.prim_tests += 1;
+                }
+                if prims.intersect(p, r, hit) {
+                    found = true;
+                    if ANY {
+                        return true;
+                    }
+                }
+            }
+        } else {
+            let node = &nodes[next.node as usize];
+            if STATS {
+                stats.box_tests += node.slots().count() as u64;
+            }
+            let mut mask = test_children(node, &lanes, cull_limit(hit.t), &mut tnear);
+            // The hit children, sorted by entry distance (insertion sort: at most N).
+            let mut hits = [Entry {
+                node: 0,
+                count: 0,
+                t: 0.0,
+            }; N];
+            let mut k = 0;
+            while mask != 0 {
+                let i = mask.trailing_zeros() as usize;
+                mask &= mask - 1;
+                let e = Entry {
+                    node: node.child[i],
+                    count: node.count[i],
+                    t: tnear[i],
+                };
+                let mut j = k;
+                while j > 0 && hits[j - 1].t > e.t {
+                    hits[j] = hits[j - 1];
+                    j -= 1;
+                }
+                hits[j] = e;
+                k += 1;
+            }
+            if k > 0 {
+                for e in hits[1..k].iter().rev() {
+                    stack.push(*e);
+                }
+                next = hits[0];
+                continue;
+            }
+        }
+        // Pop the next entry still in front of the closest hit.
+        loop {
+            let Some(e) = stack.pop() else {
+                return found;
+            };
+            if e.t <= cull_limit(hit.t) {
+                next = e;
+                break;
+            }
+        }
+    }
+}
