@@ -3,7 +3,7 @@
 
 use std::fmt;
 
-use arbor_bvh::BuilderKind;
+use arbor_bvh::{BuilderKind, Isa};
 use serde::{Serialize, Serializer};
 
 /// A peer library's contender.
@@ -75,10 +75,13 @@ impl Library {
 pub enum ContenderId {
     /// Every primitive against every ray.
     Brute,
-    /// An arbor tree from a builder, with or without `--optimize`.
+    /// An arbor tree from a builder, with or without `--optimize`, of a width (2, 4 or 8),
+    /// its node tests on an ISA (`None`: the best the machine has for the width).
     Arbor {
         builder: BuilderKind,
         optimize: bool,
+        width: usize,
+        isa: Option<Isa>,
     },
     Peer(PeerId),
 }
@@ -89,8 +92,21 @@ impl ContenderId {
     pub fn name(&self) -> String {
         match self {
             ContenderId::Brute => "brute".into(),
-            ContenderId::Arbor { builder, optimize } => {
-                format!("arbor-{builder}{}", if *optimize { "+opt" } else { "" })
+            ContenderId::Arbor {
+                builder,
+                optimize,
+                width,
+                isa,
+            } => {
+                // The binary tree keeps the name it always had.
+                let mut n = format!("arbor-{builder}{}", if *optimize { "+opt" } else { "" });
+                if *width != 2 {
+                    n.push_str(&format!("-bvh{width}"));
+                }
+                if let Some(isa) = isa {
+                    n.push_str(&format!("-{isa}"));
+                }
+                n
             }
             ContenderId::Peer(p) => p.name().into(),
         }

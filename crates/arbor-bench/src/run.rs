@@ -11,7 +11,7 @@ use std::time::Instant;
 
 use anyhow::{bail, Context, Result};
 use arbor_bvh::{
-    Accel, AccelKind, Brute, BuildOptions, BuilderKind, Layout, Primitives, Ray, SahCosts,
+    Accel, AccelKind, Brute, BuildOptions, BuilderKind, Isa, Layout, Primitives, Ray, SahCosts,
 };
 use arbor_render::{Scene, SceneGeometry};
 use indicatif::{ProgressBar, ProgressStyle};
@@ -30,6 +30,11 @@ pub struct Plan {
     pub scenes: Vec<String>,
     /// Builders, each with or without `--optimize`.
     pub builders: Vec<(BuilderKind, bool)>,
+    /// Tree widths to time for each builder: 2 (the binary tree), 4 and 8.
+    pub widths: Vec<usize>,
+    /// ISAs of the wide trees' node tests: `None` the best for each width; more than one
+    /// gives a row per ISA (each lowered to one that fits the width, duplicates dropped).
+    pub isas: Vec<Option<Isa>>,
     pub workloads: Vec<Workload>,
     pub threads: Vec<usize>,
     pub runs: usize,
@@ -104,6 +109,27 @@ fn build_timed<T>(runs: usize, mut build: impl FnMut() -> Result<T>) -> Result<(
     }
 }
 
+/// The (width, ISA) of each arbor contender of a builder: the binary tree once, each wide
+/// width once per distinct ISA it runs on.
+fn arbor_variants(plan: &Plan) -> Vec<(usize, Option<Isa>)> {
+    let mut v: Vec<(usize, Option<Isa>)> = Vec::new();
+    for &w in &plan.widths {
+        if w == 2 {
+            v.push((2, None));
+            continue;
+        }
+        let mut seen: Vec<Isa> = Vec::new();
+        for &isa in &plan.isas {
+            let runs_on = isa.unwrap_or_else(Isa::best).for_width(w);
+            if !seen.contains(&runs_on) {
+                seen.push(runs_on);
+                v.push((w, isa.map(|i| i.for_width(w))));
+            }
+        }
+    }
+    v
+}
+
 /// Build every contender at one thread count.
 fn build_contenders(
     plan: &Plan,
@@ -129,24 +155,42 @@ fn build_contenders(
             optimize,
             ..BuildOptions::new(builder)
         };
-        // The timed build includes the leaf-order copy: it is part of getting ready to trace.
-        let (accel, build_ms) = build_timed(build_runs, || {
-            Ok(pool.install(|| {
-                Accel::build_with_layout(AccelKind::Bvh, g, &options, Layout::Ordered)
-            })?)
-        })?;
-        let sah_cost = accel.bvh().map(|b| b.sah_cost(SahCosts::default()));
-        out.push(BuiltContender {
-            bytes: Some(accel.bytes()),
-            sah_cost,
-            build_ms,
-            contender: Contender {
-                id: ContenderId::Arbor { builder, optimize },
-                engine: Engine::Arbor(accel),
-                primary_only: false,
-                max_rays: None,
-            },
-        });
+        for (width, isa) in arbor_variants(plan) {
+            let kind = match width {
+                2 => AccelKind::Bvh2,
+                4 => AccelKind::Bvh4,
+                _ => AccelKind::Bvh8,
+            };
+            // The timed build includes the collapse and the leaf-order copy: they are part
+            // of getting ready to trace.
+            let (accel, build_ms) = build_timed(build_runs, || {
+                Ok(pool.install(|| {
+                    Accel::build_on(
+                        kind,
+                        g,
+                        &options,
+                        Layout::Ordered,
+                        isa.unwrap_or_else(Isa::best),
+                    )
+                })?)
+            })?;
+            out.push(BuiltContender {
+                bytes: Some(accel.bytes()),
+                sah_cost: accel.sah_cost(SahCosts::default()),
+                build_ms,
+                contender: Contender {
+                    id: ContenderId::Arbor {
+                        builder,
+                        optimize,
+                        width,
+                        isa,
+                    },
+                    engine: Engine::Arbor(accel),
+                    primary_only: false,
+                    max_rays: None,
+                },
+            });
+        }
     }
     #[cfg(feature = "peers")]
     if plan.peers {

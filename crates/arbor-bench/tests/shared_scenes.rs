@@ -9,7 +9,7 @@ use std::path::PathBuf;
 
 use arbor_bench::trace::{strided, trace};
 use arbor_bench::workloads::{generate, ray_hash, Frame, Workload};
-use arbor_bvh::{Accel, AccelKind, Brute, BuildOptions, BuilderKind, Bvh, Layout, Primitives};
+use arbor_bvh::{Accel, AccelKind, Brute, BuildOptions, BuilderKind, Bvh, Isa, Layout, Primitives};
 use arbor_render::{Scene, SceneGeometry};
 
 /// A workload's reference: ray hash, hits and t_sum (0 for shadow rays, which have no t).
@@ -115,9 +115,13 @@ fn check_scene(dir: &std::path::Path, name: &str, reference: &[Expected; 3]) {
     let boxes: Vec<_> = (0..g.len()).map(|i| g.bounds(i)).collect();
     // The default builder over the scene's own triangles (the indexed layout); every other
     // tree below reads a leaf-ordered copy, so the comparisons cover both layouts.
-    let default =
-        Accel::build_with_layout(AccelKind::Bvh, g, &BuildOptions::default(), Layout::Indexed)
-            .unwrap();
+    let default = Accel::build_with_layout(
+        AccelKind::Bvh2,
+        g,
+        &BuildOptions::default(),
+        Layout::Indexed,
+    )
+    .unwrap();
     default.bvh().unwrap().validate(&boxes).unwrap();
     let trees: Vec<(String, Accel<SceneGeometry>)> = BuilderKind::ALL
         .iter()
@@ -125,7 +129,7 @@ fn check_scene(dir: &std::path::Path, name: &str, reference: &[Expected; 3]) {
         .map(|(b, optimize)| {
             let mut o = BuildOptions::new(b);
             o.optimize = optimize;
-            let accel = Accel::build_with_layout(AccelKind::Bvh, g, &o, Layout::Ordered).unwrap();
+            let accel = Accel::build_with_layout(AccelKind::Bvh2, g, &o, Layout::Ordered).unwrap();
             let label = format!("{b}{}", if optimize { " --optimize" } else { "" });
             // The leaf-ordered tree indexes the copy; validate it against the copy's boxes.
             let indexed = Bvh::build_primitives(g, &o).unwrap();
@@ -134,6 +138,20 @@ fn check_scene(dir: &std::path::Path, name: &str, reference: &[Expected; 3]) {
                 .unwrap_or_else(|e| panic!("{name} {label}: {e}"));
             assert_eq!(accel.bvh().unwrap().nodes, indexed.nodes, "{name} {label}");
             (label, accel)
+        })
+        .collect();
+    let wide: Vec<(String, Accel<SceneGeometry>)> = [AccelKind::Bvh4, AccelKind::Bvh8]
+        .into_iter()
+        .flat_map(|k| {
+            Isa::ALL
+                .into_iter()
+                .filter(|i| i.available())
+                .map(move |i| (k, i))
+        })
+        .map(|(k, isa)| {
+            let o = BuildOptions::default();
+            let accel = Accel::build_on(k, g, &o, Layout::Ordered, isa).unwrap();
+            (format!("{k} {}", accel.isa()), accel)
         })
         .collect();
     for (w, &(hash, hits, t_sum)) in Workload::ALL.into_iter().zip(reference) {
@@ -161,6 +179,15 @@ fn check_scene(dir: &std::path::Path, name: &str, reference: &[Expected; 3]) {
                 i * stride
             );
             assert_eq!(x.t, y.t, "{name} {w}: ray {} t", i * stride);
+        }
+        // Every width on every ISA this machine has: the same answers again.
+        let (sample, stride) = strided(&rays, BUILDER_SAMPLE);
+        let (expected, _) = strided(&all.answers, BUILDER_SAMPLE);
+        for (label, accel) in &wide {
+            let got = trace(accel, g, &sample, w.is_shadow(), false);
+            for (i, (x, y)) in got.answers.iter().zip(&expected).enumerate() {
+                assert_eq!(x, y, "{name} {w} {label}: ray {}", i * stride);
+            }
         }
         // Every other tree: exactly the default tree's answers on a larger sample.
         let (sample, stride) = strided(&rays, BUILDER_SAMPLE);

@@ -11,8 +11,9 @@ use crate::layout::OrderedBvh;
 use crate::primitives::Permute;
 use crate::query::forward_batches;
 use crate::{
-    BatchError, BatchOptions, Batched, Brute, BuildError, BuildInput, BuildOptions, Bvh, Hit, Isa,
-    Layout, PreparedRay, Primitives, Query, Ray, SahCosts, TraversalStats, WideBvh,
+    BatchError, BatchOptions, Batched, Brute, BuildError, BuildInput, BuildOptions, Bvh, Hit,
+    Indexed, Isa, Layout, Leaves, PreparedRay, Primitives, Query, Ray, SahCosts, TraversalStats,
+    TriangleBlocks, WideBvh,
 };
 
 /// Which acceleration to use.
@@ -138,7 +139,7 @@ impl<P: Primitives + ?Sized> Structure<P> for Bvh {
 
 macro_rules! wide_structure {
     ($n:literal) => {
-        impl<P: Permute + Send + Sync, Q: Primitives + ?Sized> Structure<Q> for WideBvh<$n, P> {
+        impl<V: Leaves, Q: Primitives + ?Sized> Structure<Q> for WideBvh<$n, V> {
             fn bytes(&self) -> usize {
                 WideBvh::bytes(self)
             }
@@ -170,6 +171,23 @@ impl<P: Permute + Send + Sync, Q: Primitives + ?Sized> Structure<Q> for OrderedB
     }
     fn tree(&self) -> Option<&Bvh> {
         Some(self.bvh())
+    }
+}
+
+/// An N-wide tree over `prims`: triangles in SIMD blocks when the set holds triangles only,
+/// a leaf-ordered copy of any other set.
+fn wide_tree<const N: usize, P: Permute + Send + Sync + 'static>(
+    bvh: &Bvh,
+    prims: &P,
+    isa: Isa,
+) -> Box<dyn Structure<P>>
+where
+    WideBvh<N, TriangleBlocks>: Structure<P>,
+    WideBvh<N, Indexed<P>>: Structure<P>,
+{
+    match prims.as_triangles() {
+        Some(tris) => Box::new(WideBvh::<N, TriangleBlocks>::over_triangles(bvh, tris, isa)),
+        None => Box::new(WideBvh::<N, Indexed<P>>::new(bvh, prims, isa)),
     }
 }
 
@@ -233,7 +251,7 @@ impl<P: Permute + Send + Sync + 'static> Accel<P> {
                 return Ok(Self::from_structure(
                     kind,
                     Layout::Ordered,
-                    Box::new(WideBvh::<4, P>::new(&bvh, prims, isa)),
+                    wide_tree::<4, P>(&bvh, prims, isa),
                 ));
             }
             (AccelKind::Bvh8 | AccelKind::Bvh, _) => {
@@ -241,7 +259,7 @@ impl<P: Permute + Send + Sync + 'static> Accel<P> {
                 return Ok(Self::from_structure(
                     kind,
                     Layout::Ordered,
-                    Box::new(WideBvh::<8, P>::new(&bvh, prims, isa)),
+                    wide_tree::<8, P>(&bvh, prims, isa),
                 ));
             }
             (AccelKind::Brute, _) => {

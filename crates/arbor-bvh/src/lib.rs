@@ -46,7 +46,7 @@ pub use layout::{Layout, LeafOrdered, OrderedBvh};
 pub use primitives::{triangle_bounds, Permute, Primitives, TriangleMesh};
 pub use query::{BatchError, BatchOptions, Batched, Query, TraversalStats};
 pub use rng::SplitMix64;
-pub use wide::{Isa, WideBvh, WideNode, WideValidationError};
+pub use wide::{Indexed, Isa, Leaves, TriangleBlocks, WideBvh, WideNode, WideValidationError};
 
 /// Re-exported so users name the same vector type as the library.
 pub use glam::Vec3;

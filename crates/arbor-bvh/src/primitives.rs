@@ -50,6 +50,12 @@ pub trait Permute: Primitives + Sized {
     /// Bytes the set takes in memory, as the benchmark counts a layout's copy.
     fn bytes(&self) -> usize;
 
+    /// The triangles, when the set holds triangles only and index `i` is `triangles[i]`:
+    /// wide trees then test them four at a time in SIMD blocks.
+    fn as_triangles(&self) -> Option<&[Triangle]> {
+        None
+    }
+
     /// The leaf-ordered structure of a tree built over this set: [`OrderedBvh`] over a
     /// [`Permute::permuted`] copy. A set of several kinds that holds only one may return a
     /// copy of a plainer type that tests its primitives without asking which kind each is.
@@ -110,5 +116,9 @@ impl Permute for TriangleMesh {
 
     fn bytes(&self) -> usize {
         std::mem::size_of_val(&self.triangles[..])
+    }
+
+    fn as_triangles(&self) -> Option<&[Triangle]> {
+        Some(&self.triangles)
     }
 }

@@ -4,8 +4,8 @@ mod common;
 
 use arbor_bvh::{
     Aabb, Accel, AccelKind, BatchError, BatchOptions, Brute, BuildOptions, BuilderKind, Bvh,
-    DynamicBvh, Hit, Isa, Layout, Node, OrderedBvh, PreparedRay, Query, Ray, Sphere, Triangle,
-    TriangleMesh, ValidationError, Vec3, WideBvh,
+    DynamicBvh, Hit, Indexed, Isa, Layout, Node, OrderedBvh, PreparedRay, Query, Ray, Sphere,
+    Triangle, TriangleBlocks, TriangleMesh, ValidationError, Vec3, WideBvh,
 };
 use common::{boxes, rays, soup, Masked};
 use proptest::prelude::*;
@@ -61,10 +61,19 @@ proptest! {
         }
         // Every width on every ISA this machine has, the scalar reference included.
         let isas: Vec<Isa> = Isa::ALL.into_iter().filter(|i| i.available()).collect();
-        let w4: Vec<WideBvh<4, TriangleMesh>> =
+        // Leaves of any primitive set, and triangles in SIMD blocks.
+        let w4: Vec<WideBvh<4, Indexed<TriangleMesh>>> =
             isas.iter().map(|&i| WideBvh::new(&bvh, &mesh, i)).collect();
-        let w8: Vec<WideBvh<8, TriangleMesh>> =
+        let w8: Vec<WideBvh<8, Indexed<TriangleMesh>>> =
             isas.iter().map(|&i| WideBvh::new(&bvh, &mesh, i)).collect();
+        let b4: Vec<WideBvh<4, TriangleBlocks>> = isas
+            .iter()
+            .map(|&i| WideBvh::over_triangles(&bvh, &mesh.triangles, i))
+            .collect();
+        let b8: Vec<WideBvh<8, TriangleBlocks>> = isas
+            .iter()
+            .map(|&i| WideBvh::over_triangles(&bvh, &mesh.triangles, i))
+            .collect();
         for w in &w4 {
             w.validate(&boxes(&mesh)).unwrap();
             structures.push((format!("bvh4 {}", w.isa()), w));
@@ -72,6 +81,14 @@ proptest! {
         for w in &w8 {
             w.validate(&boxes(&mesh)).unwrap();
             structures.push((format!("bvh8 {}", w.isa()), w));
+        }
+        for w in &b4 {
+            w.validate(&boxes(&mesh)).unwrap();
+            structures.push((format!("bvh4 blocks {}", w.isa()), w));
+        }
+        for w in &b8 {
+            w.validate(&boxes(&mesh)).unwrap();
+            structures.push((format!("bvh8 blocks {}", w.isa()), w));
         }
         for r in &rays {
             let want = Brute.closest_hit(&mesh, r);

@@ -56,6 +56,9 @@ fn trace_json_has_every_contract_field_and_dumps_answers() {
         "sah_cost",
         "box_tests_per_ray",
         "prim_tests_per_ray",
+        "width",
+        "isa",
+        "layout",
     ] {
         assert!(v.get(key).is_some(), "missing `{key}` in {v}");
     }
@@ -97,12 +100,26 @@ fn trace_json_has_every_contract_field_and_dumps_answers() {
 
 #[test]
 fn info_reports_tree_shape() {
-    let out = arbor(&["info", "default", "--json"]);
-    assert!(out.status.success());
-    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
-    assert!(v["nodes"].as_u64().unwrap() > 1);
-    assert!(v["sah_cost"].as_f64().unwrap() > 0.0);
-    assert!(v["max_leaf"].as_u64().unwrap() <= 3);
+    for accel in ["bvh2", "bvh4", "bvh8"] {
+        let out = arbor(&[
+            "info",
+            "default",
+            "--json",
+            "--builder",
+            "midpoint",
+            "--accel",
+            accel,
+        ]);
+        assert!(out.status.success());
+        let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+        assert!(v["nodes"].as_u64().unwrap() > 1, "{accel}: {v}");
+        assert!(v["sah_cost"].as_f64().unwrap() > 0.0, "{accel}: {v}");
+        assert!(v["max_leaf"].as_u64().unwrap() <= 3, "{accel}: {v}");
+        assert_eq!(
+            v["width"].as_u64().unwrap(),
+            accel[3..].parse::<u64>().unwrap()
+        );
+    }
 }
 
 #[test]
@@ -232,4 +249,31 @@ fn render_places_the_camera_where_it_is_told() {
         &placed,
     );
     assert_ne!(a, b);
+}
+
+#[test]
+fn arbor_isa_forces_a_path_or_says_why_not() {
+    let run = |isa: &str| {
+        Command::new(env!("CARGO_BIN_EXE_arbor"))
+            .args([
+                "trace",
+                "soup:500",
+                "--workload",
+                "incoherent",
+                "--rays",
+                "2048",
+            ])
+            .args(["--accel", "bvh8", "--json"])
+            .env("ARBOR_ISA", isa)
+            .output()
+            .expect("run arbor")
+    };
+    let bad = run("mmx");
+    assert!(!bad.status.success());
+    assert!(String::from_utf8_lossy(&bad.stderr).contains("unknown ISA"));
+    let scalar = run("scalar");
+    assert!(scalar.status.success());
+    let v: serde_json::Value = serde_json::from_slice(&scalar.stdout).unwrap();
+    assert_eq!(v["isa"], "scalar");
+    assert_eq!(v["width"], 8);
 }

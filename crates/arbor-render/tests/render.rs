@@ -61,9 +61,18 @@ fn both_layouts_give_bit_identical_images() {
     // The default scene mixes triangles and spheres, so the leaf-ordered copy keeps two kinds.
     let scene = Scene::load("default").unwrap();
     assert!(!scene.geometry.spheres.is_empty() && !scene.geometry.triangles.is_empty());
-    let ordered = render_in(&scene, AccelKind::Bvh, Layout::Ordered, 2);
-    let indexed = render_in(&scene, AccelKind::Bvh, Layout::Indexed, 2);
+    let ordered = render_in(&scene, AccelKind::Bvh2, Layout::Ordered, 2);
+    let indexed = render_in(&scene, AccelKind::Bvh2, Layout::Indexed, 2);
     assert!(bits(&ordered) == bits(&indexed));
+}
+
+#[test]
+fn every_width_gives_the_image_of_brute_force() {
+    let scene = Scene::load("default").unwrap();
+    let brute = bits(&render_with(&scene, AccelKind::Brute, 2));
+    for kind in [AccelKind::Bvh2, AccelKind::Bvh4, AccelKind::Bvh8] {
+        assert!(bits(&render_with(&scene, kind, 2)) == brute, "{kind}");
+    }
 }
 
 #[test]

@@ -87,7 +87,7 @@ impl Triangle {
 
     /// The sheared-space distance and barycentrics of a hit, in double precision.
     #[inline]
-    fn distance_f64(&self, r: &PreparedRay) -> (f32, f32, f32) {
+    pub(crate) fn distance_f64(&self, r: &PreparedRay) -> (f32, f32, f32) {
         let o = r.ray.origin.as_dvec3();
         let (kx, ky, kz) = (r.kx, r.ky, r.kz);
         let d = r.ray.dir.as_dvec3();

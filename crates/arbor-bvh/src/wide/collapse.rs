@@ -10,18 +10,50 @@
 use super::node::{WideNode, LEAF};
 use crate::{Aabb, Bvh};
 
-/// The nodes of the wide tree; leaves keep the binary tree's primitive slots.
-pub(crate) fn collapse<const N: usize>(bvh: &Bvh) -> Vec<WideNode<N>> {
+/// The slots a binary subtree's primitives occupy, when they are contiguous (top-down
+/// builders lay every subtree out so): `(first, count)` per node, `None` otherwise.
+fn subtree_ranges(bvh: &Bvh) -> Vec<Option<(u32, u32)>> {
+    let mut range = vec![None; bvh.nodes.len()];
+    // Children come after their parents, so a reverse sweep sees children first.
+    for i in (0..bvh.nodes.len()).rev() {
+        let n = &bvh.nodes[i];
+        range[i] = if n.is_leaf() {
+            Some((n.first, n.count))
+        } else {
+            let (a, b) = (n.first as usize, n.first as usize + 1);
+            match (range[a], range[b]) {
+                (Some((fa, ca)), Some((fb, cb))) if fa + ca == fb => Some((fa, ca + cb)),
+                (Some((fa, ca)), Some((fb, cb))) if fb + cb == fa => Some((fb, ca + cb)),
+                _ => None,
+            }
+        };
+    }
+    range
+}
+
+/// The nodes of the wide tree; leaves keep the binary tree's primitive slots. A binary
+/// subtree of at most `merge` primitives in contiguous slots becomes one leaf: its
+/// primitives are then tested together (four to a SIMD block), which costs less than the
+/// box tests that would separate them.
+pub(crate) fn collapse<const N: usize>(bvh: &Bvh, merge: u32) -> Vec<WideNode<N>> {
+    let range = subtree_ranges(bvh);
+    let leaf_of = |i: usize| -> Option<(u32, u32)> {
+        let n = &bvh.nodes[i];
+        if n.is_leaf() {
+            return Some((n.first, n.count));
+        }
+        range[i].filter(|&(_, count)| count <= merge)
+    };
     let mut nodes = Vec::new();
     let Some(root) = bvh.nodes.first() else {
         return nodes;
     };
-    if root.is_leaf() {
+    if let Some((first, count)) = leaf_of(0) {
         // A tree of one leaf: a wide root with that leaf as its only child.
         let mut n = WideNode::empty();
         n.set_bounds(0, root.bounds());
-        n.child[0] = LEAF | root.first;
-        n.count[0] = root.count;
+        n.child[0] = LEAF | first;
+        n.count[0] = count;
         nodes.push(n);
         return nodes;
     }
@@ -33,7 +65,7 @@ pub(crate) fn collapse<const N: usize>(bvh: &Bvh) -> Vec<WideNode<N>> {
         while kids.len() < N {
             let area = |i: usize| bvh.nodes[i].bounds().area();
             let Some(open) = (0..kids.len())
-                .filter(|&k| !bvh.nodes[kids[k]].is_leaf())
+                .filter(|&k| leaf_of(kids[k]).is_none())
                 .max_by(|&x, &y| area(kids[x]).total_cmp(&area(kids[y])).then(y.cmp(&x)))
             else {
                 break;
@@ -45,9 +77,9 @@ pub(crate) fn collapse<const N: usize>(bvh: &Bvh) -> Vec<WideNode<N>> {
         for (slot, &k) in kids.iter().enumerate() {
             let node = &bvh.nodes[k];
             nodes[w].set_bounds(slot, node.bounds());
-            if node.is_leaf() {
-                nodes[w].child[slot] = LEAF | node.first;
-                nodes[w].count[slot] = node.count;
+            if let Some((first, count)) = leaf_of(k) {
+                nodes[w].child[slot] = LEAF | first;
+                nodes[w].count[slot] = count;
             } else {
                 nodes.push(WideNode::empty());
                 let at = nodes.len() - 1;

@@ -18,6 +18,11 @@ pub(crate) trait Lanes<const N: usize>: Copy {
     fn min_nan(self, o: Self) -> Self;
     /// Bit `i` set where lane `i` of `self <= o`.
     fn le_mask(self, o: Self) -> u32;
+    /// Bit `i` set where lane `i` of `self < o` (false for NaN, as in scalar code).
+    fn lt_mask(self, o: Self) -> u32;
+    /// Bit `i` set where lane `i` of `self == o` (false for NaN).
+    fn eq_mask(self, o: Self) -> u32;
+    fn add(self, o: Self) -> Self;
     fn store(self, out: &mut [f32; N]);
 }
 
@@ -65,6 +70,18 @@ impl<const N: usize> Lanes<N> for Scalar<N> {
     #[inline(always)]
     fn le_mask(self, o: Self) -> u32 {
         (0..N).fold(0, |m, i| m | (((self.0[i] <= o.0[i]) as u32) << i))
+    }
+    #[inline(always)]
+    fn lt_mask(self, o: Self) -> u32 {
+        (0..N).fold(0, |m, i| m | (((self.0[i] < o.0[i]) as u32) << i))
+    }
+    #[inline(always)]
+    fn eq_mask(self, o: Self) -> u32 {
+        (0..N).fold(0, |m, i| m | (((self.0[i] == o.0[i]) as u32) << i))
+    }
+    #[inline(always)]
+    fn add(self, o: Self) -> Self {
+        Scalar(std::array::from_fn(|i| self.0[i] + o.0[i]))
     }
     #[inline(always)]
     fn store(self, out: &mut [f32; N]) {
@@ -119,6 +136,18 @@ mod x86 {
             unsafe { _mm_movemask_ps(_mm_cmple_ps(self.0, o.0)) as u32 }
         }
         #[inline(always)]
+        fn lt_mask(self, o: Self) -> u32 {
+            unsafe { _mm_movemask_ps(_mm_cmplt_ps(self.0, o.0)) as u32 }
+        }
+        #[inline(always)]
+        fn eq_mask(self, o: Self) -> u32 {
+            unsafe { _mm_movemask_ps(_mm_cmpeq_ps(self.0, o.0)) as u32 }
+        }
+        #[inline(always)]
+        fn add(self, o: Self) -> Self {
+            Sse(unsafe { _mm_add_ps(self.0, o.0) })
+        }
+        #[inline(always)]
         fn store(self, out: &mut [f32; 4]) {
             unsafe { _mm_storeu_ps(out.as_mut_ptr(), self.0) }
         }
@@ -160,6 +189,18 @@ mod x86 {
         #[inline(always)]
         fn le_mask(self, o: Self) -> u32 {
             unsafe { _mm256_movemask_ps(_mm256_cmp_ps::<_CMP_LE_OQ>(self.0, o.0)) as u32 }
+        }
+        #[inline(always)]
+        fn lt_mask(self, o: Self) -> u32 {
+            unsafe { _mm256_movemask_ps(_mm256_cmp_ps::<_CMP_LT_OQ>(self.0, o.0)) as u32 }
+        }
+        #[inline(always)]
+        fn eq_mask(self, o: Self) -> u32 {
+            unsafe { _mm256_movemask_ps(_mm256_cmp_ps::<_CMP_EQ_OQ>(self.0, o.0)) as u32 }
+        }
+        #[inline(always)]
+        fn add(self, o: Self) -> Self {
+            Avx2(unsafe { _mm256_add_ps(self.0, o.0) })
         }
         #[inline(always)]
         fn store(self, out: &mut [f32; 8]) {

@@ -5,18 +5,20 @@
 
 mod collapse;
 mod lanes;
+mod leaves;
 mod node;
 mod traverse;
 
 use std::fmt;
 use std::str::FromStr;
 
+pub use leaves::{Indexed, Leaves, TriangleBlocks};
 pub use node::WideNode;
 use node::LEAF;
 
 use crate::primitives::Permute;
 use crate::{
-    Aabb, Bvh, Hit, LeafOrdered, PreparedRay, Primitives, Query, SahCosts, TraversalStats,
+    Aabb, Bvh, Hit, LeafOrdered, PreparedRay, Primitives, Query, SahCosts, TraversalStats, Triangle,
 };
 use lanes::Scalar;
 use traverse::traverse;
@@ -120,13 +122,12 @@ impl FromStr for Isa {
     }
 }
 
-/// An N-wide tree over a leaf-ordered copy of its primitives.
+/// An N-wide tree whose leaves hold `V`: [`Indexed`] primitives of any kind, or
+/// [`TriangleBlocks`] tested four at a time.
 #[derive(Clone, Debug)]
-pub struct WideBvh<const N: usize, P> {
+pub struct WideBvh<const N: usize, V> {
     nodes: Vec<WideNode<N>>,
-    /// Leaf slot -> position of its primitive in `prims`.
-    order: Vec<u32>,
-    prims: LeafOrdered<P>,
+    leaves: V,
     isa: Isa,
     /// The most stack entries a query can need (see [`WideBvh::stack_need`]).
     stack_need: usize,
@@ -145,28 +146,62 @@ pub enum WideValidationError {
     BadOrder(usize),
     #[error("{reached} of {len} wide nodes are reachable from the root")]
     Unreachable { reached: usize, len: usize },
-    #[error("primitive slot {0} is in no leaf, in two, or out of range")]
+    #[error("primitive {0} is in no leaf, in two, or out of range")]
     SlotCoverage(usize),
     #[error("the box of wide node {node}, slot {slot}, does not enclose what it holds")]
     NotEnclosed { node: usize, slot: usize },
 }
 
-impl<const N: usize, P: Permute> WideBvh<N, P> {
+impl<const N: usize, P: Permute + Send + Sync> WideBvh<N, Indexed<P>> {
     /// Collapse `bvh` (built over `prims`) into N-wide nodes over a leaf-ordered copy of
     /// `prims`, traversed on `isa` (lowered to one that fits the width, see
     /// [`Isa::for_width`]).
     pub fn new(bvh: &Bvh, prims: &P, isa: Isa) -> Self {
-        const { assert!(N == 4 || N == 8, "wide trees are 4 or 8 wide") };
-        let nodes = collapse::collapse::<N>(bvh);
         let (copy, position) = prims.permuted(&bvh.order);
         let mut ids = vec![0u32; position.len()];
         for (&original, &at) in bvh.order.iter().zip(&position) {
             ids[at as usize] = original;
         }
-        let mut t = Self {
-            nodes,
+        let leaves = Indexed {
             order: position,
             prims: LeafOrdered::from_parts(copy, ids),
+        };
+        // Primitives of any kind are tested one at a time: merging saves nothing.
+        Self::with_leaves(collapse::collapse::<N>(bvh, 1), leaves, isa)
+    }
+}
+
+/// Subtrees of at most this many triangles become one leaf of a triangle-block tree: one
+/// SIMD block tests four triangles for about the cost of one, so the box tests that would
+/// separate them cost more than they save.
+const MERGE_BELOW: u32 = 4;
+
+impl<const N: usize> WideBvh<N, TriangleBlocks> {
+    /// Collapse `bvh` (built over `triangles`) into N-wide nodes whose leaves hold the
+    /// triangles in blocks of four, tested in SIMD lanes on `isa`.
+    pub fn over_triangles(bvh: &Bvh, triangles: &[Triangle], isa: Isa) -> Self {
+        let mut nodes = collapse::collapse::<N>(bvh, MERGE_BELOW);
+        let mut blocks = TriangleBlocks::default();
+        for node in &mut nodes {
+            for s in 0..N {
+                if node.is_leaf_slot(s) {
+                    let first = (node.child[s] & !LEAF) as usize;
+                    let slots = &bvh.order[first..first + node.count[s] as usize];
+                    let at = blocks.push_leaf(slots.iter().map(|&p| (p, triangles[p as usize])));
+                    node.child[s] = LEAF | at;
+                }
+            }
+        }
+        Self::with_leaves(nodes, blocks, isa)
+    }
+}
+
+impl<const N: usize, V: Leaves> WideBvh<N, V> {
+    fn with_leaves(nodes: Vec<WideNode<N>>, leaves: V, isa: Isa) -> Self {
+        const { assert!(N == 4 || N == 8, "wide trees are 4 or 8 wide") };
+        let mut t = Self {
+            nodes,
+            leaves,
             isa: isa.for_width(N),
             stack_need: 0,
         };
@@ -174,13 +209,11 @@ impl<const N: usize, P: Permute> WideBvh<N, P> {
         t
     }
 
-    /// Bytes of the nodes, the slot order and the copy of the primitives.
+    /// Bytes of the nodes and the leaves' primitives.
     pub fn bytes(&self) -> usize {
-        std::mem::size_of_val(&self.nodes[..]) + self.order.len() * 4 + self.prims.bytes()
+        std::mem::size_of_val(&self.nodes[..]) + self.leaves.bytes()
     }
-}
 
-impl<const N: usize, P: Primitives> WideBvh<N, P> {
     pub fn nodes(&self) -> &[WideNode<N>] {
         &self.nodes
     }
@@ -226,12 +259,12 @@ impl<const N: usize, P: Primitives> WideBvh<N, P> {
 
     /// Check the invariants queries rely on, given the boxes of the primitives the tree was
     /// built over (in the caller's order): every node is reached once and stored after its
-    /// parent, every primitive slot is in exactly one leaf, every child box encloses its
+    /// parent, every primitive is in exactly one leaf, every child box encloses its
     /// children's boxes or its primitives' boxes.
     pub fn validate(&self, boxes: &[Aabb]) -> Result<(), WideValidationError> {
         let len = self.nodes.len();
         let mut reached = vec![false; len];
-        let mut covered = vec![false; self.order.len()];
+        let mut covered = vec![false; boxes.len()];
         let mut todo = if len > 0 { vec![0usize] } else { Vec::new() };
         let mut n_reached = 0;
         while let Some(n) = todo.pop() {
@@ -243,14 +276,12 @@ impl<const N: usize, P: Primitives> WideBvh<N, P> {
             for s in node.slots() {
                 let b = node.bounds(s);
                 if node.is_leaf_slot(s) {
-                    let first = (node.child[s] & !LEAF) as usize;
-                    for slot in first..first + node.count[s] as usize {
-                        match covered.get_mut(slot) {
+                    for id in self.leaves.ids(node.child[s] & !LEAF, node.count[s]) {
+                        match covered.get_mut(id as usize) {
                             Some(c) if !*c => *c = true,
-                            _ => return Err(WideValidationError::SlotCoverage(slot)),
+                            _ => return Err(WideValidationError::SlotCoverage(id as usize)),
                         }
-                        let original = self.prims.original_index_of(self.order[slot] as usize);
-                        if !b.contains(&boxes[original as usize]) {
+                        if !b.contains(&boxes[id as usize]) {
                             return Err(WideValidationError::NotEnclosed { node: n, slot: s });
                         }
                     }
@@ -287,22 +318,19 @@ impl<const N: usize, P: Primitives> WideBvh<N, P> {
         Ok(())
     }
 
-    /// The query on the chosen lanes, counted or not.
+    /// The query on the chosen lanes (N for nodes, 4 for triangle blocks), counted or not.
     #[inline(always)]
-    fn run<L: lanes::Lanes<N>, const ANY: bool>(
+    fn run<L: lanes::Lanes<N>, T: lanes::Lanes<4>, const ANY: bool>(
         &self,
         ray: &PreparedRay,
         hit: &mut Hit,
         stats: Option<&mut TraversalStats>,
     ) -> bool {
         match stats {
-            Some(s) => {
-                traverse::<N, L, _, ANY, true>(&self.nodes, &self.order, &self.prims, ray, hit, s)
-            }
-            None => traverse::<N, L, _, ANY, false>(
+            Some(s) => traverse::<N, L, T, V, ANY, true>(&self.nodes, &self.leaves, ray, hit, s),
+            None => traverse::<N, L, T, V, ANY, false>(
                 &self.nodes,
-                &self.order,
-                &self.prims,
+                &self.leaves,
                 ray,
                 hit,
                 &mut TraversalStats::default(),
@@ -321,29 +349,29 @@ mod simd {
     /// # Safety
     /// The machine must have SSE4.1 ([`Isa::available`]).
     #[target_feature(enable = "sse4.1")]
-    pub(super) unsafe fn sse<P: Primitives, const ANY: bool>(
-        t: &WideBvh<4, P>,
+    pub(super) unsafe fn sse<V: Leaves, const ANY: bool>(
+        t: &WideBvh<4, V>,
         ray: &PreparedRay,
         hit: &mut Hit,
         stats: Option<&mut TraversalStats>,
     ) -> bool {
-        t.run::<Sse, ANY>(ray, hit, stats)
+        t.run::<Sse, Sse, ANY>(ray, hit, stats)
     }
 
     /// # Safety
     /// The machine must have AVX2 ([`Isa::available`]).
     #[target_feature(enable = "avx2")]
-    pub(super) unsafe fn avx2<P: Primitives, const ANY: bool>(
-        t: &WideBvh<8, P>,
+    pub(super) unsafe fn avx2<V: Leaves, const ANY: bool>(
+        t: &WideBvh<8, V>,
         ray: &PreparedRay,
         hit: &mut Hit,
         stats: Option<&mut TraversalStats>,
     ) -> bool {
-        t.run::<Avx2, ANY>(ray, hit, stats)
+        t.run::<Avx2, Sse, ANY>(ray, hit, stats)
     }
 }
 
-impl<P: Primitives + Send + Sync> WideBvh<4, P> {
+impl<V: Leaves> WideBvh<4, V> {
     #[inline]
     fn query<const ANY: bool>(
         &self,
@@ -355,13 +383,13 @@ impl<P: Primitives + Send + Sync> WideBvh<4, P> {
             // SAFETY: `isa` is SSE only when the machine has it (`Isa::from_env` checks it
             // and `for_width` never raises an ISA).
             #[cfg(target_arch = "x86_64")]
-            Isa::Sse => unsafe { simd::sse::<P, ANY>(self, ray, hit, stats) },
-            _ => self.run::<Scalar<4>, ANY>(ray, hit, stats),
+            Isa::Sse => unsafe { simd::sse::<V, ANY>(self, ray, hit, stats) },
+            _ => self.run::<Scalar<4>, Scalar<4>, ANY>(ray, hit, stats),
         }
     }
 }
 
-impl<P: Primitives + Send + Sync> WideBvh<8, P> {
+impl<V: Leaves> WideBvh<8, V> {
     #[inline]
     fn query<const ANY: bool>(
         &self,
@@ -372,8 +400,8 @@ impl<P: Primitives + Send + Sync> WideBvh<8, P> {
         match self.isa {
             // SAFETY: as for SSE above, with AVX2.
             #[cfg(target_arch = "x86_64")]
-            Isa::Avx2 => unsafe { simd::avx2::<P, ANY>(self, ray, hit, stats) },
-            _ => self.run::<Scalar<8>, ANY>(ray, hit, stats),
+            Isa::Avx2 => unsafe { simd::avx2::<V, ANY>(self, ray, hit, stats) },
+            _ => self.run::<Scalar<8>, Scalar<4>, ANY>(ray, hit, stats),
         }
     }
 }
@@ -381,7 +409,7 @@ impl<P: Primitives + Send + Sync> WideBvh<8, P> {
 macro_rules! wide_query {
     ($n:literal) => {
         /// Answers from the tree's own copy of the primitives; the set passed is not read.
-        impl<P: Primitives + Send + Sync, Q: Primitives + ?Sized> Query<Q> for WideBvh<$n, P> {
+        impl<V: Leaves, Q: Primitives + ?Sized> Query<Q> for WideBvh<$n, V> {
             fn closest_hit_from(
                 &self,
                 _prims: &Q,

@@ -7,10 +7,12 @@
 use std::mem::MaybeUninit;
 
 use super::lanes::Lanes;
+use super::leaves::Leaves;
 use super::node::{WideNode, LEAF};
 use crate::bvh::traverse::cull_limit;
+use crate::bvh::MAX_DEPTH;
 use crate::geometry::FAR_SCALE;
-use crate::{Hit, PreparedRay, Primitives, TraversalStats};
+use crate::{Hit, PreparedRay, TraversalStats};
 
 /// A node or leaf to visit: a node index (`count == 0`) or a leaf's first slot and count.
 #[derive(Clone, Copy)]
@@ -20,47 +22,37 @@ pub(crate) struct Entry {
     pub t: f32,
 }
 
-/// Entries the fixed stack holds. A tree whose paths need more (see
-/// [`super::WideBvh::stack_need`]) is traversed with a growable stack instead.
-pub(crate) const STACK: usize = 256;
+/// Entries the stack holds: a wide node pushes at most N - 1 entries, one per binary node it
+/// opened, and a path of a tree from any builder has at most [`MAX_DEPTH`] binary levels.
+/// (A tree deeper than that, which no builder makes, panics on overflow: the pushes are
+/// bounds-checked.)
+pub(crate) const STACK: usize = 7 * MAX_DEPTH + 1;
 
-/// A stack of entries that is not cleared when made: clearing 3 KB per ray would cost more
+/// A stack of entries that is not cleared when made: clearing it per ray would cost more
 /// than a shallow query (the binary traversal's zeroed 1 KB stack was 2.7 % of all
 /// instructions on suzanne's primary rays under callgrind).
 pub(crate) struct Stack {
     entries: [MaybeUninit<Entry>; STACK],
     len: usize,
-    spill: Vec<Entry>,
 }
 
 impl Stack {
     #[inline(always)]
     pub fn new() -> Self {
         Self {
-            // SAFETY: an array of `MaybeUninit` needs no initialisation.
-            entries: unsafe { MaybeUninit::uninit().assume_init() },
+            entries: [const { MaybeUninit::uninit() }; STACK],
             len: 0,
-            spill: Vec::new(),
         }
     }
 
     #[inline(always)]
     fn push(&mut self, e: Entry) {
-        // The spill holds entries only while the array is full, so order stays last in,
-        // first out.
-        if self.len < STACK && self.spill.is_empty() {
-            self.entries[self.len] = MaybeUninit::new(e);
-            self.len += 1;
-        } else {
-            self.spill.push(e);
-        }
+        self.entries[self.len] = MaybeUninit::new(e);
+        self.len += 1;
     }
 
     #[inline(always)]
     fn pop(&mut self) -> Option<Entry> {
-        if let Some(e) = self.spill.pop() {
-            return Some(e);
-        }
         self.len = self.len.checked_sub(1)?;
         // SAFETY: every slot below `len` was written by `push`.
         Some(unsafe { self.entries[self.len].assume_init() })
@@ -131,13 +123,13 @@ fn test_children<const N: usize, L: Lanes<N>>(
 pub(crate) fn traverse<
     const N: usize,
     L: Lanes<N>,
-    P: Primitives + ?Sized,
+    T: Lanes<4>,
+    V: Leaves,
     const ANY: bool,
     const STATS: bool,
 >(
     nodes: &[WideNode<N>],
-    order: &[u32],
-    prims: &P,
+    leaves: &V,
     r: &PreparedRay,
     hit: &mut Hit,
     stats: &mut TraversalStats,
@@ -156,16 +148,10 @@ pub(crate) fn traverse<
     let mut tnear = [0f32; N];
     loop {
         if next.count > 0 {
-            let first = (next.node & !LEAF) as usize;
-            for &p in &order[first..first + next.count as usize] {
-                if STATS {
-                    stats.prim_tests += 1;
-                }
-                if prims.intersect(p, r, hit) {
-                    found = true;
-                    if ANY {
-                        return true;
-                    }
+            if leaves.intersect::<T, ANY, STATS>(next.node & !LEAF, next.count, r, hit, stats) {
+                found = true;
+                if ANY {
+                    return true;
                 }
             }
         } else {
@@ -174,30 +160,45 @@ pub(crate) fn traverse<
                 stats.box_tests += node.slots().count() as u64;
             }
             let mut mask = test_children(node, &lanes, cull_limit(hit.t), &mut tnear);
-            // The hit children, sorted by entry distance (insertion sort: at most N).
-            let mut hits = [Entry {
-                node: 0,
-                count: 0,
-                t: 0.0,
-            }; N];
-            let mut k = 0;
-            while mask != 0 {
-                let i = mask.trailing_zeros() as usize;
+            let entry = |i: usize| Entry {
+                node: node.child[i],
+                count: node.count[i],
+                t: tnear[i],
+            };
+            if mask != 0 {
+                let first = mask.trailing_zeros() as usize;
                 mask &= mask - 1;
-                let e = Entry {
-                    node: node.child[i],
-                    count: node.count[i],
-                    t: tnear[i],
-                };
-                let mut j = k;
-                while j > 0 && hits[j - 1].t > e.t {
-                    hits[j] = hits[j - 1];
-                    j -= 1;
+                if mask == 0 {
+                    // One child hit, the common case deep in the tree: no sorting.
+                    next = entry(first);
+                    continue;
                 }
-                hits[j] = e;
-                k += 1;
-            }
-            if k > 0 {
+                if ANY {
+                    // Any hit needs no order: push the others as they come.
+                    while mask != 0 {
+                        let i = mask.trailing_zeros() as usize;
+                        mask &= mask - 1;
+                        stack.push(entry(i));
+                    }
+                    next = entry(first);
+                    continue;
+                }
+                // The hit children sorted by entry distance (insertion: at most N), the
+                // nearest visited next, the others pushed farthest first.
+                let mut hits = [entry(first); N];
+                let mut k = 1;
+                while mask != 0 {
+                    let i = mask.trailing_zeros() as usize;
+                    mask &= mask - 1;
+                    let e = entry(i);
+                    let mut j = k;
+                    while j > 0 && hits[j - 1].t > e.t {
+                        hits[j] = hits[j - 1];
+                        j -= 1;
+                    }
+                    hits[j] = e;
+                    k += 1;
+                }
                 for e in hits[1..k].iter().rev() {
                     stack.push(*e);
                 }

@@ -3,7 +3,7 @@ use std::path::PathBuf;
 use anyhow::{bail, Result};
 use arbor_bench::run::{run, scenes_in, Plan};
 use arbor_bench::workloads::Workload;
-use arbor_bvh::BuilderKind;
+use arbor_bvh::{BuilderKind, Isa};
 
 #[derive(clap::Args)]
 pub struct Args {
@@ -19,6 +19,13 @@ pub struct Args {
     /// Builders, comma-separated; `NAME+opt` adds `--optimize`.
     #[arg(long, default_value = "midpoint,sah,ploc")]
     pub builders: String,
+    /// Tree widths for each builder, comma-separated: 2 (binary), 4, 8.
+    #[arg(long, default_value = "2,4,8")]
+    pub widths: String,
+    /// ISAs of the wide trees' node tests, comma-separated: `best`, `scalar`, `sse`, `avx2`
+    /// (each lowered to one that fits the width and the machine; a row per distinct one).
+    #[arg(long, default_value = "best,scalar")]
+    pub isas: String,
     /// Workloads, comma-separated.
     #[arg(long, default_value = "primary,incoherent,shadow")]
     pub workloads: String,
@@ -74,6 +81,25 @@ pub fn run_cmd(a: Args) -> Result<()> {
             ))
         })
         .collect::<Result<Vec<_>>>()?;
+    let widths = list(&a.widths)
+        .map(|w| match w {
+            "2" | "4" | "8" => Ok(w.parse::<usize>().expect("a digit")),
+            _ => bail!("--widths: `{w}` is not 2, 4 or 8"),
+        })
+        .collect::<Result<Vec<_>>>()?;
+    let isas = list(&a.isas)
+        .map(|i| match i {
+            "best" => Ok(None),
+            _ => {
+                let isa: Isa = i.parse().map_err(anyhow::Error::msg)?;
+                anyhow::ensure!(isa.available(), "--isas: this machine does not have {isa}");
+                Ok(Some(isa))
+            }
+        })
+        .collect::<Result<Vec<_>>>()?;
+    if widths.is_empty() || isas.is_empty() {
+        bail!("--widths and --isas must name at least one");
+    }
     let workloads = list(&a.workloads)
         .map(|w| w.parse::<Workload>().map_err(anyhow::Error::msg))
         .collect::<Result<Vec<_>>>()?;
@@ -92,6 +118,8 @@ pub fn run_cmd(a: Args) -> Result<()> {
     let plan = Plan {
         scenes,
         builders,
+        widths,
+        isas,
         workloads,
         threads,
         runs: a.runs,

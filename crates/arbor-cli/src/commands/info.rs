@@ -1,5 +1,5 @@
 use anyhow::Result;
-use arbor_bvh::SahCosts;
+use arbor_bvh::{Bvh, SahCosts};
 
 use super::{build_accel, load_scene, BuildArgs};
 
@@ -21,7 +21,16 @@ pub fn run(a: Args) -> Result<()> {
     let g = &scene.geometry;
     let b = g.scene_bounds();
     let costs = SahCosts::default();
-    let stats = accel.bvh().map(|t| t.stats(costs));
+    // A wide tree keeps the binary tree's leaves; their statistics (and the binary depth)
+    // come from the binary tree it was collapsed from, built again here.
+    let stats = match accel.bvh() {
+        Some(t) => Some(t.stats(costs)),
+        None if accel.width() > 2 => Some(
+            pool.install(|| Bvh::build_primitives(&scene.geometry, &a.build.options()))?
+                .stats(costs),
+        ),
+        None => None,
+    };
     if a.json {
         let mut v = serde_json::json!({
             "scene": scene.name,
@@ -34,30 +43,30 @@ pub fn run(a: Args) -> Result<()> {
             "layout": accel.layout().to_string(),
             "build_ms": build_ms,
         });
-        if accel.width() > 0 {
+        if let Some(s) = &stats {
             let m = v.as_object_mut().expect("object");
             m.insert("builder".into(), a.build.builder.to_string().into());
             m.insert("width".into(), accel.width().into());
             m.insert("isa".into(), accel.isa().to_string().into());
             m.insert("nodes".into(), accel.nodes().into());
-            m.insert("bytes".into(), accel.bytes().into());
-            m.insert("accel_bytes".into(), accel.bytes().into());
-            m.insert(
-                "sah_cost".into(),
-                accel.sah_cost(costs).unwrap_or(0.0).into(),
-            );
-        }
-        if let Some(s) = &stats {
-            let m = v.as_object_mut().expect("object");
-            m.insert("nodes".into(), s.nodes.into());
             m.insert("leaves".into(), s.leaves.into());
             m.insert("depth".into(), s.depth.into());
             m.insert("min_leaf".into(), s.min_leaf.into());
             m.insert("max_leaf".into(), s.max_leaf.into());
             m.insert("mean_leaf".into(), s.mean_leaf.into());
             m.insert("leaf_histogram".into(), s.leaf_histogram.clone().into());
-            m.insert("sah_cost".into(), s.sah_cost.into());
-            m.insert("bytes".into(), s.bytes.into());
+            m.insert(
+                "sah_cost".into(),
+                accel.sah_cost(costs).unwrap_or(0.0).into(),
+            );
+            // `bytes`: the tree alone for a binary tree (as before); `accel_bytes` with any
+            // copy of the primitives, which a wide tree always has.
+            let tree_bytes = if accel.width() == 2 {
+                s.bytes
+            } else {
+                accel.bytes()
+            };
+            m.insert("bytes".into(), tree_bytes.into());
             m.insert("accel_bytes".into(), accel.bytes().into());
         }
         println!("{v}");

@@ -192,6 +192,10 @@ impl Permute for SceneGeometry {
         std::mem::size_of_val(&self.triangles[..]) + std::mem::size_of_val(&self.spheres[..])
     }
 
+    fn as_triangles(&self) -> Option<&[Triangle]> {
+        self.spheres.is_empty().then_some(&self.triangles[..])
+    }
+
     /// A scene of triangles only copies them as a plain [`TriangleMesh`], whose test does not
     /// first ask whether each primitive is a triangle or a sphere.
     fn leaf_ordered(&self, bvh: Bvh) -> Box<dyn Structure<Self>> {

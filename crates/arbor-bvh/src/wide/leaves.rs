@@ -1,0 +1,230 @@
+//! What a wide tree's leaves hold, and how their primitives are tested.
+//!
+//! [`Indexed`] tests any primitive set one primitive at a time (a leaf-ordered copy read
+//! through the slot order). [`TriangleBlocks`] holds triangles in blocks of four, structure
+//! of arrays, and runs the watertight test's single-precision part (Woop, Benthin and Wald
+//! 2013) on all four in SIMD lanes: the same operations in the same order as the scalar
+//! [`Triangle::intersect`], so each lane decides hit or miss exactly as the scalar test would.
+//! A lane with a zero edge function (the scalar test then redoes it in double precision)
+//! falls back to the scalar test; a lane that passes gets its distance from the scalar test's
+//! double-precision code. So the answers are bit for bit those of brute force.
+
+// `Leaves` is public (it bounds `WideBvh`), its lanes are not: only this module implements it.
+#![allow(private_bounds)]
+
+use super::lanes::Lanes;
+use crate::{Hit, PreparedRay, Primitives, TraversalStats, Triangle};
+
+/// The primitives of a wide tree's leaves. A leaf child refers to `first` (below the top
+/// bit) and holds `count` primitives.
+pub trait Leaves: Send + Sync {
+    /// Test a leaf's primitives; returns whether `hit` was updated (with `ANY`, at the first).
+    #[allow(private_bounds)]
+    fn intersect<L: Lanes<4>, const ANY: bool, const STATS: bool>(
+        &self,
+        first: u32,
+        count: u32,
+        r: &PreparedRay,
+        hit: &mut Hit,
+        stats: &mut TraversalStats,
+    ) -> bool;
+
+    /// Bytes of the leaves' primitives.
+    fn bytes(&self) -> usize;
+
+    /// The caller's indices of a leaf's primitives (for validation).
+    fn ids(&self, first: u32, count: u32) -> Vec<u32>;
+}
+
+/// Any primitive set, in leaf order, each leaf a range of slots into `order`.
+#[derive(Clone, Debug)]
+pub struct Indexed<P> {
+    /// Leaf slot -> position of its primitive in `prims`.
+    pub(crate) order: Vec<u32>,
+    pub(crate) prims: crate::LeafOrdered<P>,
+}
+
+impl<P: crate::Permute + Send + Sync> Leaves for Indexed<P> {
+    #[inline(always)]
+    fn intersect<L: Lanes<4>, const ANY: bool, const STATS: bool>(
+        &self,
+        first: u32,
+        count: u32,
+        r: &PreparedRay,
+        hit: &mut Hit,
+        stats: &mut TraversalStats,
+    ) -> bool {
+        let first = first as usize;
+        let mut found = false;
+        for &p in &self.order[first..first + count as usize] {
+            if STATS {
+                stats.prim_tests += 1;
+            }
+            if self.prims.intersect(p, r, hit) {
+                found = true;
+                if ANY {
+                    return true;
+                }
+            }
+        }
+        found
+    }
+
+    fn bytes(&self) -> usize {
+        self.order.len() * 4 + self.prims.bytes()
+    }
+
+    fn ids(&self, first: u32, count: u32) -> Vec<u32> {
+        self.order[first as usize..(first + count) as usize]
+            .iter()
+            .map(|&p| self.prims.original_index_of(p as usize))
+            .collect()
+    }
+}
+
+/// Four triangles, structure of arrays: `v[corner][axis][lane]`, and each one's index in the
+/// caller's set (`u32::MAX` in lanes a leaf does not fill).
+#[derive(Clone, Copy, Debug)]
+#[repr(C, align(16))]
+pub(crate) struct TriangleBlock {
+    pub v: [[[f32; 4]; 3]; 3],
+    pub id: [u32; 4],
+}
+
+const _: () = assert!(std::mem::size_of::<TriangleBlock>() == 160);
+
+impl TriangleBlock {
+    fn triangle(&self, lane: usize) -> Triangle {
+        let corner =
+            |c: usize| glam::Vec3::new(self.v[c][0][lane], self.v[c][1][lane], self.v[c][2][lane]);
+        Triangle::new(corner(0), corner(1), corner(2))
+    }
+}
+
+/// Triangles in blocks of four, each leaf in blocks of its own.
+#[derive(Clone, Debug, Default)]
+pub struct TriangleBlocks {
+    pub(crate) blocks: Vec<TriangleBlock>,
+}
+
+impl TriangleBlocks {
+    /// Add a leaf of these triangles (with their indices in the caller's set); returns the
+    /// index of its first block.
+    pub(crate) fn push_leaf(
+        &mut self,
+        tris: impl ExactSizeIterator<Item = (u32, Triangle)>,
+    ) -> u32 {
+        let first = self.blocks.len() as u32;
+        let mut block = None;
+        for (k, (id, t)) in tris.enumerate() {
+            let lane = k % 4;
+            let b = block.get_or_insert(TriangleBlock {
+                v: [[[0.0; 4]; 3]; 3],
+                id: [u32::MAX; 4],
+            });
+            for (c, p) in t.v.iter().enumerate() {
+                for axis in 0..3 {
+                    b.v[c][axis][lane] = p[axis];
+                }
+            }
+            b.id[lane] = id;
+            if lane == 3 {
+                self.blocks.push(block.take().expect("filled"));
+            }
+        }
+        if let Some(b) = block {
+            self.blocks.push(b);
+        }
+        first
+    }
+}
+
+impl Leaves for TriangleBlocks {
+    #[inline(always)]
+    fn intersect<L: Lanes<4>, const ANY: bool, const STATS: bool>(
+        &self,
+        first: u32,
+        count: u32,
+        r: &PreparedRay,
+        hit: &mut Hit,
+        stats: &mut TraversalStats,
+    ) -> bool {
+        if STATS {
+            stats.prim_tests += count as u64;
+        }
+        let o = r.ray.origin.to_array();
+        let (kx, ky, kz) = (r.kx, r.ky, r.kz);
+        let (sx, sy) = (L::splat(r.sx), L::splat(r.sy));
+        let zero = L::splat(0.0);
+        let mut found = false;
+        let blocks = count.div_ceil(4) as usize;
+        for (b, block) in self.blocks[first as usize..first as usize + blocks]
+            .iter()
+            .enumerate()
+        {
+            let lanes = (count as usize - 4 * b).min(4);
+            let valid = (1u32 << lanes) - 1;
+            // Corner `c` relative to the origin, sheared: the scalar test's ax, ay (etc.).
+            let sheared = |c: usize| {
+                let p = &block.v[c];
+                let (px, py, pz) = (
+                    L::load(&p[kx]).sub(L::splat(o[kx])),
+                    L::load(&p[ky]).sub(L::splat(o[ky])),
+                    L::load(&p[kz]).sub(L::splat(o[kz])),
+                );
+                (px.sub(sx.mul(pz)), py.sub(sy.mul(pz)))
+            };
+            let (ax, ay) = sheared(0);
+            let (bx, by) = sheared(1);
+            let (cx, cy) = sheared(2);
+            let u = cx.mul(by).sub(cy.mul(bx));
+            let v = ax.mul(cy).sub(ay.mul(cx));
+            let w = bx.mul(ay).sub(by.mul(ax));
+            let on_edge = u.eq_mask(zero) | v.eq_mask(zero) | w.eq_mask(zero);
+            let negative = u.lt_mask(zero) | v.lt_mask(zero) | w.lt_mask(zero);
+            let positive = zero.lt_mask(u) | zero.lt_mask(v) | zero.lt_mask(w);
+            let det = u.add(v).add(w);
+            let bad_det = det.eq_mask(zero) | !det.eq_mask(det);
+            let mut pass = valid & !on_edge & !(negative & positive) & !bad_det;
+            let mut exact = valid & on_edge;
+            while pass != 0 {
+                let lane = pass.trailing_zeros() as usize;
+                pass &= pass - 1;
+                let (t, bu, bv) = block.triangle(lane).distance_f64(r);
+                let id = block.id[lane];
+                if t >= r.ray.tmin && t <= hit.t && hit.accepts(t, r.instance, id) {
+                    hit.set(t, r.instance, id, bu, bv);
+                    found = true;
+                    if ANY {
+                        return true;
+                    }
+                }
+            }
+            // Lanes on an edge: the scalar test, which redoes the edge functions in f64.
+            while exact != 0 {
+                let lane = exact.trailing_zeros() as usize;
+                exact &= exact - 1;
+                if block.triangle(lane).intersect_hit(r, block.id[lane], hit) {
+                    found = true;
+                    if ANY {
+                        return true;
+                    }
+                }
+            }
+        }
+        found
+    }
+
+    fn bytes(&self) -> usize {
+        std::mem::size_of_val(&self.blocks[..])
+    }
+
+    fn ids(&self, first: u32, count: u32) -> Vec<u32> {
+        let blocks = &self.blocks[first as usize..first as usize + count.div_ceil(4) as usize];
+        blocks
+            .iter()
+            .flat_map(|b| b.id)
+            .take(count as usize)
+            .collect()
+    }
+}
