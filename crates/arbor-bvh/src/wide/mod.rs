@@ -171,10 +171,13 @@ impl<const N: usize, P: Permute + Send + Sync> WideBvh<N, Indexed<P>> {
     }
 }
 
-/// Subtrees of at most this many triangles become one leaf of a triangle-block tree: one
-/// SIMD block tests four triangles for about the cost of one, so the box tests that would
-/// separate them cost more than they save.
-const MERGE_BELOW: u32 = 4;
+/// Subtrees of at most this many triangles (two blocks) become one leaf of a triangle-block
+/// tree: one SIMD block tests four triangles for about the cost of one, so the box tests that
+/// would separate them cost more than they save. Measured on the bunny and Sibenik, 1
+/// thread, bvh8: merging up to 4 gave +12 % / +28 % / +30 % on primary / incoherent / shadow
+/// rays over no merging, and 8 a further +2 % / +1 % / +4 % (+18 % on Sibenik's shadow rays),
+/// at 64 bytes per triangle instead of 136.
+const MERGE_BELOW: u32 = 8;
 
 impl<const N: usize> WideBvh<N, TriangleBlocks> {
     /// Collapse `bvh` (built over `triangles`) into N-wide nodes whose leaves hold the
