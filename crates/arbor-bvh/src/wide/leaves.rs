@@ -32,6 +32,9 @@ pub trait Leaves: Send + Sync {
     /// Bytes of the leaves' primitives.
     fn bytes(&self) -> usize;
 
+    /// Hint that a leaf's primitives will be tested soon.
+    fn prefetch(&self, _first: u32, _count: u32) {}
+
     /// The caller's indices of a leaf's primitives (for validation).
     fn ids(&self, first: u32, count: u32) -> Vec<u32>;
 }
@@ -217,6 +220,14 @@ impl Leaves for TriangleBlocks {
 
     fn bytes(&self) -> usize {
         std::mem::size_of_val(&self.blocks[..])
+    }
+
+    #[inline(always)]
+    fn prefetch(&self, first: u32, count: u32) {
+        let first = first as usize;
+        if let Some(blocks) = self.blocks.get(first..first + count.div_ceil(4) as usize) {
+            super::traverse::prefetch(blocks);
+        }
     }
 
     fn ids(&self, first: u32, count: u32) -> Vec<u32> {

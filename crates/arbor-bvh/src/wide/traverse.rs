@@ -118,6 +118,20 @@ fn test_children<const N: usize, L: Lanes<N>>(
     near.le_mask(L::splat(limit).min_nan(far))
 }
 
+/// Hint that `node` will be read soon (all its cache lines); a no-op off x86-64.
+#[inline(always)]
+pub(crate) fn prefetch<T: ?Sized>(node: &T) {
+    #[cfg(target_arch = "x86_64")]
+    {
+        use std::arch::x86_64::{_mm_prefetch, _MM_HINT_T0};
+        let p = node as *const T as *const u8 as *const i8;
+        for line in 0..std::mem::size_of_val(node).div_ceil(64) {
+            // SAFETY: a prefetch never faults, and the addresses lie within `node`.
+            unsafe { _mm_prefetch::<_MM_HINT_T0>(p.add(64 * line)) };
+        }
+    }
+}
+
 /// The traversal both queries share; returns whether `hit` was updated.
 #[inline(always)]
 pub(crate) fn traverse<
@@ -160,6 +174,19 @@ pub(crate) fn traverse<
                 stats.box_tests += node.slots().count() as u64;
             }
             let mut mask = test_children(node, &lanes, cull_limit(hit.t), &mut tnear);
+            // Ask for the hit children's nodes and triangles now: the tree is larger than the
+            // L2 cache on the larger scenes, and a node is four cache lines. Measured on the
+            // bunny, 1 thread, bvh8: +17 % incoherent, +13 % shadow, -3 % primary rays.
+            let mut ahead = mask;
+            while ahead != 0 {
+                let i = ahead.trailing_zeros() as usize;
+                ahead &= ahead - 1;
+                if node.count[i] == 0 {
+                    prefetch(&nodes[node.child[i] as usize]);
+                } else {
+                    leaves.prefetch(node.child[i] & !LEAF, node.count[i]);
+                }
+            }
             let entry = |i: usize| Entry {
                 node: node.child[i],
                 count: node.count[i],
