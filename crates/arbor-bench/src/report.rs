@@ -421,6 +421,39 @@ fn draw_charts(out: &Path, r: &Results) -> Result<String> {
         },
     )?;
     files.push("bytes".into());
+    // Each tree width and ISA beside Embree: the median over scenes of Mrays/s, per workload.
+    let variants: Vec<ContenderId> = contenders
+        .iter()
+        .copied()
+        .filter(|c| c.is_arbor() || *c == REFERENCE_PEER)
+        .collect();
+    if variants.iter().filter(|c| c.is_arbor()).count() > 1 {
+        let series: Vec<(String, Vec<Option<f64>>)> = variants
+            .iter()
+            .map(|&c| {
+                let v = workloads
+                    .iter()
+                    .map(|w| {
+                        let rates: Vec<f64> =
+                            r.scenes.iter().filter_map(|s| s.rate(c, w, one)).collect();
+                        median(&rates)
+                    })
+                    .collect();
+                (c.name(), v)
+            })
+            .collect();
+        charts::bars(
+            &out.join("widths"),
+            &Bars {
+                title: &format!("Mrays/s by tree width and ISA, {one} thread (median over scenes)"),
+                y_label: "Mrays/s",
+                groups: &workloads,
+                series: &series,
+                log: false,
+            },
+        )?;
+        files.push("widths".into());
+    }
     let mut note = String::from("SVG and PNG beside this file.\n");
     for f in files {
         let _ = writeln!(note, "\n![{f}]({f}.png)");

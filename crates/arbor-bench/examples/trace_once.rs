@@ -1,0 +1,35 @@
+//! Trace a strided sample of one workload once, with the library's batch query and nothing
+//! else, so that `valgrind --tool=callgrind --toggle-collect='*query::batch::run*'` counts the
+//! instructions of the queries alone (scripts/instructions-per-ray runs it):
+//! `cargo run --release --example trace_once -- SCENE WORKLOAD ACCEL RAYS`.
+
+use arbor_bench::trace::{strided, trace};
+use arbor_bench::workloads::{generate, Frame, Workload};
+use arbor_bvh::{Accel, AccelKind, BuildOptions};
+
+fn main() -> anyhow::Result<()> {
+    let args: Vec<String> = std::env::args().collect();
+    anyhow::ensure!(
+        args.len() == 5,
+        "usage: trace_once SCENE WORKLOAD ACCEL RAYS"
+    );
+    let scene = arbor_render::Scene::load(&args[1])?;
+    let workload: Workload = args[2].parse().map_err(anyhow::Error::msg)?;
+    let kind: AccelKind = args[3].parse().map_err(anyhow::Error::msg)?;
+    let n: usize = args[4].parse()?;
+    let g = &scene.geometry;
+    let accel = Accel::build(kind, g, &BuildOptions::default())?;
+    let (rays, _) = strided(&generate(workload, &Frame::of(g)), n);
+    let traced = rayon::ThreadPoolBuilder::new()
+        .num_threads(1)
+        .build()?
+        .install(|| trace(&accel, g, &rays, workload.is_shadow(), false));
+    let (hits, _) = traced.checksum();
+    println!(
+        "{} rays, {hits} hits, {} on {}",
+        rays.len(),
+        kind,
+        accel.isa()
+    );
+    Ok(())
+}
