@@ -15,6 +15,12 @@ pub enum PeerId {
     EmbreeHigh,
     /// Embree 3, medium quality, 16-ray packets over 4x4 pixel tiles (primary rays only).
     EmbreeMediumPacket16,
+    /// Embree 4 (the embreex wheel's library), medium build quality, single rays.
+    Embree4Medium,
+    /// Embree 4, high build quality, single rays.
+    Embree4High,
+    /// Embree 4, medium quality, 16-ray packets over 4x4 pixel tiles (primary rays only).
+    Embree4MediumPacket16,
     /// obvhs's compressed wide BVH.
     ObvhsCwbvh,
     /// The bvh crate, version 0.13.
@@ -22,10 +28,13 @@ pub enum PeerId {
 }
 
 impl PeerId {
-    pub const ALL: [PeerId; 5] = [
+    pub const ALL: [PeerId; 8] = [
         PeerId::EmbreeMedium,
         PeerId::EmbreeHigh,
         PeerId::EmbreeMediumPacket16,
+        PeerId::Embree4Medium,
+        PeerId::Embree4High,
+        PeerId::Embree4MediumPacket16,
         PeerId::ObvhsCwbvh,
         PeerId::Bvh013,
     ];
@@ -35,6 +44,9 @@ impl PeerId {
             PeerId::EmbreeMedium => "embree-medium",
             PeerId::EmbreeHigh => "embree-high",
             PeerId::EmbreeMediumPacket16 => "embree-medium-packet16",
+            PeerId::Embree4Medium => "embree4-medium",
+            PeerId::Embree4High => "embree4-high",
+            PeerId::Embree4MediumPacket16 => "embree4-medium-packet16",
             PeerId::ObvhsCwbvh => "obvhs-cwbvh",
             PeerId::Bvh013 => "bvh-0.13",
         }
@@ -46,6 +58,9 @@ impl PeerId {
             PeerId::EmbreeMedium | PeerId::EmbreeHigh | PeerId::EmbreeMediumPacket16 => {
                 Library::Embree
             }
+            PeerId::Embree4Medium | PeerId::Embree4High | PeerId::Embree4MediumPacket16 => {
+                Library::Embree4
+            }
             PeerId::ObvhsCwbvh => Library::Obvhs,
             PeerId::Bvh013 => Library::BvhCrate,
         }
@@ -56,6 +71,7 @@ impl PeerId {
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize)]
 pub enum Library {
     Embree,
+    Embree4,
     Obvhs,
     BvhCrate,
 }
@@ -64,6 +80,7 @@ impl Library {
     pub fn name(self) -> &'static str {
         match self {
             Library::Embree => "Embree",
+            Library::Embree4 => "Embree 4",
             Library::Obvhs => "obvhs",
             Library::BvhCrate => "bvh",
         }
@@ -149,5 +166,9 @@ impl Serialize for ContenderId {
     }
 }
 
-/// The contender the "÷ Embree" columns divide by.
-pub const REFERENCE_PEER: ContenderId = ContenderId::Peer(PeerId::EmbreeMedium);
+/// The contenders the "÷ Embree" columns divide by: the faster of the two Embrees' medium
+/// quality single rays, per scene, workload and thread count.
+pub const REFERENCE_PEERS: [ContenderId; 2] = [
+    ContenderId::Peer(PeerId::EmbreeMedium),
+    ContenderId::Peer(PeerId::Embree4Medium),
+];

@@ -7,7 +7,7 @@ use std::path::Path;
 use anyhow::{Context, Result};
 
 use crate::charts::{self, Bars, Scatter};
-use crate::contender::{ContenderId, REFERENCE_PEER};
+use crate::contender::{ContenderId, PeerId, REFERENCE_PEERS};
 use crate::median;
 use crate::results::Results;
 
@@ -56,13 +56,23 @@ fn fmt_rate(x: f64) -> String {
     }
 }
 
+/// ` (4)` after a ratio to Embree 4, nothing after one to Embree 3.
+fn embree4_mark(c: ContenderId) -> &'static str {
+    if c == ContenderId::Peer(PeerId::Embree4Medium) {
+        " (4)"
+    } else {
+        ""
+    }
+}
+
 /// The peers' paragraph of the report, with the versions that ran.
 fn peers_note(r: &Results) -> String {
     let v = |lib: &str| r.version_of(lib).unwrap_or("(version unknown)").to_string();
     format!(
         "- Peers: `embree-*` is Intel Embree {} (rtcIntersect1/rtcOccluded1 single rays; \
-         `-packet16` is rtcIntersect16 over 4x4 pixel tiles, primary rays only); its bytes are what \
-         its memory monitor reports beyond the geometry buffers. `obvhs-cwbvh` is obvhs {}'s \
+         `-packet16` is rtcIntersect16 over 4x4 pixel tiles, primary rays only), and `embree4-*` \
+         the same with Intel Embree {} (the library of the embreex wheel, loaded at run time); \
+         their bytes are what their memory monitor reports beyond the geometry buffers. `obvhs-cwbvh` is obvhs {}'s \
          compressed wide BVH (PLOC, medium preset). `bvh-0.13` is the bvh crate ({}), whose traversal \
          returns every primitive whose box the ray crosses; candidates are tested with arbor's \
          triangle test, as its own culls back faces. It is slow, so like brute force it traces \
@@ -70,6 +80,7 @@ fn peers_note(r: &Results) -> String {
          rays are then less coherent than the full image's, which if anything slows it. arbor's bytes include its copy of the \
          triangles in leaf order (`--layout ordered`), as Embree's include its own triangle data.",
         v("Embree"),
+        v("Embree 4"),
         v("obvhs"),
         v("bvh"),
     )
@@ -116,7 +127,8 @@ pub fn report_md(r: &Results, charts_note: &str) -> String {
     let _ = writeln!(
         m,
         "The fastest arbor builder per scene and workload: how much faster than brute force, and \
-         its rate as a fraction of Embree's (1.00 = as fast as `{REFERENCE_PEER}`).\n"
+         its rate as a fraction of Embree's (1.00 = as fast as the faster of `embree-medium` and \
+         `embree4-medium` on that scene and workload; `(4)` marks where Embree 4 was the faster).\n"
     );
     let workloads = r.scenes.first().map(|s| s.workloads()).unwrap_or_default();
     let mut head = "| scene | triangles |".to_string();
@@ -133,11 +145,10 @@ pub fn report_md(r: &Results, charts_note: &str) -> String {
             match s.best_arbor(w, one) {
                 Some((c, rate)) => {
                     let brute = s.rate(ContenderId::Brute, w, one);
-                    let embree = s.rate(REFERENCE_PEER, w, one);
                     let sp = brute.map_or("–".into(), |b| format!("{:.0}×", rate / b));
-                    let re = embree.map_or("–".into(), |e| {
+                    let re = s.embree(w, one).map_or("–".into(), |(c, e)| {
                         ratios[i].push(rate / e);
-                        format!("{:.2}", rate / e)
+                        format!("{:.2}{}", rate / e, embree4_mark(c))
                     });
                     let _ = write!(
                         line,
@@ -253,9 +264,9 @@ pub fn report_md(r: &Results, charts_note: &str) -> String {
                             let sp = s
                                 .rate(ContenderId::Brute, &w, *th)
                                 .map_or("–".into(), |b| format!("{:.0}×", med / b));
-                            let re = s
-                                .rate(REFERENCE_PEER, &w, *th)
-                                .map_or("–".into(), |e| format!("{:.2}", med / e));
+                            let re = s.embree(&w, *th).map_or("–".into(), |(c, e)| {
+                                format!("{:.2}{}", med / e, embree4_mark(c))
+                            });
                             let _ = write!(
                                 line,
                                 " {} ({}–{}) | {sp} | {re} |",
@@ -425,7 +436,7 @@ fn draw_charts(out: &Path, r: &Results) -> Result<String> {
     let variants: Vec<ContenderId> = contenders
         .iter()
         .copied()
-        .filter(|c| c.is_arbor() || *c == REFERENCE_PEER)
+        .filter(|c| c.is_arbor() || REFERENCE_PEERS.contains(c))
         .collect();
     if variants.iter().filter(|c| c.is_arbor()).count() > 1 {
         let series: Vec<(String, Vec<Option<f64>>)> = variants

@@ -158,6 +158,15 @@ impl SceneResult {
         self.built.iter().map(|b| b.contender).collect()
     }
 
+    /// The faster of the reference Embrees ([`crate::contender::REFERENCE_PEERS`]) on a
+    /// workload at a thread count, and its rate.
+    pub fn embree(&self, workload: &str, threads: usize) -> Option<(ContenderId, f64)> {
+        crate::contender::REFERENCE_PEERS
+            .into_iter()
+            .filter_map(|c| self.rate(c, workload, threads).map(|r| (c, r)))
+            .max_by(|a, b| a.1.total_cmp(&b.1))
+    }
+
     /// The arbor contender with the highest median rate on a workload at a thread count.
     pub fn best_arbor(&self, workload: &str, threads: usize) -> Option<(ContenderId, f64)> {
         self.contenders()

@@ -466,6 +466,12 @@ pub fn run(plan: &Plan) -> Result<Results> {
         scenes: Vec::new(),
         rows: Vec::new(),
     };
+    #[cfg(feature = "peers")]
+    if plan.peers {
+        for why in crate::peers::unavailable() {
+            eprintln!("warning: {why}");
+        }
+    }
     for spec in &plan.scenes {
         let scene = run_scene(plan, spec, &mut results.rows, &bar)?;
         results.scenes.push(scene);

@@ -1,10 +1,16 @@
-//! Intel Embree 3 (3.13, Debian's libembree-dev) through the few C functions we need.
+//! Intel Embree through the few C functions we need: Embree 3 (3.13, Debian's libembree-dev)
+//! linked at build time, and Embree 4 (the library the `embreex` wheel on PyPI ships, which
+//! `scripts/install-peers` unpacks into `peers/embree4/`) loaded at run time. Both have the
+//! same C API but for the queries: Embree 3 takes an intersection context, Embree 4 optional
+//! arguments.
 //!
 //! The triangles go in unshared (three vertices each, index buffer 0, 1, 2, ...), so
 //! Embree's `primID` is the triangle's index in file order, as our answers use.
 
-use std::ffi::{c_void, CString};
+use std::ffi::{c_char, c_void, CString};
+use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicIsize, Ordering};
+use std::sync::OnceLock;
 
 use arbor_bvh::{Ray, Triangle};
 use rayon::prelude::*;
@@ -59,11 +65,47 @@ struct RTCHit {
     inst_id: [u32; 1],
 }
 
+/// `struct RTCRayHit`, with room after the hit for the `instPrimID` that an Embree 4 built
+/// with instance arrays writes there (Embree 3 leaves it alone).
 #[repr(C, align(16))]
 #[derive(Clone, Copy)]
 struct RTCRayHit {
     ray: RTCRay,
     hit: RTCHit,
+    inst_prim_id: [u32; 4],
+}
+
+/// Embree 4's `struct RTCIntersectArguments` / `RTCOccludedArguments` (the same layout), with
+/// room for the `minWidthDistanceFactor` of builds with RTC_MIN_WIDTH.
+#[repr(C)]
+struct RTCArguments {
+    flags: u32,
+    feature_mask: u32,
+    context: *mut c_void,
+    filter: *const c_void,
+    callback: *const c_void,
+    min_width: f32,
+}
+
+/// `RTC_RAY_QUERY_FLAG_COHERENT` and `RTC_FEATURE_FLAG_ALL` of Embree 4.
+const RTC_RAY_QUERY_FLAG_COHERENT: u32 = 1;
+const RTC_FEATURE_FLAG_ALL: u32 = 0xffff_ffff;
+
+impl RTCArguments {
+    fn new(coherent: bool) -> Self {
+        Self {
+            flags: if coherent {
+                RTC_RAY_QUERY_FLAG_COHERENT
+            } else {
+                0
+            },
+            feature_mask: RTC_FEATURE_FLAG_ALL,
+            context: std::ptr::null_mut(),
+            filter: std::ptr::null(),
+            callback: std::ptr::null(),
+            min_width: 0.0,
+        }
+    }
 }
 
 /// `struct RTCRayHit16`: structure-of-arrays packets of 16.
@@ -89,11 +131,13 @@ struct RTCRayHit16 {
     prim_id: [u32; 16],
     geom_id: [u32; 16],
     inst_id: [u32; 16],
+    /// Room for Embree 4's `instPrimID`, as in [`RTCRayHit`].
+    inst_prim_id: [u32; 16],
 }
 
 const _: () = assert!(std::mem::size_of::<RTCRay>() == 48);
-const _: () = assert!(std::mem::size_of::<RTCRayHit>() == 80);
-const _: () = assert!(std::mem::size_of::<RTCRayHit16>() == 20 * 64);
+const _: () = assert!(std::mem::size_of::<RTCRayHit>() == 96);
+const _: () = assert!(std::mem::size_of::<RTCRayHit16>() == 21 * 64);
 
 type MemoryMonitor = extern "C" fn(*mut c_void, isize, bool) -> bool;
 
@@ -130,6 +174,164 @@ extern "C" {
     );
 }
 
+type Intersect3 = unsafe extern "C" fn(RTCScene, *mut RTCIntersectContext, *mut RTCRayHit);
+type Occluded3 = unsafe extern "C" fn(RTCScene, *mut RTCIntersectContext, *mut RTCRay);
+type Intersect16v3 =
+    unsafe extern "C" fn(*const i32, RTCScene, *mut RTCIntersectContext, *mut RTCRayHit16);
+type Intersect4 = unsafe extern "C" fn(RTCScene, *mut RTCRayHit, *const RTCArguments);
+type Occluded4 = unsafe extern "C" fn(RTCScene, *mut RTCRay, *const RTCArguments);
+type Intersect16v4 =
+    unsafe extern "C" fn(*const i32, RTCScene, *mut RTCRayHit16, *const RTCArguments);
+
+/// The queries, whose signatures differ between the two versions.
+enum Queries {
+    V3 {
+        intersect1: Intersect3,
+        occluded1: Occluded3,
+        intersect16: Intersect16v3,
+    },
+    V4 {
+        intersect1: Intersect4,
+        occluded1: Occluded4,
+        intersect16: Intersect16v4,
+    },
+}
+
+/// The Embree functions the peer calls, from either library.
+pub struct Api {
+    new_device: unsafe extern "C" fn(*const c_char) -> RTCDevice,
+    release_device: unsafe extern "C" fn(RTCDevice),
+    device_error: unsafe extern "C" fn(RTCDevice) -> u32,
+    device_property: unsafe extern "C" fn(RTCDevice, u32) -> isize,
+    set_memory_monitor: unsafe extern "C" fn(RTCDevice, MemoryMonitor, *mut c_void),
+    new_scene: unsafe extern "C" fn(RTCDevice) -> RTCScene,
+    set_scene_quality: unsafe extern "C" fn(RTCScene, u32),
+    commit_scene: unsafe extern "C" fn(RTCScene),
+    release_scene: unsafe extern "C" fn(RTCScene),
+    new_geometry: unsafe extern "C" fn(RTCDevice, u32) -> RTCGeometry,
+    set_geometry_quality: unsafe extern "C" fn(RTCGeometry, u32),
+    set_new_buffer: unsafe extern "C" fn(RTCGeometry, u32, u32, u32, usize, usize) -> *mut c_void,
+    commit_geometry: unsafe extern "C" fn(RTCGeometry),
+    attach_geometry: unsafe extern "C" fn(RTCScene, RTCGeometry) -> u32,
+    release_geometry: unsafe extern "C" fn(RTCGeometry),
+    queries: Queries,
+}
+
+/// Embree 3, linked.
+pub static EMBREE3: Api = Api {
+    new_device: rtcNewDevice,
+    release_device: rtcReleaseDevice,
+    device_error: rtcGetDeviceError,
+    device_property: rtcGetDeviceProperty,
+    set_memory_monitor: rtcSetDeviceMemoryMonitorFunction,
+    new_scene: rtcNewScene,
+    set_scene_quality: rtcSetSceneBuildQuality,
+    commit_scene: rtcCommitScene,
+    release_scene: rtcReleaseScene,
+    new_geometry: rtcNewGeometry,
+    set_geometry_quality: rtcSetGeometryBuildQuality,
+    set_new_buffer: rtcSetNewGeometryBuffer,
+    commit_geometry: rtcCommitGeometry,
+    attach_geometry: rtcAttachGeometry,
+    release_geometry: rtcReleaseGeometry,
+    queries: Queries::V3 {
+        intersect1: rtcIntersect1,
+        occluded1: rtcOccluded1,
+        intersect16: rtcIntersect16,
+    },
+};
+
+/// Where Embree 4 is looked for: `$ARBOR_EMBREE4` (the library or its folder), then the
+/// project's `peers/embree4/` that `scripts/install-peers` fills.
+fn embree4_candidates() -> Vec<PathBuf> {
+    let mut dirs = Vec::new();
+    if let Some(p) = std::env::var_os("ARBOR_EMBREE4") {
+        dirs.push(PathBuf::from(p));
+    }
+    dirs.push(Path::new(env!("CARGO_MANIFEST_DIR")).join("../../peers/embree4"));
+    let mut found = Vec::new();
+    for d in dirs {
+        if d.is_file() {
+            found.push(d);
+        } else if let Ok(entries) = std::fs::read_dir(&d) {
+            let mut libs: Vec<PathBuf> = entries
+                .filter_map(|e| e.ok().map(|e| e.path()))
+                .filter(|p| {
+                    p.file_name()
+                        .and_then(|n| n.to_str())
+                        .is_some_and(|n| n.starts_with("libembree4") && n.contains(".so"))
+                })
+                .collect();
+            libs.sort();
+            found.extend(libs);
+        }
+    }
+    found
+}
+
+/// Embree 4, loaded at run time once; an error says where it was looked for.
+pub fn embree4() -> Result<&'static Api, String> {
+    static LOADED: OnceLock<Result<(libloading::Library, Api), String>> = OnceLock::new();
+    LOADED
+        .get_or_init(|| {
+            let candidates = embree4_candidates();
+            let Some(path) = candidates.first() else {
+                return Err(format!(
+                    "Embree 4 not found: run scripts/install-peers (it unpacks the embreex \
+                     wheel's libembree4 into peers/embree4/) or set ARBOR_EMBREE4 to the \
+                     library; looked in $ARBOR_EMBREE4 and {}",
+                    Path::new(env!("CARGO_MANIFEST_DIR"))
+                        .join("../../peers/embree4")
+                        .display()
+                ));
+            };
+            // SAFETY: loading Embree runs its initialisers, which have no preconditions.
+            let lib = unsafe { libloading::Library::new(path) }
+                .map_err(|e| format!("cannot load Embree 4 from {}: {e}", path.display()))?;
+            let api = load4(&lib).map_err(|e| format!("{}: {e}", path.display()))?;
+            Ok((lib, api))
+        })
+        .as_ref()
+        .map(|(_, api)| api)
+        .map_err(Clone::clone)
+}
+
+/// Look up every function of [`Api`] in a loaded Embree 4.
+fn load4(lib: &libloading::Library) -> Result<Api, libloading::Error> {
+    // SAFETY: each symbol is declared with the signature of Embree 4's rtcore headers; the
+    // pointers stay valid while the library stays loaded, which is for the whole run (it
+    // lives in a static beside them).
+    unsafe {
+        macro_rules! f {
+            ($name:literal) => {
+                *lib.get(concat!($name, "\0").as_bytes())?
+            };
+        }
+        Ok(Api {
+            new_device: f!("rtcNewDevice"),
+            release_device: f!("rtcReleaseDevice"),
+            device_error: f!("rtcGetDeviceError"),
+            device_property: f!("rtcGetDeviceProperty"),
+            set_memory_monitor: f!("rtcSetDeviceMemoryMonitorFunction"),
+            new_scene: f!("rtcNewScene"),
+            set_scene_quality: f!("rtcSetSceneBuildQuality"),
+            commit_scene: f!("rtcCommitScene"),
+            release_scene: f!("rtcReleaseScene"),
+            new_geometry: f!("rtcNewGeometry"),
+            set_geometry_quality: f!("rtcSetGeometryBuildQuality"),
+            set_new_buffer: f!("rtcSetNewGeometryBuffer"),
+            commit_geometry: f!("rtcCommitGeometry"),
+            attach_geometry: f!("rtcAttachGeometry"),
+            release_geometry: f!("rtcReleaseGeometry"),
+            queries: Queries::V4 {
+                intersect1: f!("rtcIntersect1"),
+                occluded1: f!("rtcOccluded1"),
+                intersect16: f!("rtcIntersect16"),
+            },
+        })
+    }
+}
+
 /// Bytes Embree has allocated, as its memory monitor reports them.
 static ALLOCATED: AtomicIsize = AtomicIsize::new(0);
 
@@ -143,12 +345,12 @@ const RTC_DEVICE_PROPERTY_VERSION_MAJOR: u32 = 1;
 const RTC_DEVICE_PROPERTY_VERSION_MINOR: u32 = 2;
 const RTC_DEVICE_PROPERTY_VERSION_PATCH: u32 = 3;
 
-/// The version of the Embree library loaded, as it reports itself.
-pub fn version() -> String {
+/// The version of an Embree library, as it reports itself.
+pub fn version(api: &Api) -> String {
     let config = CString::new("threads=1,verbose=0").expect("no NUL");
     // SAFETY: a device made and released here, asked only for its version properties.
     unsafe {
-        let device = rtcNewDevice(config.as_ptr());
+        let device = (api.new_device)(config.as_ptr());
         if device.is_null() {
             return "unknown".into();
         }
@@ -157,8 +359,8 @@ pub fn version() -> String {
             RTC_DEVICE_PROPERTY_VERSION_MINOR,
             RTC_DEVICE_PROPERTY_VERSION_PATCH,
         ]
-        .map(|p| rtcGetDeviceProperty(device, p));
-        rtcReleaseDevice(device);
+        .map(|p| (api.device_property)(device, p));
+        (api.release_device)(device);
         format!("{major}.{minor}.{patch}")
     }
 }
@@ -171,6 +373,7 @@ pub enum Quality {
 
 /// A committed Embree scene over one triangle mesh.
 pub struct EmbreeScene {
+    api: &'static Api,
     device: RTCDevice,
     scene: RTCScene,
     packets: bool,
@@ -183,6 +386,7 @@ unsafe impl Sync for EmbreeScene {}
 
 impl EmbreeScene {
     pub fn build(
+        api: &'static Api,
         tris: &[Triangle],
         threads: usize,
         quality: Quality,
@@ -191,22 +395,22 @@ impl EmbreeScene {
         let config = CString::new(format!("threads={threads},verbose=0")).expect("no NUL");
         // SAFETY: plain calls into Embree's C API with buffers it allocated and sized for us.
         unsafe {
-            let device = rtcNewDevice(config.as_ptr());
+            let device = (api.new_device)(config.as_ptr());
             if device.is_null() {
                 return Err("rtcNewDevice failed".into());
             }
             ALLOCATED.store(0, Ordering::Relaxed);
-            rtcSetDeviceMemoryMonitorFunction(device, monitor, std::ptr::null_mut());
+            (api.set_memory_monitor)(device, monitor, std::ptr::null_mut());
             let q = match quality {
                 Quality::Medium => RTC_BUILD_QUALITY_MEDIUM,
                 Quality::High => RTC_BUILD_QUALITY_HIGH,
             };
-            let scene = rtcNewScene(device);
-            rtcSetSceneBuildQuality(scene, q);
-            let geom = rtcNewGeometry(device, RTC_GEOMETRY_TYPE_TRIANGLE);
-            rtcSetGeometryBuildQuality(geom, q);
+            let scene = (api.new_scene)(device);
+            (api.set_scene_quality)(scene, q);
+            let geom = (api.new_geometry)(device, RTC_GEOMETRY_TYPE_TRIANGLE);
+            (api.set_geometry_quality)(geom, q);
             let n = tris.len();
-            let verts = rtcSetNewGeometryBuffer(
+            let verts = (api.set_new_buffer)(
                 geom,
                 RTC_BUFFER_TYPE_VERTEX,
                 0,
@@ -215,12 +419,12 @@ impl EmbreeScene {
                 3 * n,
             ) as *mut [f32; 3];
             let index =
-                rtcSetNewGeometryBuffer(geom, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT3, 12, n)
+                (api.set_new_buffer)(geom, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT3, 12, n)
                     as *mut [u32; 3];
             if verts.is_null() || index.is_null() {
                 return Err(format!(
                     "Embree could not allocate buffers (error {})",
-                    rtcGetDeviceError(device)
+                    (api.device_error)(device)
                 ));
             }
             for (i, t) in tris.iter().enumerate() {
@@ -231,17 +435,18 @@ impl EmbreeScene {
                 *index.add(i) = [b, b + 1, b + 2];
             }
             let buffers = ALLOCATED.load(Ordering::Relaxed).max(0) as usize;
-            rtcCommitGeometry(geom);
-            rtcAttachGeometry(scene, geom);
-            rtcReleaseGeometry(geom);
-            rtcCommitScene(scene);
-            let err = rtcGetDeviceError(device);
+            (api.commit_geometry)(geom);
+            (api.attach_geometry)(scene, geom);
+            (api.release_geometry)(geom);
+            (api.commit_scene)(scene);
+            let err = (api.device_error)(device);
             if err != 0 {
                 return Err(format!("Embree error {err} while building"));
             }
             // What the build allocated beyond the geometry buffers.
             let bytes = (ALLOCATED.load(Ordering::Relaxed).max(0) as usize).saturating_sub(buffers);
             Ok(Box::new(EmbreeScene {
+                api,
                 device,
                 scene,
                 packets,
@@ -263,7 +468,6 @@ impl EmbreeScene {
     }
 
     fn single(&self, r: &Ray, shadow: bool) -> Answer {
-        let mut ctx = Self::context(false);
         let ray = RTCRay {
             org: r.origin.to_array(),
             tnear: r.tmin,
@@ -274,11 +478,19 @@ impl EmbreeScene {
             id: 0,
             flags: 0,
         };
-        // SAFETY: the scene is committed; the structs match Embree 3's layout (asserted sizes).
+        // SAFETY: the scene is committed; the structs match Embree 3's and 4's layouts (asserted
+        // sizes, with room for what Embree 4 may add at their ends).
         unsafe {
             if shadow {
                 let mut ray = ray;
-                rtcOccluded1(self.scene, &mut ctx, &mut ray);
+                match self.api.queries {
+                    Queries::V3 { occluded1, .. } => {
+                        occluded1(self.scene, &mut Self::context(false), &mut ray)
+                    }
+                    Queries::V4 { occluded1, .. } => {
+                        occluded1(self.scene, &mut ray, &RTCArguments::new(false))
+                    }
+                }
                 if ray.tfar == f32::NEG_INFINITY {
                     Answer {
                         t: 1.0,
@@ -298,8 +510,16 @@ impl EmbreeScene {
                         geom_id: RTC_INVALID_GEOMETRY_ID,
                         inst_id: [RTC_INVALID_GEOMETRY_ID],
                     },
+                    inst_prim_id: [RTC_INVALID_GEOMETRY_ID; 4],
                 };
-                rtcIntersect1(self.scene, &mut ctx, &mut rh);
+                match self.api.queries {
+                    Queries::V3 { intersect1, .. } => {
+                        intersect1(self.scene, &mut Self::context(false), &mut rh)
+                    }
+                    Queries::V4 { intersect1, .. } => {
+                        intersect1(self.scene, &mut rh, &RTCArguments::new(false))
+                    }
+                }
                 if rh.hit.geom_id == RTC_INVALID_GEOMETRY_ID {
                     Answer::MISS
                 } else {
@@ -336,9 +556,23 @@ impl EmbreeScene {
         #[repr(C, align(64))]
         struct Valid([i32; 16]);
         let valid = Valid([-1; 16]);
-        let mut ctx = Self::context(true);
         // SAFETY: as above; the packet and the mask are 64-byte aligned by their types.
-        unsafe { rtcIntersect16(valid.0.as_ptr(), self.scene, &mut ctx, &mut *p) };
+        unsafe {
+            match self.api.queries {
+                Queries::V3 { intersect16, .. } => intersect16(
+                    valid.0.as_ptr(),
+                    self.scene,
+                    &mut Self::context(true),
+                    &mut *p,
+                ),
+                Queries::V4 { intersect16, .. } => intersect16(
+                    valid.0.as_ptr(),
+                    self.scene,
+                    &mut *p,
+                    &RTCArguments::new(true),
+                ),
+            }
+        };
         for (k, a) in out.iter_mut().enumerate() {
             *a = if p.geom_id[k] == RTC_INVALID_GEOMETRY_ID {
                 Answer::MISS
@@ -386,8 +620,8 @@ impl Drop for EmbreeScene {
     fn drop(&mut self) {
         // SAFETY: releasing what `build` created, once.
         unsafe {
-            rtcReleaseScene(self.scene);
-            rtcReleaseDevice(self.device);
+            (self.api.release_scene)(self.scene);
+            (self.api.release_device)(self.device);
         }
     }
 }

@@ -36,26 +36,73 @@ pub struct PeerKind {
     pub build: BuildFn,
 }
 
-/// Every peer, in report order.
+/// Why some peers cannot run here (Embree 4 not installed, say), one message each.
+pub fn unavailable() -> Vec<String> {
+    match embree::embree4() {
+        Ok(_) => Vec::new(),
+        Err(e) => vec![format!("embree4-* skipped: {e}")],
+    }
+}
+
+/// Every peer that can run here, in report order.
 pub fn all() -> Vec<PeerKind> {
+    let embree4 = embree::embree4().is_ok();
+    every()
+        .into_iter()
+        .filter(|k| embree4 || k.id.library() != Library::Embree4)
+        .collect()
+}
+
+/// Every peer, in report order.
+fn every() -> Vec<PeerKind> {
     vec![
         PeerKind {
             id: PeerId::EmbreeMedium,
             primary_only: false,
             max_rays: None,
-            build: |t, n| embree::EmbreeScene::build(t, n, embree::Quality::Medium, false),
+            build: |t, n| {
+                embree::EmbreeScene::build(&embree::EMBREE3, t, n, embree::Quality::Medium, false)
+            },
         },
         PeerKind {
             id: PeerId::EmbreeHigh,
             primary_only: false,
             max_rays: None,
-            build: |t, n| embree::EmbreeScene::build(t, n, embree::Quality::High, false),
+            build: |t, n| {
+                embree::EmbreeScene::build(&embree::EMBREE3, t, n, embree::Quality::High, false)
+            },
         },
         PeerKind {
             id: PeerId::EmbreeMediumPacket16,
             primary_only: true,
             max_rays: None,
-            build: |t, n| embree::EmbreeScene::build(t, n, embree::Quality::Medium, true),
+            build: |t, n| {
+                embree::EmbreeScene::build(&embree::EMBREE3, t, n, embree::Quality::Medium, true)
+            },
+        },
+        PeerKind {
+            id: PeerId::Embree4Medium,
+            primary_only: false,
+            max_rays: None,
+            build: |t, n| {
+                embree::EmbreeScene::build(embree::embree4()?, t, n, embree::Quality::Medium, false)
+            },
+        },
+        PeerKind {
+            id: PeerId::Embree4High,
+            primary_only: false,
+            max_rays: None,
+            build: |t, n| {
+                embree::EmbreeScene::build(embree::embree4()?, t, n, embree::Quality::High, false)
+            },
+        },
+        PeerKind {
+            id: PeerId::Embree4MediumPacket16,
+            primary_only: true,
+            max_rays: None,
+            build: |t, n| {
+                embree::EmbreeScene::build(embree::embree4()?, t, n, embree::Quality::Medium, true)
+            },
         },
         PeerKind {
             id: PeerId::ObvhsCwbvh,
@@ -76,7 +123,8 @@ pub fn all() -> Vec<PeerKind> {
 /// the Cargo.lock they were built from.
 pub fn version(library: Library) -> String {
     match library {
-        Library::Embree => embree::version(),
+        Library::Embree => embree::version(&embree::EMBREE3),
+        Library::Embree4 => embree::embree4().map_or_else(|e| e, embree::version),
         Library::Obvhs => env!("ARBOR_OBVHS_VERSION").to_string(),
         Library::BvhCrate => env!("ARBOR_BVH_CRATE_VERSION").to_string(),
     }
