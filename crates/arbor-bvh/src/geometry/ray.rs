@@ -130,28 +130,30 @@ impl PreparedRay {
         }
         let d = ray.dir;
         let a = d.abs();
-        let kz = if a.x >= a.y && a.x >= a.z {
-            0
+        // The axes as constants per case, so the components below are read without a
+        // bounds check or a match on the index (this function runs once per query).
+        let (kx, ky, kz, dx, dy, dz) = if a.x >= a.y && a.x >= a.z {
+            (1, 2, 0, d.y, d.z, d.x)
         } else if a.y >= a.z {
-            1
+            (2, 0, 1, d.z, d.x, d.y)
         } else {
-            2
+            (0, 1, 2, d.x, d.y, d.z)
         };
-        let mut kx = (kz + 1) % 3;
-        let mut ky = (kx + 1) % 3;
         // Keep the winding of the projected triangle when the dominant component is negative.
-        if d[kz] < 0.0 {
-            std::mem::swap(&mut kx, &mut ky);
-        }
+        let (kx, ky, dx, dy) = if dz < 0.0 {
+            (ky, kx, dy, dx)
+        } else {
+            (kx, ky, dx, dy)
+        };
         Some(Self {
             ray: *ray,
             inv_dir: Vec3::ONE / d,
             kx,
             ky,
             kz,
-            sx: d[kx] / d[kz],
-            sy: d[ky] / d[kz],
-            sz: 1.0 / d[kz],
+            sx: dx / dz,
+            sy: dy / dz,
+            sz: 1.0 / dz,
             instance: Hit::NO_INSTANCE,
         })
     }
