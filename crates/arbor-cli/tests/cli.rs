@@ -190,6 +190,14 @@ fn bad_input_is_a_clear_error_not_a_panic() {
             "rays",
         ),
         (vec!["render", "soup:10", "--camera", "1,2"], "X,Y,Z"),
+        (vec!["info", "soup:99999999999"], "ARBOR_MAX_PRIMITIVES"),
+        (
+            vec![
+                "render", "soup:10", "--width", "200000", "--height", "200000",
+            ],
+            "ARBOR_MAX_PIXELS",
+        ),
+        (vec!["render", "soup:10", "-o", "x.jpg"], "PNG only"),
         (vec!["render", "soup:10", "--look-at", "1,nan,2"], "finite"),
         (vec!["render", "soup:10", "--fov", "200"], "fov"),
         (
@@ -276,4 +284,22 @@ fn arbor_isa_forces_a_path_or_says_why_not() {
     let v: serde_json::Value = serde_json::from_slice(&scalar.stdout).unwrap();
     assert_eq!(v["isa"], "scalar");
     assert_eq!(v["width"], 8);
+}
+
+#[test]
+fn a_missing_file_is_named_once_and_a_binary_file_is_called_one() {
+    let out = arbor(&["info", "nothere.obj"]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success());
+    assert_eq!(err.matches("No such file").count(), 1, "{err}");
+    let bin = temp("random.obj");
+    let bytes: Vec<u8> = (0..300u32)
+        .map(|i| (i.wrapping_mul(2654435761) >> 13) as u8 | 0x80)
+        .collect();
+    std::fs::write(&bin, bytes).unwrap();
+    let out = arbor(&["info", bin.to_str().unwrap()]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success());
+    assert!(err.contains("binary file"), "{err}");
+    assert!(!err.contains("panicked"), "{err}");
 }

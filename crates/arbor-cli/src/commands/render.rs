@@ -42,6 +42,10 @@ pub struct Args {
     pub build: BuildArgs,
 }
 
+/// The largest image `render` makes unless `ARBOR_MAX_PIXELS` says otherwise: 2^28 pixels
+/// (16384 x 16384) take 3 GB while rendering.
+const MAX_PIXELS: u64 = 1 << 28;
+
 /// A point given as `X,Y,Z`.
 fn parse_point(s: &str) -> Result<Vec3, String> {
     let parts: Vec<&str> = s.split(',').map(str::trim).collect();
@@ -81,6 +85,29 @@ pub fn run(a: Args) -> Result<()> {
         "--width and --height must be at least 1"
     );
     anyhow::ensure!(opt.spp > 0, "--spp must be at least 1");
+    // The image lives in memory as 12 bytes a pixel until it is written.
+    let max_pixels: u64 = std::env::var("ARBOR_MAX_PIXELS")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(MAX_PIXELS);
+    let pixels = opt.width as u64 * opt.height as u64;
+    anyhow::ensure!(
+        pixels <= max_pixels,
+        "--width {} x --height {} is {pixels} pixels; the limit is {max_pixels} \
+         (set ARBOR_MAX_PIXELS to raise it)",
+        opt.width,
+        opt.height
+    );
+    let ext = a
+        .output
+        .extension()
+        .and_then(|e| e.to_str())
+        .map(str::to_ascii_lowercase);
+    anyhow::ensure!(
+        ext.as_deref() == Some("png"),
+        "-o {}: arbor writes PNG only; give the file a .png name",
+        a.output.display()
+    );
     let (accel, build_ms) = pool.install(|| build_accel(&scene, &a.build))?;
     let start = std::time::Instant::now();
     let image = pool.install(|| render(&scene, &accel, &opt));

@@ -13,6 +13,18 @@ const DEFAULT_SCENE: &str = include_str!("default.toml");
 /// The seed of the procedural scenes: the same `soup:N` everywhere.
 const SEED: u64 = 0xA5B0_5EED;
 
+/// The most primitives a procedural scene may ask for unless `ARBOR_MAX_PRIMITIVES` says
+/// otherwise: 50 million triangles take about 3.6 GB with their tree, which fits the machines
+/// this runs on; far more fails in the allocator with an abort, not an error.
+const MAX_BUILTIN_PRIMITIVES: usize = 50_000_000;
+
+fn max_builtin_primitives() -> usize {
+    std::env::var("ARBOR_MAX_PRIMITIVES")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(MAX_BUILTIN_PRIMITIVES)
+}
+
 /// The built-in scene `spec` names, `None` when it names none.
 pub(crate) fn load(spec: &str) -> Result<Option<Scene>, SceneError> {
     if spec == "default" {
@@ -31,6 +43,17 @@ pub(crate) fn load(spec: &str) -> Result<Option<Scene>, SceneError> {
     })?;
     if n == 0 {
         return Err(SceneError::Empty(spec.to_string()));
+    }
+    let limit = max_builtin_primitives();
+    if n > limit {
+        return Err(SceneError::BadBuiltin {
+            spec: spec.to_string(),
+            message: format!(
+                "{n} primitives would take about {} GB; the limit is {limit} \
+                 (set ARBOR_MAX_PRIMITIVES to raise it)",
+                (n as u64 * 72) / 1_000_000_000
+            ),
+        });
     }
     let geometry = if kind == "soup" { soup(n) } else { spheres(n) };
     let material = vec![1; n];

@@ -4,10 +4,11 @@ use std::path::PathBuf;
 /// the fault is when there is one.
 #[derive(Debug, thiserror::Error)]
 pub enum SceneError {
-    #[error("{}: {source}", path.display())]
+    /// (The I/O error is in the message, not a source, so a chain of causes prints it once.)
+    #[error("{}: {error}", path.display())]
     Io {
         path: PathBuf,
-        source: std::io::Error,
+        error: std::io::Error,
     },
     #[error("{}:{line}: {message}", path.display())]
     Syntax {

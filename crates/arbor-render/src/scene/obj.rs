@@ -70,9 +70,9 @@ impl<R: BufRead> BufRead for LineCounter<R> {
 /// Load an OBJ file. MTL files it names are read from beside it; a missing one is a warning
 /// (the default material is used), not an error.
 pub fn load_obj(path: &Path) -> Result<ObjMesh, SceneError> {
-    let io = |source| SceneError::Io {
+    let io = |error| SceneError::Io {
         path: path.to_path_buf(),
-        source,
+        error,
     };
     let file = File::open(path).map_err(io)?;
     let mut reader = LineCounter {
@@ -141,7 +141,13 @@ pub fn load_obj(path: &Path) -> Result<ObjMesh, SceneError> {
 fn locate_error(path: &Path, e: tobj::LoadError, line: usize) -> SceneError {
     use tobj::LoadError as E;
     match e {
-        E::OpenFileFailed | E::ReadError => SceneError::invalid(path, e.to_string()),
+        E::OpenFileFailed => SceneError::invalid(path, e.to_string()),
+        // tobj reads lines as UTF-8 text; anything else (a binary file) fails to read.
+        E::ReadError => SceneError::syntax(
+            path,
+            line,
+            "cannot read this line as text (an OBJ file is UTF-8 text; is this a binary file?)",
+        ),
         // tobj finds these only when a group ends; find the face that refers out of range.
         E::FaceVertexOutOfBounds | E::FaceTexCoordOutOfBounds | E::FaceNormalOutOfBounds => {
             locate_bad_index(path).unwrap_or_else(|| SceneError::invalid(path, e.to_string()))
