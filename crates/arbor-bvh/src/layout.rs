@@ -65,17 +65,12 @@ impl<P> LeafOrdered<P> {
     }
 
     /// The original index of the primitive at position `i`.
-    pub(crate) fn original_index_of(&self, i: usize) -> u32 {
+    pub fn original_index(&self, i: usize) -> u32 {
         self.ids[i]
     }
 }
 
 impl<P: Permute> LeafOrdered<P> {
-    /// The original index of the primitive at position `i`.
-    pub fn original_index(&self, i: usize) -> u32 {
-        self.ids[i]
-    }
-
     /// Bytes of the copy and its indices.
     pub fn bytes(&self) -> usize {
         self.prims.bytes() + self.ids.len() * 4

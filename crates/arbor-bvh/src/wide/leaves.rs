@@ -80,7 +80,7 @@ impl<P: crate::Permute + Send + Sync> Leaves for Indexed<P> {
     fn ids(&self, first: u32, count: u32) -> Vec<u32> {
         self.order[first as usize..(first + count) as usize]
             .iter()
-            .map(|&p| self.prims.original_index_of(p as usize))
+            .map(|&p| self.prims.original_index(p as usize))
             .collect()
     }
 }
