@@ -5,11 +5,10 @@
 //! built in [`Accel::build`].
 
 use std::fmt;
-use std::str::FromStr;
 
 use crate::layout::OrderedBvh;
 use crate::primitives::Permute;
-use crate::query::forward_batches;
+use crate::query::forward_query;
 use crate::{
     BatchError, BatchOptions, Batched, Brute, BuildError, BuildInput, BuildOptions, Bvh, Hit,
     Indexed, Isa, Layout, Leaves, PreparedRay, Primitives, Query, Ray, SahCosts, TraversalStats,
@@ -73,23 +72,7 @@ impl AccelKind {
     }
 }
 
-impl fmt::Display for AccelKind {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(self.name())
-    }
-}
-
-impl FromStr for AccelKind {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Self, String> {
-        Self::ALL
-            .into_iter()
-            .find(|k| k.name() == s)
-            .ok_or_else(|| {
-                format!("unknown accelerator `{s}`; known: bvh, bvh2, bvh4, bvh8, brute")
-            })
-    }
-}
+crate::named::named_enum!(AccelKind, "accelerator");
 
 /// What every structure tells about itself, beside answering queries.
 pub trait Structure<P: Primitives + ?Sized>: Query<P> {
@@ -331,27 +314,5 @@ impl<P: Primitives + ?Sized> Accel<P> {
 }
 
 impl<P: Primitives + ?Sized> Query<P> for Accel<P> {
-    #[inline]
-    fn closest_hit_from(
-        &self,
-        prims: &P,
-        ray: &PreparedRay,
-        hit: &mut Hit,
-        stats: Option<&mut TraversalStats>,
-    ) -> bool {
-        self.structure.closest_hit_from(prims, ray, hit, stats)
-    }
-
-    #[inline]
-    fn any_hit_from(
-        &self,
-        prims: &P,
-        ray: &PreparedRay,
-        hit: &mut Hit,
-        stats: Option<&mut TraversalStats>,
-    ) -> bool {
-        self.structure.any_hit_from(prims, ray, hit, stats)
-    }
-
-    forward_batches!(self => self.structure);
+    forward_query!(self => self.structure);
 }

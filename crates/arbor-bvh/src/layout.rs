@@ -6,9 +6,6 @@
 //! sequence. Hits still report the caller's index, and ties still go by it, so the answers are
 //! exactly those of the indexed layout; the copy costs memory and a little build time.
 
-use std::fmt;
-use std::str::FromStr;
-
 use crate::primitives::Permute;
 use crate::{Aabb, Bvh, Hit, PreparedRay, Primitives, Query, TraversalStats, Vec3};
 
@@ -33,21 +30,7 @@ impl Layout {
     }
 }
 
-impl fmt::Display for Layout {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(self.name())
-    }
-}
-
-impl FromStr for Layout {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Self, String> {
-        Self::ALL
-            .into_iter()
-            .find(|l| l.name() == s)
-            .ok_or_else(|| format!("unknown layout `{s}`; known: indexed, ordered"))
-    }
-}
+crate::named::named_enum!(Layout, "layout");
 
 /// A primitive set copied into another order, each primitive answering with its original
 /// index.

@@ -29,6 +29,7 @@ mod bvh;
 mod dynamic;
 mod geometry;
 mod layout;
+mod named;
 mod primitives;
 mod query;
 mod rng;

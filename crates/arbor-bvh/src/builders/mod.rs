@@ -17,9 +17,6 @@ mod topdown;
 pub use optimize::{optimize, Optimized};
 pub use sah::MAX_BINS;
 
-use std::fmt;
-use std::str::FromStr;
-
 use glam::Vec3;
 
 use crate::{Aabb, Bvh, Primitives, SahCosts};
@@ -132,25 +129,7 @@ impl BuilderKind {
     }
 }
 
-impl fmt::Display for BuilderKind {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(self.name())
-    }
-}
-
-impl FromStr for BuilderKind {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Self, String> {
-        Self::ALL
-            .iter()
-            .copied()
-            .find(|b| b.name() == s)
-            .ok_or_else(|| {
-                let names: Vec<_> = Self::ALL.iter().map(|b| b.name()).collect();
-                format!("unknown builder `{s}`; known: {}", names.join(", "))
-            })
-    }
-}
+crate::named::named_enum!(BuilderKind, "builder");
 
 /// A builder with the parameters that only it takes.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]

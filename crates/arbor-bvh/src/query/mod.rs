@@ -103,9 +103,32 @@ pub trait Query<P: Primitives + ?Sized>: Send + Sync {
     }
 }
 
-/// The batch methods of a wrapper: hand the batch to the wrapped structure.
-macro_rules! forward_batches {
+/// The whole [`Query`] of a wrapper, handed to the structure it wraps: single rays, and whole
+/// batches (one dynamic call a batch, not a ray, when the wrapped structure is a `dyn`).
+macro_rules! forward_query {
     ($this:ident => $inner:expr) => {
+        #[inline(always)]
+        fn closest_hit_from(
+            &$this,
+            prims: &P,
+            ray: &PreparedRay,
+            hit: &mut Hit,
+            stats: Option<&mut TraversalStats>,
+        ) -> bool {
+            $inner.closest_hit_from(prims, ray, hit, stats)
+        }
+
+        #[inline(always)]
+        fn any_hit_from(
+            &$this,
+            prims: &P,
+            ray: &PreparedRay,
+            hit: &mut Hit,
+            stats: Option<&mut TraversalStats>,
+        ) -> bool {
+            $inner.any_hit_from(prims, ray, hit, stats)
+        }
+
         fn closest_hits(
             &$this,
             prims: &P,
@@ -131,57 +154,15 @@ macro_rules! forward_batches {
         }
     };
 }
-pub(crate) use forward_batches;
+pub(crate) use forward_query;
 
 /// A reference to a query is a query, so `&dyn Query<P>` has the batch forms too.
 impl<P: Primitives + ?Sized, Q: Query<P> + ?Sized> Query<P> for &Q {
-    #[inline(always)]
-    fn closest_hit_from(
-        &self,
-        prims: &P,
-        ray: &PreparedRay,
-        hit: &mut Hit,
-        stats: Option<&mut TraversalStats>,
-    ) -> bool {
-        (**self).closest_hit_from(prims, ray, hit, stats)
-    }
-
-    #[inline(always)]
-    fn any_hit_from(
-        &self,
-        prims: &P,
-        ray: &PreparedRay,
-        hit: &mut Hit,
-        stats: Option<&mut TraversalStats>,
-    ) -> bool {
-        (**self).any_hit_from(prims, ray, hit, stats)
-    }
-
-    forward_batches!(self => (**self));
+    forward_query!(self => (**self));
 }
 
 /// Structures behind a box answer as the structure does, so `Box<dyn Query<P>>` is a query
 /// (and has the batch forms too).
 impl<P: Primitives + ?Sized, Q: Query<P> + ?Sized> Query<P> for Box<Q> {
-    fn closest_hit_from(
-        &self,
-        prims: &P,
-        ray: &PreparedRay,
-        hit: &mut Hit,
-        stats: Option<&mut TraversalStats>,
-    ) -> bool {
-        (**self).closest_hit_from(prims, ray, hit, stats)
-    }
-
-    fn any_hit_from(
-        &self,
-        prims: &P,
-        ray: &PreparedRay,
-        hit: &mut Hit,
-        stats: Option<&mut TraversalStats>,
-    ) -> bool {
-        (**self).any_hit_from(prims, ray, hit, stats)
-    }
-
-    forward_batches!(self => (**self));
+    forward_query!(self => (**self));
 }

@@ -9,9 +9,6 @@ mod leaves;
 mod node;
 mod traverse;
 
-use std::fmt;
-use std::str::FromStr;
-
 pub use leaves::{Indexed, Leaves, TriangleBlocks};
 pub use node::WideNode;
 use node::LEAF;
@@ -106,21 +103,7 @@ impl Isa {
     }
 }
 
-impl fmt::Display for Isa {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(self.name())
-    }
-}
-
-impl FromStr for Isa {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Self, String> {
-        Self::ALL
-            .into_iter()
-            .find(|i| i.name() == s)
-            .ok_or_else(|| format!("unknown ISA `{s}`; known: scalar, sse, avx2"))
-    }
-}
+crate::named::named_enum!(Isa, "ISA");
 
 /// An N-wide tree whose leaves hold `V`: [`Indexed`] primitives of any kind, or
 /// [`TriangleBlocks`] tested four at a time.
