@@ -72,7 +72,7 @@ impl AccelKind {
     }
 }
 
-crate::named::named_enum!(AccelKind, "accelerator");
+crate::named_enum!(AccelKind, "accelerator");
 
 /// What every structure tells about itself, beside answering queries.
 pub trait Structure<P: Primitives + ?Sized>: Query<P> {

@@ -30,7 +30,7 @@ impl Layout {
     }
 }
 
-crate::named::named_enum!(Layout, "layout");
+crate::named_enum!(Layout, "layout");
 
 /// A primitive set copied into another order, each primitive answering with its original
 /// index.

@@ -2,7 +2,9 @@
 //! `FromStr` over a type's `ALL` and `name()`, so every such enum parses and prints alike.
 
 /// `Display` and `FromStr` for an enum with `const ALL` and `fn name(self) -> &'static str`;
-/// an unknown name is an error that lists the known ones.
+/// an unknown name is an error that lists the known ones. Exported for the other arbor crates'
+/// enums.
+#[macro_export]
 macro_rules! named_enum {
     ($ty:ty, $what:literal) => {
         impl std::fmt::Display for $ty {
@@ -30,4 +32,3 @@ macro_rules! named_enum {
         }
     };
 }
-pub(crate) use named_enum;

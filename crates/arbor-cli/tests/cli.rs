@@ -144,6 +144,34 @@ fn render_writes_a_png() {
     assert_eq!(image_size(&png), (32, 24));
 }
 
+#[test]
+fn render_writes_the_format_its_extension_names() {
+    for (name, magic) in [
+        ("seed.bmp", &b"BM"[..]),
+        ("seed.jpg", &[0xFF, 0xD8][..]),
+        ("seed.hdr", &b"#?RADIANCE"[..]),
+    ] {
+        let path = temp(name);
+        let out = arbor(&[
+            "render",
+            "seed",
+            "--width",
+            "24",
+            "--height",
+            "12",
+            "-o",
+            path.to_str().unwrap(),
+        ]);
+        assert!(
+            out.status.success(),
+            "{name}: {}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let bytes = std::fs::read(&path).unwrap();
+        assert!(bytes.starts_with(magic), "{name} is not that format");
+    }
+}
+
 fn image_size(p: &std::path::Path) -> (u32, u32) {
     // PNG header: width and height are big-endian u32 at bytes 16 and 20.
     let b = std::fs::read(p).unwrap();
@@ -197,7 +225,8 @@ fn bad_input_is_a_clear_error_not_a_panic() {
             ],
             "ARBOR_MAX_PIXELS",
         ),
-        (vec!["render", "soup:10", "-o", "x.jpg"], "PNG only"),
+        (vec!["render", "soup:10", "-o", "x.tiff"], ".png, .jpg"),
+        (vec!["render", "soup:10", "--encoding", "gamma"], "srgb"),
         (vec!["render", "soup:10", "--look-at", "1,nan,2"], "finite"),
         (vec!["render", "soup:10", "--fov", "200"], "fov"),
         (

@@ -4,15 +4,17 @@
 //!
 //! - [`scene`]: [`Scene`] from OBJ files (through tobj), TOML scene files and built-ins
 //!   (`default`, `soup:N`, `spheres:N`), with errors that name the file and line.
-//! - [`camera`], [`material`], [`light`]: what a scene is made of.
+//! - [`camera`], [`material`] (Phong), [`light`] (point, directional, area, disk): what a
+//!   scene is made of.
 //! - [`integrator`]: the [`Integrator`] interface and its first implementation, Whitted's
-//!   (shadows, reflection, refraction); lights sample themselves ([`Light::irradiance`]).
-//! - [`render`]: tiles over all cores, anti-aliasing, PNG out.
+//!   (shadows, reflection, refraction); lights sample themselves ([`Light::samples`]).
+//! - [`render`]: tiles over all cores, anti-aliasing; [`output`]: PNG, JPEG, BMP or HDR out.
 
 pub mod camera;
 pub mod integrator;
 pub mod light;
 pub mod material;
+pub mod output;
 pub mod render;
 pub mod scene;
 
@@ -20,5 +22,6 @@ pub use camera::Camera;
 pub use integrator::{Integrator, Whitted};
 pub use light::Light;
 pub use material::Material;
-pub use render::{render, render_with, Image, RenderOptions};
+pub use output::{Encoding, Format, Image};
+pub use render::{render, render_with, RenderOptions};
 pub use scene::{Mesh, RenderSettings, Scene, SceneError, SceneGeometry, Transform};

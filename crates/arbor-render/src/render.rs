@@ -1,13 +1,11 @@
-//! The image loop: tiles over all cores, supersampled pixels, a progress bar, PNG out.
+//! The image loop: tiles over all cores, supersampled pixels, a progress bar.
 
-use std::path::Path;
-
-use arbor_bvh::{BatchOptions, Query, SplitMix64, Vec3};
+use arbor_bvh::{Accel, AccelKind, BatchOptions, Brute, BuildOptions, Query, SplitMix64, Vec3};
 use indicatif::{ProgressBar, ProgressStyle};
 use rayon::prelude::*;
 
 use crate::integrator::{Integrator, Whitted};
-use crate::{Camera, Scene, SceneGeometry};
+use crate::{Camera, Image, Scene, SceneGeometry};
 
 /// How to render.
 #[derive(Clone, Debug, PartialEq)]
@@ -38,47 +36,28 @@ impl RenderOptions {
     }
 }
 
-/// A rendered image in linear radiance.
-#[derive(Clone, Debug, PartialEq)]
-pub struct Image {
-    pub width: u32,
-    pub height: u32,
-    pub pixels: Vec<Vec3>,
-}
-
-impl Image {
-    /// 8-bit sRGB, clamped.
-    pub fn to_rgb8(&self) -> image::RgbImage {
-        let enc = |x: f32| {
-            let x = x.clamp(0.0, 1.0);
-            let s = if x <= 0.003_130_8 {
-                12.92 * x
-            } else {
-                1.055 * x.powf(1.0 / 2.4) - 0.055
-            };
-            (s * 255.0 + 0.5) as u8
-        };
-        image::RgbImage::from_fn(self.width, self.height, |x, y| {
-            let p = self.pixels[(y * self.width + x) as usize];
-            image::Rgb([enc(p.x), enc(p.y), enc(p.z)])
-        })
-    }
-
-    pub fn save_png(&self, path: &Path) -> Result<(), image::ImageError> {
-        self.to_rgb8()
-            .save_with_format(path, image::ImageFormat::Png)
-    }
-}
-
 const TILE: u32 = 16;
 
 /// Render `scene` with the Whitted integrator and `accel` (any structure built over
-/// `scene.geometry`) on the current rayon pool.
+/// `scene.geometry`) on the current rayon pool. When some surfaces cast no shadows, shadow
+/// rays are traced against a tree of the others, built here.
 pub fn render(scene: &Scene, accel: &dyn Query<SceneGeometry>, opt: &RenderOptions) -> Image {
+    let casters = scene.shadow_casters().map(|g| {
+        // The casters are a subset of primitives a tree was already built over, so this
+        // build cannot fail where that one did not; an empty set has no tree.
+        let tree = Accel::build(AccelKind::Bvh, &g, &BuildOptions::default()).ok();
+        (g, tree)
+    });
+    let brute = Brute;
+    let shadows = casters.as_ref().map(|(g, tree)| match tree {
+        Some(t) => (t as &dyn Query<SceneGeometry>, g),
+        None => (&brute as &dyn Query<SceneGeometry>, g),
+    });
     let integrator = Whitted {
         scene,
         accel,
         max_depth: opt.max_depth,
+        shadows,
     };
     render_with(&scene.camera, &integrator, opt)
 }

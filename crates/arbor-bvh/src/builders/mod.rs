@@ -129,7 +129,7 @@ impl BuilderKind {
     }
 }
 
-crate::named::named_enum!(BuilderKind, "builder");
+crate::named_enum!(BuilderKind, "builder");
 
 /// A builder with the parameters that only it takes.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]

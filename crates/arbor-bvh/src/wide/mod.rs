@@ -103,7 +103,7 @@ impl Isa {
     }
 }
 
-crate::named::named_enum!(Isa, "ISA");
+crate::named_enum!(Isa, "ISA");
 
 /// An N-wide tree whose leaves hold `V`: [`Indexed`] primitives of any kind, or
 /// [`TriangleBlocks`] tested four at a time.

@@ -5,7 +5,7 @@ use super::{build_accel, load_scene, BuildArgs};
 
 #[derive(clap::Args)]
 pub struct Args {
-    /// An .obj file, a .toml scene file, or a built-in: default, soup:N, spheres:N.
+    /// An .obj file, a .toml scene file, or a built-in: default, seed, soup:N, spheres:N.
     pub scene: String,
     #[command(flatten)]
     pub build: BuildArgs,

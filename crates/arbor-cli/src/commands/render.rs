@@ -1,19 +1,24 @@
 use std::path::PathBuf;
 
-use anyhow::{Context, Result};
+use anyhow::Result;
 use arbor_bvh::Vec3;
-use arbor_render::{render, RenderOptions};
+use arbor_render::{render, Encoding, Format, RenderOptions};
 
 use super::{build_accel, load_scene, BuildArgs};
 
 #[derive(clap::Args)]
 pub struct Args {
-    /// An .obj file, a .toml scene file, or a built-in: default, soup:N, spheres:N.
+    /// An .obj file, a .toml scene file, or a built-in: default, seed, soup:N, spheres:N.
     #[arg(default_value = "default")]
     pub scene: String,
-    /// Output PNG.
+    /// Output image; its extension picks the format: .png, .jpg/.jpeg, .bmp, or .hdr (linear
+    /// floats).
     #[arg(short, long, default_value = "arbor.png")]
     pub output: PathBuf,
+    /// How radiance becomes 8-bit values: srgb, or linear (as the reference tracer writes);
+    /// default: the scene's, else srgb.
+    #[arg(long)]
+    pub encoding: Option<Encoding>,
     /// Image width in pixels (default: the scene's, else 640).
     #[arg(long)]
     pub width: Option<u32>,
@@ -98,23 +103,15 @@ pub fn run(a: Args) -> Result<()> {
         opt.width,
         opt.height
     );
-    let ext = a
-        .output
-        .extension()
-        .and_then(|e| e.to_str())
-        .map(str::to_ascii_lowercase);
-    anyhow::ensure!(
-        ext.as_deref() == Some("png"),
-        "-o {}: arbor writes PNG only; give the file a .png name",
-        a.output.display()
-    );
+    Format::of(&a.output).map_err(|e| anyhow::anyhow!("-o {e}"))?;
+    let encoding = a.encoding.unwrap_or(scene.settings.encoding);
     let (accel, build_ms) = pool.install(|| build_accel(&scene, &a.build))?;
     let start = std::time::Instant::now();
     let image = pool.install(|| render(&scene, &accel, &opt));
     let secs = start.elapsed().as_secs_f64();
     image
-        .save_png(&a.output)
-        .with_context(|| format!("cannot write {}", a.output.display()))?;
+        .save(&a.output, encoding)
+        .map_err(anyhow::Error::msg)?;
     eprintln!(
         "{}: {} primitives, {} {} built in {build_ms:.1} ms; {}x{} at {} spp in {secs:.2} s -> {}",
         scene.name,

@@ -10,7 +10,7 @@ use arbor_bench::workloads::{generate, ray_hash, Frame, Workload};
 
 #[derive(clap::Args)]
 pub struct Args {
-    /// An .obj file, a .toml scene file, or a built-in: default, soup:N, spheres:N.
+    /// An .obj file, a .toml scene file, or a built-in: default, seed, soup:N, spheres:N.
     pub scene: String,
     /// Which ray set of WORKLOADS.md.
     #[arg(long)]

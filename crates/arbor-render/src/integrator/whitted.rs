@@ -1,5 +1,5 @@
-//! Whitted-style ray tracing (Whitted 1980): direct light from point, directional and area
-//! lights with shadow rays, mirror reflection, and Fresnel-weighted reflection and refraction
+//! Whitted-style ray tracing (Whitted 1980): direct light from point, directional, area and
+//! disk lights with shadow rays, shaded by the Phong model, mirror reflection, and Fresnel-weighted reflection and refraction
 //! for glass, recursively up to a depth limit.
 
 use arbor_bvh::{Hit, Query, Ray, SplitMix64, Vec3};
@@ -12,6 +12,9 @@ pub struct Whitted<'a> {
     pub scene: &'a Scene,
     pub accel: &'a dyn Query<SceneGeometry>,
     pub max_depth: u32,
+    /// What shadow rays are traced against when it is not the whole scene: a structure over
+    /// [`Scene::shadow_casters`].
+    pub shadows: Option<(&'a dyn Query<SceneGeometry>, &'a SceneGeometry)>,
 }
 
 impl Integrator for Whitted<'_> {
@@ -51,10 +54,9 @@ impl Whitted<'_> {
         };
         let s = self.surface(ray, hit);
         let m = s.material;
-        let mut color = m.emission;
-        if m.diffuse != Vec3::ZERO {
-            let light = self.scene.settings.ambient + self.direct(&s, rng);
-            color += m.diffuse * light;
+        let mut color = m.emission + m.ambient.unwrap_or(m.diffuse) * self.scene.settings.ambient;
+        if m.diffuse != Vec3::ZERO || m.specular != Vec3::ZERO {
+            color += self.direct(&s, -ray.dir.normalize(), rng);
         }
         if depth >= self.max_depth {
             return color;
@@ -100,18 +102,27 @@ impl Whitted<'_> {
         }
     }
 
-    /// Diffuse light arriving at a surface from every light, with shadow rays. Lambertian:
-    /// irradiance over pi is the radiance a white diffuse surface reflects.
-    fn direct(&self, s: &Surface, rng: &mut SplitMix64) -> Vec3 {
-        let g = &self.scene.geometry;
+    /// The light the surface reflects towards `view` (unit, towards the viewer) from every
+    /// light, with shadow rays: the Phong model of [`crate::material`].
+    fn direct(&self, s: &Surface, view: Vec3, rng: &mut SplitMix64) -> Vec3 {
+        let (blockers, g) = self.shadows.unwrap_or((self.accel, &self.scene.geometry));
+        let m = s.material;
         let origin = offset_ray_origin(s.p, s.n);
-        let mut sum = Vec3::ZERO;
+        let (mut diffuse, mut specular) = (Vec3::ZERO, Vec3::ZERO);
+        let glossy = m.specular != Vec3::ZERO;
         for light in &self.scene.lights {
-            sum += light.irradiance(s.p, s.n, rng, |dir, tmax| {
-                !self.accel.any_hit(g, &Ray::segment(origin, dir, 0.0, tmax))
+            let visible =
+                |dir: Vec3, tmax: f32| !blockers.any_hit(g, &Ray::segment(origin, dir, 0.0, tmax));
+            light.samples(s.p, s.n, rng, visible, |l, e| {
+                let cos = s.n.dot(l);
+                diffuse += e * cos;
+                if glossy {
+                    let r = s.n * (2.0 * cos) - l;
+                    specular += e * r.dot(view).max(0.0).powf(m.shininess);
+                }
             });
         }
-        sum / std::f32::consts::PI
+        (m.diffuse * diffuse + m.specular * specular) / std::f32::consts::PI
     }
 }
 

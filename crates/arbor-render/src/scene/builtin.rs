@@ -1,4 +1,5 @@
-//! Built-in scenes: `default` and procedural generators for scale.
+//! Built-in scenes: `default`, `seed` (the reference tracer's scene) and procedural
+//! generators for scale.
 
 use std::path::Path;
 
@@ -9,6 +10,8 @@ use crate::Material;
 use arbor_bvh::SplitMix64;
 
 const DEFAULT_SCENE: &str = include_str!("default.toml");
+/// The reference tracer's own scene (`../shared/seed-scene/` in the project's workspace).
+const SEED_SCENE: &str = include_str!("seed.toml");
 
 /// The seed of the procedural scenes: the same `soup:N` everywhere.
 const SEED: u64 = 0xA5B0_5EED;
@@ -27,9 +30,11 @@ fn max_builtin_primitives() -> usize {
 
 /// The built-in scene `spec` names, `None` when it names none.
 pub(crate) fn load(spec: &str) -> Result<Option<Scene>, SceneError> {
-    if spec == "default" {
-        return super::file::parse(DEFAULT_SCENE, Path::new("<built-in default>"), "default")
-            .map(Some);
+    for (name, text) in [("default", DEFAULT_SCENE), ("seed", SEED_SCENE)] {
+        if spec == name {
+            let path = format!("<built-in {name}>");
+            return super::file::parse(text, Path::new(&path), name).map(Some);
+        }
     }
     let Some((kind, n)) = spec.split_once(':') else {
         return Ok(None);

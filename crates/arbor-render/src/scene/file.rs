@@ -14,11 +14,15 @@
 //! max_depth = 6
 //! background = [0.05, 0.05, 0.08]
 //! ambient = [0.05, 0.05, 0.05]
+//! encoding = "srgb"              # or "linear": 8-bit output writes clamped radiance as is
 //!
 //! [[material]]
 //! name = "red"
 //! diffuse = [0.7, 0.1, 0.1]      # also: mirror = [r, g, b], ior = 1.5 (glass),
-//!                                #       transmission = [r, g, b], emission = [r, g, b]
+//!                                #       transmission = [r, g, b], emission = [r, g, b],
+//!                                #       specular = [r, g, b], shininess = 64 (Phong),
+//!                                #       ambient = [r, g, b] (default: the diffuse colour),
+//!                                #       shadows = false (shadow rays pass through it)
 //! [[sphere]]
 //! center = [0, 1, 0]
 //! radius = 0.5
@@ -37,9 +41,14 @@
 //! translate = [0, 0, 0]
 //!
 //! [[light]]
-//! type = "point"                 # position
+//! type = "point"                 # position; attenuation = [constant, linear, quadratic]
+//!                                #   (default: 1 / d^2)
 //! # type = "directional"         # direction
 //! # type = "area"                # corner, u, v, samples (per side, default 4)
+//! # type = "disk"                # center (or centre), normal, radius, samples (in all,
+//!                                #   default 16); with attenuation, its samples are point
+//!                                #   lights sharing the intensity (the reference tracer's
+//!                                #   disk), without, it is a lamp of that radiance
 //! position = [0, 3, 0]
 //! color = [1, 1, 1]
 //! intensity = 10
@@ -55,6 +64,7 @@ use toml::Spanned;
 
 use super::error::line_of;
 use super::{Mesh, Scene, SceneError, SceneGeometry, Transform};
+use crate::light::{Attenuation, DiskEmission};
 use crate::{Camera, Light, Material, RenderSettings};
 
 type V3 = [f32; 3];
@@ -94,6 +104,7 @@ struct RenderDef {
     max_depth: Option<u32>,
     background: Option<V3>,
     ambient: Option<V3>,
+    encoding: Option<Spanned<String>>,
 }
 
 #[derive(Deserialize)]
@@ -105,6 +116,10 @@ struct MaterialDef {
     ior: Option<f32>,
     transmission: Option<V3>,
     emission: Option<V3>,
+    specular: Option<V3>,
+    shininess: Option<f32>,
+    ambient: Option<V3>,
+    shadows: Option<bool>,
 }
 
 #[derive(Deserialize)]
@@ -149,6 +164,7 @@ enum LightDef {
         position: V3,
         color: Option<V3>,
         intensity: Option<f32>,
+        attenuation: Option<V3>,
     },
     Directional {
         direction: V3,
@@ -162,6 +178,16 @@ enum LightDef {
         color: Option<V3>,
         intensity: Option<f32>,
         samples: Option<u32>,
+    },
+    Disk {
+        #[serde(alias = "centre")]
+        center: V3,
+        normal: V3,
+        radius: f32,
+        color: Option<V3>,
+        intensity: Option<f32>,
+        samples: Option<u32>,
+        attenuation: Option<V3>,
     },
 }
 
@@ -262,6 +288,18 @@ impl Builder<'_> {
             mat.mirror = opt(d.mirror, "mirror", Vec3::ZERO)?;
             mat.transmission = opt(d.transmission, "transmission", Vec3::ONE)?;
             mat.emission = opt(d.emission, "emission", Vec3::ZERO)?;
+            mat.specular = opt(d.specular, "specular", Vec3::ZERO)?;
+            mat.ambient = d
+                .ambient
+                .map(|a| self.v3(&span, "ambient", a))
+                .transpose()?;
+            mat.casts_shadows = d.shadows.unwrap_or(true);
+            if let Some(n) = d.shininess {
+                if !(n.is_finite() && n >= 0.0) {
+                    return self.err(span, format!("shininess {n} must be a non-negative number"));
+                }
+                mat.shininess = n;
+            }
             if let Some(ior) = d.ior {
                 if !(ior.is_finite() && ior > 0.0) {
                     return self.err(span, format!("ior {ior} must be a positive number"));
@@ -322,6 +360,12 @@ impl Builder<'_> {
             }
             if let Some(a) = r.ambient {
                 s.ambient = self.v3(&whole, "render.ambient", a)?;
+            }
+            if let Some(e) = &r.encoding {
+                s.encoding = match e.get_ref().parse() {
+                    Ok(e) => e,
+                    Err(message) => return self.err(e.span(), message),
+                };
             }
         }
         let camera = match &file.camera {
@@ -457,9 +501,13 @@ impl Builder<'_> {
                 position,
                 color,
                 intensity,
+                attenuation,
             } => Light::Point {
                 position: self.v3(&span, "position", *position)?,
                 intensity: power(*color, *intensity)?,
+                attenuation: attenuation
+                    .map(|a| self.attenuation(&span, a))
+                    .transpose()?,
             },
             LightDef::Directional {
                 direction,
@@ -499,7 +547,61 @@ impl Builder<'_> {
                     samples,
                 }
             }
+            LightDef::Disk {
+                center,
+                normal,
+                radius,
+                color,
+                intensity,
+                samples,
+                attenuation,
+            } => {
+                let normal = self.v3(&span, "normal", *normal)?;
+                if normal == Vec3::ZERO {
+                    return self.err(span, "disk light has a zero normal");
+                }
+                if !(radius.is_finite() && *radius > 0.0) {
+                    return self.err(
+                        span,
+                        format!("disk light radius {radius} must be a positive number"),
+                    );
+                }
+                let samples = samples.unwrap_or(16);
+                if samples == 0 {
+                    return self.err(span, "disk light needs at least 1 sample");
+                }
+                let power = power(*color, *intensity)?;
+                Light::Disk {
+                    center: self.v3(&span, "center", *center)?,
+                    normal: normal.normalize(),
+                    radius: *radius,
+                    emission: match attenuation {
+                        None => DiskEmission::Radiance(power),
+                        Some(a) => DiskEmission::Points {
+                            intensity: power,
+                            attenuation: self.attenuation(&span, *a)?,
+                        },
+                    },
+                    samples,
+                }
+            }
         })
+    }
+
+    fn attenuation(
+        &self,
+        span: &std::ops::Range<usize>,
+        [constant, linear, quadratic]: V3,
+    ) -> Result<Attenuation, SceneError> {
+        let a = Attenuation {
+            constant,
+            linear,
+            quadratic,
+        };
+        match a.check() {
+            Ok(()) => Ok(a),
+            Err(message) => self.err(span.clone(), message),
+        }
     }
 }
 

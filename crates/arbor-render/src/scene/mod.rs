@@ -30,6 +30,8 @@ pub struct RenderSettings {
     pub background: Vec3,
     /// Light every surface receives regardless of shadows, a stand-in for indirect light.
     pub ambient: Vec3,
+    /// How radiance becomes 8-bit output.
+    pub encoding: crate::Encoding,
 }
 
 impl Default for RenderSettings {
@@ -41,6 +43,7 @@ impl Default for RenderSettings {
             max_depth: 6,
             background: Vec3::new(0.05, 0.05, 0.08),
             ambient: Vec3::splat(0.05),
+            encoding: crate::Encoding::Srgb,
         }
     }
 }
@@ -215,6 +218,26 @@ impl Permute for SceneGeometry {
 }
 
 impl Scene {
+    /// The primitives that block shadow rays, when some do not (their material has
+    /// `casts_shadows: false`); `None` when every primitive does.
+    pub fn shadow_casters(&self) -> Option<SceneGeometry> {
+        let casts = |i: usize| self.materials[self.material_of[i] as usize].casts_shadows;
+        let n = self.geometry.triangles.len();
+        if (0..self.material_of.len()).all(casts) {
+            return None;
+        }
+        Some(SceneGeometry {
+            triangles: (0..n)
+                .filter(|&i| casts(i))
+                .map(|i| self.geometry.triangles[i])
+                .collect(),
+            spheres: (0..self.geometry.spheres.len())
+                .filter(|&i| casts(n + i))
+                .map(|i| self.geometry.spheres[i])
+                .collect(),
+        })
+    }
+
     /// Look from somewhere else. A headlight moves to the new camera, so a scene lit by it
     /// stays lit from the viewer's side wherever the camera goes (inside an interior its
     /// usual place above the framing camera would be outside the roof), and its power scales
@@ -227,6 +250,7 @@ impl Scene {
             if let Some(Light::Point {
                 position,
                 intensity,
+                ..
             }) = self.headlight.and_then(|i| self.lights.get_mut(i))
             {
                 *position = camera.position;
@@ -237,7 +261,7 @@ impl Scene {
     }
 
     /// Load a scene by name: an `.obj` file, a `.toml` scene file, or a built-in (`default`,
-    /// `soup:N`, `spheres:N`).
+    /// `seed`, `soup:N`, `spheres:N`).
     pub fn load(spec: &str) -> Result<Scene, SceneError> {
         let scene = if let Some(s) = builtin::load(spec)? {
             s
@@ -302,6 +326,7 @@ impl Scene {
             Light::Point {
                 position: camera.position + Vec3::Y * (0.3 * d),
                 intensity: Vec3::splat(0.6 * d * d),
+                attenuation: None,
             },
             Light::Directional {
                 direction: Vec3::new(-0.4, -1.0, -0.3).normalize(),

@@ -232,6 +232,7 @@ fn the_headlight_follows_a_moved_camera() {
             Light::Point {
                 position,
                 intensity,
+                ..
             },
             Light::Point { intensity: old, .. },
         ) => {
@@ -244,4 +245,168 @@ fn the_headlight_follows_a_moved_camera() {
     assert_eq!(s.lights[1..], before[1..], "other lights stay");
     // A scene file's lights are its own: none of them follows the camera.
     assert_eq!(Scene::load("default").unwrap().headlight, None);
+}
+
+#[test]
+fn phong_materials_and_disk_lights_from_a_scene_file() {
+    let p = temp_file(
+        "phong.toml",
+        r#"[render]
+encoding = "linear"
+
+[[material]]
+name = "shiny"
+diffuse = [0.5, 0.5, 0.5]
+specular = [0.2, 0.3, 0.4]
+shininess = 32
+ambient = [1, 0, 0]
+shadows = false
+
+[[sphere]]
+center = [0, 0, 0]
+radius = 1
+material = "shiny"
+
+[[light]]
+type = "point"
+position = [0, 5, 0]
+attenuation = [1, 0.5, 0.25]
+
+[[light]]
+type = "disk"
+centre = [0, 8, 0]
+normal = [0, -2, 0]
+radius = 1.5
+samples = 8
+
+[[light]]
+type = "disk"
+center = [0, 8, 0]
+normal = [0, -1, 0]
+radius = 1
+attenuation = [1, 0, 0]
+"#,
+    );
+    let s = Scene::load(p.to_str().unwrap()).unwrap();
+    assert_eq!(s.settings.encoding, crate::Encoding::Linear);
+    let m = &s.materials[1];
+    assert_eq!(m.specular, Vec3::new(0.2, 0.3, 0.4));
+    assert_eq!(m.shininess, 32.0);
+    assert_eq!(m.ambient, Some(Vec3::X));
+    assert!(!m.casts_shadows);
+    use crate::light::{Attenuation, DiskEmission};
+    let a = |constant, linear, quadratic| Attenuation {
+        constant,
+        linear,
+        quadratic,
+    };
+    assert_eq!(
+        s.lights[0],
+        Light::Point {
+            position: Vec3::new(0.0, 5.0, 0.0),
+            intensity: Vec3::ONE,
+            attenuation: Some(a(1.0, 0.5, 0.25)),
+        }
+    );
+    assert_eq!(
+        s.lights[1],
+        Light::Disk {
+            center: Vec3::new(0.0, 8.0, 0.0),
+            normal: -Vec3::Y,
+            radius: 1.5,
+            emission: DiskEmission::Radiance(Vec3::ONE),
+            samples: 8,
+        }
+    );
+    assert!(matches!(
+        s.lights[2],
+        Light::Disk {
+            emission: DiskEmission::Points { .. },
+            samples: 16,
+            ..
+        }
+    ));
+    // No primitive casts a shadow: the casters are empty, not the whole scene.
+    assert!(s.shadow_casters().unwrap().is_empty());
+}
+
+#[test]
+fn bad_phong_and_light_values_name_the_line() {
+    let sphere = "[[sphere]]\ncenter = [0, 0, 0]\nradius = 1\n";
+    for (body, needle) in [
+        ("[[material]]\nname = \"m\"\nshininess = -1\n", "shininess"),
+        (
+            "[[light]]\ntype = \"point\"\nposition = [0, 1, 0]\nattenuation = [0, 0, 0]\n",
+            "constant",
+        ),
+        (
+            "[[light]]\ntype = \"point\"\nposition = [0, 1, 0]\nattenuation = [1, -1, 0]\n",
+            "non-negative",
+        ),
+        (
+            "[[light]]\ntype = \"disk\"\ncenter = [0, 1, 0]\nnormal = [0, 0, 0]\nradius = 1\n",
+            "zero normal",
+        ),
+        (
+            "[[light]]\ntype = \"disk\"\ncenter = [0, 1, 0]\nnormal = [0, 1, 0]\nradius = 0\n",
+            "radius",
+        ),
+        (
+            "[[light]]\ntype = \"disk\"\ncenter = [0, 1, 0]\nnormal = [0, 1, 0]\nradius = 1\nsamples = 0\n",
+            "sample",
+        ),
+    ] {
+        let p = temp_file("badphong.toml", &format!("{sphere}\n{body}"));
+        let e = err_of(&p);
+        assert!(e.contains("badphong.toml:5:") && e.contains(needle), "{e}");
+    }
+    // The value's own line.
+    let p = temp_file(
+        "badenc.toml",
+        &format!("{sphere}\n[render]\nencoding = \"gamma\"\n"),
+    );
+    let e = err_of(&p);
+    assert!(e.contains("badenc.toml:6:") && e.contains("srgb"), "{e}");
+}
+
+#[test]
+fn mtl_ambient_specular_and_shininess_are_read() {
+    let dir = temp_file("phong.mtl", "").parent().unwrap().to_path_buf();
+    std::fs::write(
+        dir.join("phong.mtl"),
+        "newmtl glossy\nKa 0.1 0.2 0.3\nKd 0.5 0.5 0.5\nKs 0.9 0.8 0.7\nNs 40\nillum 2\n\
+         newmtl flat\nKd 0.5 0.5 0.5\nKs 0.9 0.8 0.7\nNs 40\nillum 1\n\
+         newmtl chrome\nKd 0 0 0\nKs 0.9 0.9 0.9\nillum 3\n",
+    )
+    .unwrap();
+    let obj = dir.join("phong.obj");
+    std::fs::write(
+        &obj,
+        "mtllib phong.mtl\nv 0 0 0\nv 1 0 0\nv 0 1 0\nusemtl glossy\nf 1 2 3\n\
+         usemtl flat\nf 1 2 3\nusemtl chrome\nf 1 2 3\n",
+    )
+    .unwrap();
+    let m = load_obj(&obj).unwrap();
+    let by = |name: &str| m.materials.iter().find(|x| x.name == name).unwrap();
+    let glossy = by("glossy");
+    assert_eq!(glossy.ambient, Some(Vec3::new(0.1, 0.2, 0.3)));
+    assert_eq!(glossy.specular, Vec3::new(0.9, 0.8, 0.7));
+    assert_eq!(glossy.shininess, 40.0);
+    assert_eq!(by("flat").specular, Vec3::ZERO, "illum 1 has no highlight");
+    assert_eq!(by("chrome").mirror, Vec3::splat(0.9));
+    assert_eq!(by("chrome").specular, Vec3::ZERO);
+}
+
+#[test]
+fn seed_scene_loads_with_the_reference_numbers() {
+    let s = Scene::load("seed").unwrap();
+    assert_eq!(s.settings.encoding, crate::Encoding::Linear);
+    assert_eq!(s.settings.ambient, Vec3::splat(0.2));
+    // s10: 0.6 x diffuse 1, 0.2 x specular 1, ambient (0, 0, 1), mirror min(0.5, 0.2).
+    let s10 = s.materials.iter().find(|m| m.name == "s10").unwrap();
+    assert_eq!(s10.diffuse, Vec3::splat(0.6));
+    assert_eq!(s10.specular, Vec3::splat(0.2));
+    assert_eq!(s10.ambient, Some(Vec3::Z));
+    assert_eq!(s10.mirror, Vec3::splat(0.2));
+    assert_eq!(s10.shininess, 64.0);
 }
