@@ -34,9 +34,67 @@ impl RenderOptions {
             progress: false,
         }
     }
+
+    /// Whether the options fit: at least one pixel and one sample, and no more than the
+    /// limits below, each with the way to raise it where one can.
+    pub fn check(&self) -> Result<(), String> {
+        if self.width == 0 || self.height == 0 {
+            return Err("the image needs a width and height of at least 1".into());
+        }
+        let max_pixels = limit("ARBOR_MAX_PIXELS", MAX_PIXELS);
+        let pixels = self.width as u64 * self.height as u64;
+        if pixels > max_pixels {
+            return Err(format!(
+                "width {} x height {} is {pixels} pixels; the limit is {max_pixels} \
+                 (set ARBOR_MAX_PIXELS to raise it)",
+                self.width, self.height
+            ));
+        }
+        let max_spp = limit("ARBOR_MAX_SPP", MAX_SPP as u64);
+        if self.spp == 0 || self.spp as u64 > max_spp {
+            return Err(format!(
+                "{} samples per pixel; it must be from 1 to {max_spp} \
+                 (set ARBOR_MAX_SPP to raise the limit)",
+                self.spp
+            ));
+        }
+        if self.max_depth > MAX_RENDER_DEPTH {
+            return Err(format!(
+                "depth {} is more than {MAX_RENDER_DEPTH}, the most reflections and refractions \
+                 a ray may go through (each one is a level of recursion on the thread's stack)",
+                self.max_depth
+            ));
+        }
+        Ok(())
+    }
+}
+
+/// The largest image unless `ARBOR_MAX_PIXELS` says otherwise: 2^28 pixels (16384 x 16384)
+/// take 3 GB while rendering.
+pub const MAX_PIXELS: u64 = 1 << 28;
+
+/// The most samples per pixel unless `ARBOR_MAX_SPP` says otherwise: a pixel's camera rays
+/// are traced together, 32 bytes each.
+pub const MAX_SPP: u32 = 1 << 16;
+
+/// The deepest recursion of reflection and refraction; the integrator never goes deeper,
+/// whatever it is asked.
+pub const MAX_RENDER_DEPTH: u32 = 256;
+
+/// A limit from the environment variable `var`, else `default`.
+fn limit(var: &str, default: u64) -> u64 {
+    std::env::var(var)
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(default)
 }
 
 const TILE: u32 = 16;
+
+/// The most camera rays traced as one batch (unless one pixel has more samples): a tile's
+/// pixels are traced in groups of at most this many rays, so memory does not grow with the
+/// samples per pixel.
+const BATCH_RAYS: usize = 1 << 16;
 
 /// Render `scene` with the Whitted integrator and `accel` (any structure built over
 /// `scene.geometry`) on the current rayon pool. When some surfaces cast no shadows, shadow
@@ -88,37 +146,41 @@ pub fn render_with(camera: &Camera, integrator: &dyn Integrator, opt: &RenderOpt
         .map(|t| {
             let (x0, y0) = ((t % tx) * TILE, (t / tx) * TILE);
             // Every pixel's stream first gives its samples' positions in the pixel; the camera
-            // rays of the whole tile are then traced as one batch; the same stream goes on to
-            // give the shading samples, sample by sample.
-            let mut pixels = Vec::with_capacity((TILE * TILE) as usize);
-            let mut rays = Vec::with_capacity((TILE * TILE * spp) as usize);
-            for y in y0..(y0 + TILE).min(h) {
-                for x in x0..(x0 + TILE).min(w) {
-                    let mut rng = SplitMix64::for_index(opt.seed, (y as u64) << 32 | x as u64);
-                    for s in 0..spp {
-                        let (jx, jy) = if stratified {
-                            (
-                                ((s % k) as f32 + rng.next_f32()) / k as f32,
-                                ((s / k) as f32 + rng.next_f32()) / k as f32,
-                            )
-                        } else if spp == 1 {
-                            (0.5, 0.5)
-                        } else {
-                            (rng.next_f32(), rng.next_f32())
-                        };
-                        rays.push(projector.ray(x as f32 + jx, y as f32 + jy));
-                    }
-                    pixels.push(rng);
-                }
-            }
-            let hits = accel
-                .closest_hits(prims, &rays, &BatchOptions::default())
-                .expect("a batch on the current pool")
-                .answers;
-            let out: Vec<Vec3> = pixels
-                .iter_mut()
-                .enumerate()
-                .map(|(i, rng)| {
+            // rays of a group of the tile's pixels are then traced as one batch; the same
+            // stream goes on to give the shading samples, sample by sample.
+            let coords: Vec<(u32, u32)> = (y0..(y0 + TILE).min(h))
+                .flat_map(|y| (x0..(x0 + TILE).min(w)).map(move |x| (x, y)))
+                .collect();
+            let group = (BATCH_RAYS / spp as usize).max(1);
+            let mut out = Vec::with_capacity(coords.len());
+            let mut rays = Vec::with_capacity(group.min(coords.len()) * spp as usize);
+            for pixels in coords.chunks(group) {
+                rays.clear();
+                let mut streams: Vec<SplitMix64> = pixels
+                    .iter()
+                    .map(|&(x, y)| {
+                        let mut rng = SplitMix64::for_index(opt.seed, (y as u64) << 32 | x as u64);
+                        for s in 0..spp {
+                            let (jx, jy) = if stratified {
+                                (
+                                    ((s % k) as f32 + rng.next_f32()) / k as f32,
+                                    ((s / k) as f32 + rng.next_f32()) / k as f32,
+                                )
+                            } else if spp == 1 {
+                                (0.5, 0.5)
+                            } else {
+                                (rng.next_f32(), rng.next_f32())
+                            };
+                            rays.push(projector.ray(x as f32 + jx, y as f32 + jy));
+                        }
+                        rng
+                    })
+                    .collect();
+                let hits = accel
+                    .closest_hits(prims, &rays, &BatchOptions::default())
+                    .expect("a batch on the current pool")
+                    .answers;
+                out.extend(streams.iter_mut().enumerate().map(|(i, rng)| {
                     let at = i * spp as usize..(i + 1) * spp as usize;
                     let sum = rays[at.clone()]
                         .iter()
@@ -127,8 +189,8 @@ pub fn render_with(camera: &Camera, integrator: &dyn Integrator, opt: &RenderOpt
                             sum + integrator.radiance_of(ray, hit.as_ref(), rng)
                         });
                     sum / spp as f32
-                })
-                .collect();
+                }));
+            }
             bar.inc(1);
             (x0, y0, out)
         })

@@ -94,3 +94,82 @@ fn png_is_written() {
     assert_eq!(back.dimensions(), (48, 36));
     std::fs::remove_file(path).unwrap();
 }
+
+/// Two mirrors facing each other, the camera between them looking at one: every camera ray
+/// bounces to the depth limit.
+fn hall_of_mirrors() -> Scene {
+    let dir = std::env::temp_dir().join(format!("arbor-mirrors-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("mirrors.toml");
+    std::fs::write(
+        &path,
+        r#"[camera]
+position = [0, 0, 0.5]
+look_at = [0, 0, -1]
+[[material]]
+name = "mirror"
+diffuse = [0, 0, 0]
+mirror = [0.99, 0.99, 0.99]
+[[quad]]
+corner = [-10, -10, -1]
+u = [20, 0, 0]
+v = [0, 20, 0]
+material = "mirror"
+[[quad]]
+corner = [-10, -10, 1]
+u = [0, 20, 0]
+v = [20, 0, 0]
+material = "mirror"
+[[light]]
+type = "point"
+position = [0, 0, 0]
+"#,
+    )
+    .unwrap();
+    Scene::load(path.to_str().unwrap()).unwrap()
+}
+
+#[test]
+fn the_deepest_recursion_allowed_fits_the_stack() {
+    let scene = hall_of_mirrors();
+    let accel = Accel::build(AccelKind::Bvh, &scene.geometry, &BuildOptions::default()).unwrap();
+    let opt = |max_depth| RenderOptions {
+        width: 4,
+        height: 4,
+        spp: 1,
+        max_depth,
+        ..RenderOptions::for_scene(&scene)
+    };
+    let deepest = opt(arbor_render::render::MAX_RENDER_DEPTH);
+    assert!(deepest.check().is_ok());
+    let deeper = opt(arbor_render::render::MAX_RENDER_DEPTH + 1);
+    assert!(deeper.check().unwrap_err().contains("256"));
+    // On a pool with rayon's default stack size, as the CLI uses.
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(2)
+        .build()
+        .unwrap();
+    let img = pool.install(|| render(&scene, &accel, &deepest));
+    assert!(img.pixels.iter().all(|p| p.is_finite()));
+    // A library caller who skips `check` gets the limit, not a stack overflow.
+    let img = pool.install(|| render(&scene, &accel, &opt(u32::MAX)));
+    assert!(img.pixels.iter().all(|p| p.is_finite()));
+}
+
+#[test]
+fn many_samples_are_traced_in_groups_with_the_same_image() {
+    // 1100 samples a pixel: a tile's pixels are traced in groups of 59, and each group's
+    // answers still meet the right pixels (brute force gives the same image).
+    let scene = Scene::load("default").unwrap();
+    let opt = RenderOptions {
+        width: 20,
+        height: 3,
+        spp: 1100,
+        ..RenderOptions::for_scene(&scene)
+    };
+    let image = |kind| {
+        let accel = Accel::build(kind, &scene.geometry, &BuildOptions::default()).unwrap();
+        render(&scene, &accel, &opt)
+    };
+    assert!(bits(&image(AccelKind::Bvh)) == bits(&image(AccelKind::Brute)));
+}

@@ -46,6 +46,11 @@ impl SplitRule for Sweep<'_> {
                 best_order.clone_from(&sorted);
             }
         }
+        // No split had a finite cost: the boxes' areas overflow a float (coordinates near
+        // 1e38), so the SAH cannot rank them; split without it.
+        if best_order.is_empty() {
+            return without_sah(n, o.max_leaf_size);
+        }
         if sah_prefers_leaf(n, best.0, c, o.max_leaf_size) {
             return Decision::Leaf;
         }

@@ -72,6 +72,31 @@ fn huge_and_tiny_coordinates() {
 }
 
 #[test]
+fn boxes_whose_area_overflows_a_float() {
+    // Found by fuzzing (fuzz/regressions/builders/sweep-area-overflows.bin): boxes 1e30 wide
+    // have an infinite area, no split has a finite SAH cost, and the sweep builder copied
+    // an empty order into the primitives.
+    let mut boxes = Vec::new();
+    for i in 0..30 {
+        let p = Vec3::new(i as f32, (i % 3) as f32, 2.5);
+        let q = if i % 3 == 0 { p } else { p + Vec3::splat(1e30) };
+        boxes.push(Aabb::new(p, q));
+    }
+    boxes.push(Aabb::new(Vec3::splat(-3.4e38), Vec3::splat(3.4e38)));
+    let centroids = boxes.iter().map(|b| b.center()).collect();
+    let input = BuildInput::new(boxes, centroids).unwrap();
+    for &b in BuilderKind::ALL {
+        for leaf in [1, 3, 8] {
+            let options = BuildOptions {
+                max_leaf_size: leaf,
+                ..BuildOptions::new(b)
+            };
+            Bvh::build(&input, &options).validate(&input.boxes).unwrap();
+        }
+    }
+}
+
+#[test]
 fn same_tree_whatever_the_thread_count() {
     let pts: Vec<Vec3> = (0..20000)
         .map(|i| {

@@ -106,8 +106,16 @@ impl Hit {
 #[derive(Clone, Copy, Debug)]
 pub struct PreparedRay {
     pub ray: Ray,
-    /// `1 / dir`, with `+-inf` for zero components (IEEE division does this).
+    /// `1 / dir`, with `+-inf` for zero components (IEEE division does this): what the slab
+    /// test multiplies the distances to a box's far planes by.
     pub inv_dir: Vec3,
+    /// `inv_dir` with the components of non-zero directions clamped to the largest finite
+    /// float, for the near planes. A direction component below about 3e-39 has a reciprocal
+    /// beyond single precision; with it, a box a tiny distance ahead along that axis (in a
+    /// scene near 1e-38) would be entered at `+inf` and culled. Clamping makes the near
+    /// distance smaller, never larger, while `+inf` makes the far one larger: the test stays
+    /// conservative, and for every other ray the two are the same.
+    pub inv_dir_near: Vec3,
     /// Watertight triangle test: the axis along which the ray mostly travels, and the other two.
     pub kx: usize,
     pub ky: usize,
@@ -148,6 +156,19 @@ impl PreparedRay {
         Some(Self {
             ray: *ray,
             inv_dir: Vec3::ONE / d,
+            inv_dir_near: {
+                let inv = Vec3::ONE / d;
+                // An exact zero keeps its infinite reciprocal: the ray never moves along that
+                // axis, and the slab test rejects the boxes beside it.
+                let clamp = |i: f32, d: f32| {
+                    if d != 0.0 && i.is_infinite() {
+                        f32::MAX.copysign(i)
+                    } else {
+                        i
+                    }
+                };
+                Vec3::new(clamp(inv.x, d.x), clamp(inv.y, d.y), clamp(inv.z, d.z))
+            },
             kx,
             ky,
             kz,

@@ -34,9 +34,11 @@ impl Triangle {
 
     /// Watertight ray-triangle intersection (Woop, Benthin and Wald 2013, "Watertight
     /// Ray/Triangle Intersection"). The corners are translated to the ray origin, sheared so the
-    /// ray runs along +z, and tested by 2D edge functions; an edge function that is exactly zero
-    /// is recomputed in double precision, so a ray through a shared edge or vertex is never
-    /// missed by both neighbours.
+    /// ray runs along +z, and tested by 2D edge functions; when an edge function is exactly zero
+    /// they are recomputed in double precision, so a ray through a shared edge or vertex is
+    /// never missed by both neighbours, and so they are when their sum is not finite (products
+    /// beyond single precision, for coordinates near 1e30), where the single-precision signs
+    /// mean nothing.
     ///
     /// The distance of a hit is then computed in double precision. In single precision it
     /// loses digits on large triangles seen from close by (on the conference room's 1,500-unit
@@ -59,22 +61,28 @@ impl Triangle {
         let by = b[ky] - r.sy * b[kz];
         let cx = c[kx] - r.sx * c[kz];
         let cy = c[ky] - r.sy * c[kz];
-        let mut u = cx * by - cy * bx;
-        let mut v = ax * cy - ay * cx;
-        let mut w = bx * ay - by * ax;
-        if u == 0.0 || v == 0.0 || w == 0.0 {
+        let u = cx * by - cy * bx;
+        let v = ax * cy - ay * cx;
+        let w = bx * ay - by * ax;
+        let inside = if u != 0.0 && v != 0.0 && w != 0.0 && (u + v + w).is_finite() {
+            // No edge function on an edge, none overflowed: same signs is inside (their
+            // sum is then finite and non-zero).
+            (u > 0.0) == (v > 0.0) && (v > 0.0) == (w > 0.0)
+        } else {
+            // On an edge, or a product below or beyond single precision (coordinates near
+            // 1e-30 or 1e30): redo the edge functions in double precision.
             let (ax, ay, bx, by, cx, cy) = (
                 ax as f64, ay as f64, bx as f64, by as f64, cx as f64, cy as f64,
             );
-            u = (cx * by - cy * bx) as f32;
-            v = (ax * cy - ay * cx) as f32;
-            w = (bx * ay - by * ax) as f32;
-        }
-        if (u < 0.0 || v < 0.0 || w < 0.0) && (u > 0.0 || v > 0.0 || w > 0.0) {
-            return None;
-        }
-        let det = u + v + w;
-        if det == 0.0 || det.is_nan() {
+            let u = cx * by - cy * bx;
+            let v = ax * cy - ay * cx;
+            let w = bx * ay - by * ax;
+            let det = u + v + w;
+            !((u < 0.0 || v < 0.0 || w < 0.0) && (u > 0.0 || v > 0.0 || w > 0.0))
+                && det != 0.0
+                && !det.is_nan()
+        };
+        if !inside {
             return None;
         }
         let (t, bu, bv) = self.distance_f64(r);
@@ -128,6 +136,26 @@ mod tests {
 
     fn hit(tri: &Triangle, o: Vec3, d: Vec3) -> Option<(f32, f32, f32)> {
         tri.intersect(&PreparedRay::new(&Ray::new(o, d)).unwrap(), f32::INFINITY)
+    }
+
+    #[test]
+    fn hits_at_every_scale_of_the_float_range() {
+        // The edge functions' products underflow to zero near 1e-30 and overflow near 1e30;
+        // the single-precision test then missed every triangle there.
+        for scale in [1e-38f32, 1e-30, 1.0, 1e30, 1e37] {
+            let t = Triangle::new(
+                Vec3::new(-1.0, -1.0, 0.0) * scale,
+                Vec3::new(1.0, -1.0, 0.0) * scale,
+                Vec3::new(0.0, 1.0, 0.0) * scale,
+            );
+            let o = Vec3::new(0.1, 0.2, 2.0) * scale;
+            let (t, u, v) = hit(&t, o, Vec3::new(0.0, 0.0, -1.0) * scale).expect("a hit");
+            assert!((t - 2.0).abs() < 1e-5, "scale {scale:e}: t = {t}");
+            assert!(
+                u > 0.0 && v > 0.0 && u + v < 1.0,
+                "scale {scale:e}: {u} {v}"
+            );
+        }
     }
 
     #[test]

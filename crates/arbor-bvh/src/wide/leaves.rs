@@ -5,8 +5,8 @@
 //! of arrays, and runs the watertight test's single-precision part (Woop, Benthin and Wald
 //! 2013) on all four in SIMD lanes: the same operations in the same order as the scalar
 //! [`Triangle::intersect`], so each lane decides hit or miss exactly as the scalar test would.
-//! A lane with a zero edge function (the scalar test then redoes it in double precision)
-//! falls back to the scalar test; a lane that passes gets its distance from the scalar test's
+//! A lane the scalar test would redo in double precision (an edge function of zero, or a
+//! sum of them that is not finite) falls back to the scalar test; a lane that passes gets its distance from the scalar test's
 //! double-precision code. So the answers are bit for bit those of brute force.
 
 // `Leaves` is public (it bounds `WideBvh`), its lanes are not: only this module implements it.
@@ -183,13 +183,15 @@ impl Leaves for TriangleBlocks {
             let u = cx.mul(by).sub(cy.mul(bx));
             let v = ax.mul(cy).sub(ay.mul(cx));
             let w = bx.mul(ay).sub(by.mul(ax));
+            let det = u.add(v).add(w);
+            // The scalar test's double-precision cases: an edge function on an edge, or a
+            // sum that is not finite (det - det is 0 only for a finite det).
             let on_edge = u.eq_mask(zero) | v.eq_mask(zero) | w.eq_mask(zero);
+            let overflow = !det.sub(det).eq_mask(zero);
             let negative = u.lt_mask(zero) | v.lt_mask(zero) | w.lt_mask(zero);
             let positive = zero.lt_mask(u) | zero.lt_mask(v) | zero.lt_mask(w);
-            let det = u.add(v).add(w);
-            let bad_det = det.eq_mask(zero) | !det.eq_mask(det);
-            let mut pass = valid & !on_edge & !(negative & positive) & !bad_det;
-            let mut exact = valid & on_edge;
+            let mut pass = valid & !(on_edge | overflow) & !(negative & positive);
+            let mut exact = valid & (on_edge | overflow);
             while pass != 0 {
                 let lane = pass.trailing_zeros() as usize;
                 pass &= pass - 1;
@@ -203,7 +205,8 @@ impl Leaves for TriangleBlocks {
                     }
                 }
             }
-            // Lanes on an edge: the scalar test, which redoes the edge functions in f64.
+            // Lanes on an edge or beyond single precision: the scalar test, which redoes the
+            // edge functions in f64.
             while exact != 0 {
                 let lane = exact.trailing_zeros() as usize;
                 exact &= exact - 1;

@@ -47,10 +47,6 @@ pub struct Args {
     pub build: BuildArgs,
 }
 
-/// The largest image `render` makes unless `ARBOR_MAX_PIXELS` says otherwise: 2^28 pixels
-/// (16384 x 16384) take 3 GB while rendering.
-const MAX_PIXELS: u64 = 1 << 28;
-
 /// A point given as `X,Y,Z`.
 fn parse_point(s: &str) -> Result<Vec3, String> {
     let parts: Vec<&str> = s.split(',').map(str::trim).collect();
@@ -85,24 +81,8 @@ pub fn run(a: Args) -> Result<()> {
     opt.max_depth = a.max_depth.unwrap_or(opt.max_depth);
     opt.seed = a.seed;
     opt.progress = true;
-    anyhow::ensure!(
-        opt.width > 0 && opt.height > 0,
-        "--width and --height must be at least 1"
-    );
-    anyhow::ensure!(opt.spp > 0, "--spp must be at least 1");
     // The image lives in memory as 12 bytes a pixel until it is written.
-    let max_pixels: u64 = std::env::var("ARBOR_MAX_PIXELS")
-        .ok()
-        .and_then(|v| v.parse().ok())
-        .unwrap_or(MAX_PIXELS);
-    let pixels = opt.width as u64 * opt.height as u64;
-    anyhow::ensure!(
-        pixels <= max_pixels,
-        "--width {} x --height {} is {pixels} pixels; the limit is {max_pixels} \
-         (set ARBOR_MAX_PIXELS to raise it)",
-        opt.width,
-        opt.height
-    );
+    opt.check().map_err(anyhow::Error::msg)?;
     Format::of(&a.output).map_err(|e| anyhow::anyhow!("-o {e}"))?;
     let encoding = a.encoding.unwrap_or(scene.settings.encoding);
     let (accel, build_ms) = pool.install(|| build_accel(&scene, &a.build))?;

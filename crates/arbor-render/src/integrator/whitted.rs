@@ -58,7 +58,7 @@ impl Whitted<'_> {
         if m.diffuse != Vec3::ZERO || m.specular != Vec3::ZERO {
             color += self.direct(&s, -ray.dir.normalize(), rng);
         }
-        if depth >= self.max_depth {
+        if depth >= self.max_depth.min(crate::render::MAX_RENDER_DEPTH) {
             return color;
         }
         let d = ray.dir;

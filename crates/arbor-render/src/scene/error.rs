@@ -43,6 +43,29 @@ impl SceneError {
     }
 }
 
+/// Open a file the user named, refusing anything that is not a regular file: a directory
+/// gives a confusing read error, and a device or pipe (`/dev/zero`, `/dev/stdin`) never ends,
+/// so a loader would read until memory runs out.
+pub(crate) fn open_regular(path: &std::path::Path) -> Result<std::fs::File, SceneError> {
+    let io = |error| SceneError::Io {
+        path: path.to_path_buf(),
+        error,
+    };
+    let meta = std::fs::metadata(path).map_err(io)?;
+    if !meta.is_file() {
+        let what = if meta.is_dir() {
+            "a directory"
+        } else {
+            "a device, pipe or socket"
+        };
+        return Err(SceneError::invalid(
+            path,
+            format!("is {what}, not a regular file"),
+        ));
+    }
+    std::fs::File::open(path).map_err(io)
+}
+
 /// The 1-based line of a byte offset in `text`.
 pub(crate) fn line_of(text: &str, offset: usize) -> usize {
     text.as_bytes()[..offset.min(text.len())]

@@ -69,6 +69,11 @@ use crate::{Camera, Light, Material, RenderSettings};
 
 type V3 = [f32; 3];
 
+/// The most samples a side of an area light's grid may have: 256 x 256 = 65536 shadow rays
+/// a shading point, as many as a disk light may have; more would stall every pixel.
+const MAX_AREA_SAMPLES: u32 = 256;
+const MAX_DISK_SAMPLES: u32 = MAX_AREA_SAMPLES * MAX_AREA_SAMPLES;
+
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
 struct SceneFile {
@@ -193,10 +198,13 @@ enum LightDef {
 
 /// Load a scene file from disk.
 pub fn load(path: &Path) -> Result<Scene, SceneError> {
-    let text = std::fs::read_to_string(path).map_err(|error| SceneError::Io {
-        path: path.to_path_buf(),
-        error,
-    })?;
+    let mut text = String::new();
+    std::io::Read::read_to_string(&mut super::error::open_regular(path)?, &mut text).map_err(
+        |error| SceneError::Io {
+            path: path.to_path_buf(),
+            error,
+        },
+    )?;
     let name = path
         .file_stem()
         .map_or_else(|| "scene".into(), |s| s.to_string_lossy().into_owned());
@@ -536,8 +544,15 @@ impl Builder<'_> {
                     return self.err(span, "area light edges u and v are parallel or zero");
                 }
                 let samples = samples.unwrap_or(4);
-                if samples == 0 {
-                    return self.err(span, "area light needs at least 1 sample");
+                if samples == 0 || samples > MAX_AREA_SAMPLES {
+                    return self.err(
+                        span,
+                        format!(
+                            "area light samples {samples} must be from 1 to {MAX_AREA_SAMPLES} \
+                             (a side of the grid: {MAX_AREA_SAMPLES} gives {} shadow rays a point)",
+                            MAX_AREA_SAMPLES * MAX_AREA_SAMPLES
+                        ),
+                    );
                 }
                 Light::Area {
                     corner: self.v3(&span, "corner", *corner)?,
@@ -567,8 +582,13 @@ impl Builder<'_> {
                     );
                 }
                 let samples = samples.unwrap_or(16);
-                if samples == 0 {
-                    return self.err(span, "disk light needs at least 1 sample");
+                if samples == 0 || samples > MAX_DISK_SAMPLES {
+                    return self.err(
+                        span,
+                        format!(
+                            "disk light samples {samples} must be from 1 to {MAX_DISK_SAMPLES}"
+                        ),
+                    );
                 }
                 let power = power(*color, *intensity)?;
                 Light::Disk {

@@ -289,6 +289,19 @@ impl Scene {
         Ok(scene)
     }
 
+    /// Scene-file text, as if read from `path`, which names it in errors and anchors
+    /// relative mesh paths.
+    pub fn from_toml(text: &str, path: &Path) -> Result<Scene, SceneError> {
+        let name = path
+            .file_stem()
+            .map_or_else(|| "scene".into(), |s| s.to_string_lossy().into_owned());
+        let scene = file::parse(text, path, &name)?;
+        if scene.geometry.is_empty() {
+            return Err(SceneError::Empty(path.display().to_string()));
+        }
+        Ok(scene)
+    }
+
     /// An OBJ file with the benchmark's framing, a light at the camera and a sun.
     pub fn from_obj(path: &Path) -> Result<Scene, SceneError> {
         let mesh = load_obj(path)?;

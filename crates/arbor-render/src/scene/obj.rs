@@ -70,11 +70,7 @@ impl<R: BufRead> BufRead for LineCounter<R> {
 /// Load an OBJ file. MTL files it names are read from beside it; a missing one is a warning
 /// (the default material is used), not an error.
 pub fn load_obj(path: &Path) -> Result<ObjMesh, SceneError> {
-    let io = |error| SceneError::Io {
-        path: path.to_path_buf(),
-        error,
-    };
-    let file = File::open(path).map_err(io)?;
+    let file = super::error::open_regular(path)?;
     let mut reader = LineCounter {
         inner: BufReader::new(file),
         newlines: 0,
@@ -90,15 +86,22 @@ pub fn load_obj(path: &Path) -> Result<ObjMesh, SceneError> {
     let mtl_warnings = std::cell::RefCell::new(Vec::new());
     let result = tobj::load_obj_buf(&mut reader, &options, |mtl| {
         let full = dir.join(mtl);
-        let r = tobj::load_mtl(&full);
-        if let Err(e) = &r {
+        // Only a regular file: a device or pipe named as a material library would be read
+        // forever.
+        let r = match super::error::open_regular(&full) {
+            Ok(_) => tobj::load_mtl(&full).map_err(|e| e.to_string()),
+            Err(SceneError::Io { error, .. }) => Err(error.to_string()),
+            Err(SceneError::Invalid { message, .. }) => Err(message),
+            Err(e) => Err(e.to_string()),
+        };
+        r.map_err(|e| {
             mtl_warnings.borrow_mut().push(format!(
                 "{}: material library {}: {e}; using the default material",
                 path.display(),
                 full.display()
             ));
-        }
-        r
+            tobj::LoadError::OpenFileFailed
+        })
     });
     let (models, materials) = match result {
         Ok(x) => x,
@@ -111,6 +114,19 @@ pub fn load_obj(path: &Path) -> Result<ObjMesh, SceneError> {
     };
     if let Ok(mats) = materials {
         mesh.materials.extend(mats.iter().map(Material::from_mtl));
+    }
+    // Reserve fallibly: a file of a few GB holds more triangles than memory may.
+    let total: usize = models.iter().map(|m| m.mesh.indices.len() / 3).sum();
+    if mesh.triangles.try_reserve_exact(total).is_err()
+        || mesh.material.try_reserve_exact(total).is_err()
+    {
+        return Err(SceneError::invalid(
+            path,
+            format!(
+                "{total} triangles need {} MB, more memory than there is",
+                total * (std::mem::size_of::<Triangle>() + 4) / 1_000_000
+            ),
+        ));
     }
     for m in &models {
         let p = &m.mesh.positions;

@@ -355,6 +355,14 @@ fn bad_phong_and_light_values_name_the_line() {
             "[[light]]\ntype = \"disk\"\ncenter = [0, 1, 0]\nnormal = [0, 1, 0]\nradius = 1\nsamples = 0\n",
             "sample",
         ),
+        (
+            "[[light]]\ntype = \"disk\"\ncenter = [0, 1, 0]\nnormal = [0, 1, 0]\nradius = 1\nsamples = 4000000000\n",
+            "65536",
+        ),
+        (
+            "[[light]]\ntype = \"area\"\ncorner = [0, 1, 0]\nu = [1, 0, 0]\nv = [0, 0, 1]\nsamples = 100000\n",
+            "256",
+        ),
     ] {
         let p = temp_file("badphong.toml", &format!("{sphere}\n{body}"));
         let e = err_of(&p);
