@@ -121,12 +121,12 @@ proptest! {
                 prop_assert_eq!(want, None);
                 continue;
             };
-            let mut hit = Hit::none(r.tmax);
+            let mut hit = p.no_hit();
             ta.closest_hit_from(&a, &p, &mut hit, None);
             tb.closest_hit_from(&b, &p, &mut hit, None);
-            prop_assert_eq!(hit.is_hit().then_some(hit), want);
+            prop_assert_eq!(hit.is_hit().then(|| p.to_ray_units(hit)), want);
             // Any hit likewise: the second search is bounded by the first's hit.
-            let mut any = Hit::none(r.tmax);
+            let mut any = p.no_hit();
             let found = ta.any_hit_from(&a, &p, &mut any, None)
                 || tb.any_hit_from(&b, &p, &mut any, None);
             prop_assert_eq!(found, want.is_some());

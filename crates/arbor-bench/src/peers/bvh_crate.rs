@@ -73,7 +73,8 @@ impl Peer for BvhCrate {
                 );
                 let mut best = Answer::MISS;
                 for s in self.bvh.traverse(&ray, &self.shapes) {
-                    if let Some((t, _, _)) = s.tri.intersect(&pr, r.tmax) {
+                    if let Some((t, _, _)) = s.tri.intersect(&pr, pr.ray.tmax) {
+                        let t = t * pr.t_unit;
                         if shadow {
                             return Answer {
                                 t: 1.0,

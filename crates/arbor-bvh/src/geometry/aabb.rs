@@ -116,20 +116,20 @@ impl Aabb {
     #[inline(always)]
     pub fn intersect(&self, ray: &PreparedRay, tmax: f32) -> Option<f32> {
         let o = ray.ray.origin;
-        let (inv, near) = (ray.inv_dir, ray.inv_dir_near);
+        let inv = ray.inv_dir;
         // Near and far planes by the direction's sign rather than by comparing the two slab
-        // distances, so an empty box (min > max) stays empty; the near plane's distance with
-        // the clamped reciprocal (see `PreparedRay::inv_dir_near`).
-        let slab = |lo: f32, hi: f32, o: f32, inv: f32, near: f32| {
+        // distances, so an empty box (min > max) stays empty.
+        let slab = |lo: f32, hi: f32, o: f32, inv: f32| {
+            let (t0, t1) = ((lo - o) * inv, (hi - o) * inv);
             if inv < 0.0 {
-                ((hi - o) * near, (lo - o) * inv)
+                (t1, t0)
             } else {
-                ((lo - o) * near, (hi - o) * inv)
+                (t0, t1)
             }
         };
-        let (nx, fx) = slab(self.min.x, self.max.x, o.x, inv.x, near.x);
-        let (ny, fy) = slab(self.min.y, self.max.y, o.y, inv.y, near.y);
-        let (nz, fz) = slab(self.min.z, self.max.z, o.z, inv.z, near.z);
+        let (nx, fx) = slab(self.min.x, self.max.x, o.x, inv.x);
+        let (ny, fy) = slab(self.min.y, self.max.y, o.y, inv.y);
+        let (nz, fz) = slab(self.min.z, self.max.z, o.z, inv.z);
         // `x > acc` is false for a NaN `x`, so these skip the NaN of a ray lying in a slab's
         // plane, in one instruction each (f32::max's NaN rules cost three).
         let max = |acc: f32, x: f32| if x > acc { x } else { acc };

@@ -106,16 +106,8 @@ impl Hit {
 #[derive(Clone, Copy, Debug)]
 pub struct PreparedRay {
     pub ray: Ray,
-    /// `1 / dir`, with `+-inf` for zero components (IEEE division does this): what the slab
-    /// test multiplies the distances to a box's far planes by.
+    /// `1 / dir`, with `+-inf` for zero components (IEEE division does this).
     pub inv_dir: Vec3,
-    /// `inv_dir` with the components of non-zero directions clamped to the largest finite
-    /// float, for the near planes. A direction component below about 3e-39 has a reciprocal
-    /// beyond single precision; with it, a box a tiny distance ahead along that axis (in a
-    /// scene near 1e-38) would be entered at `+inf` and culled. Clamping makes the near
-    /// distance smaller, never larger, while `+inf` makes the far one larger: the test stays
-    /// conservative, and for every other ray the two are the same.
-    pub inv_dir_near: Vec3,
     /// Watertight triangle test: the axis along which the ray mostly travels, and the other two.
     pub kx: usize,
     pub ky: usize,
@@ -127,7 +119,15 @@ pub struct PreparedRay {
     /// The instance whose space the ray is in ([`Hit::NO_INSTANCE`] for plain geometry): its
     /// hits carry this id, and ties are settled by it.
     pub instance: u32,
+    /// How many units of the given ray's `t` one unit of `ray`'s is: a power of two, 1 but for
+    /// rays with extreme directions (below).
+    pub t_unit: f32,
 }
+
+/// Direction components below this (2^-120) or above [`HIGH`] (2^120) make
+/// [`PreparedRay::new`] rescale the ray.
+const LOW: f32 = 1.0 / (1u128 << 120) as f32;
+const HIGH: f32 = (1u128 << 120) as f32;
 
 impl PreparedRay {
     /// Precompute for `ray`. Returns `None` for a ray that cannot hit anything
@@ -136,6 +136,23 @@ impl PreparedRay {
         if !ray.is_valid() {
             return None;
         }
+        // On the bits of |component|, in a few integer operations: a component needs scaling
+        // when it is non-zero and below LOW, or above HIGH.
+        let needs = |c: f32| {
+            let b = c.to_bits() & 0x7fff_ffff;
+            b.wrapping_sub(1) < LOW.to_bits() - 1 || b > HIGH.to_bits()
+        };
+        let d = ray.dir;
+        if needs(d.x) | needs(d.y) | needs(d.z) {
+            let (scaled, t_unit) = Self::scaled(ray);
+            return Some(Self::prepare(&scaled, t_unit));
+        }
+        Some(Self::prepare(ray, 1.0))
+    }
+
+    /// [`PreparedRay::new`] for a valid ray whose direction is in range.
+    #[inline(always)]
+    fn prepare(ray: &Ray, t_unit: f32) -> Self {
         let d = ray.dir;
         let a = d.abs();
         // The axes as constants per case, so the components below are read without a
@@ -153,22 +170,9 @@ impl PreparedRay {
         } else {
             (kx, ky, dx, dy)
         };
-        Some(Self {
+        Self {
             ray: *ray,
             inv_dir: Vec3::ONE / d,
-            inv_dir_near: {
-                let inv = Vec3::ONE / d;
-                // An exact zero keeps its infinite reciprocal: the ray never moves along that
-                // axis, and the slab test rejects the boxes beside it.
-                let clamp = |i: f32, d: f32| {
-                    if d != 0.0 && i.is_infinite() {
-                        f32::MAX.copysign(i)
-                    } else {
-                        i
-                    }
-                };
-                Vec3::new(clamp(inv.x, d.x), clamp(inv.y, d.y), clamp(inv.z, d.z))
-            },
             kx,
             ky,
             kz,
@@ -176,6 +180,56 @@ impl PreparedRay {
             sy: dy / dz,
             sz: 1.0 / dz,
             instance: Hit::NO_INSTANCE,
-        })
+            t_unit,
+        }
+    }
+
+    /// The ray with its direction scaled by a power of two when a component is so small that
+    /// its reciprocal overflows (below about 3e-39: the slab test would put a box a tiny
+    /// distance ahead at infinity) or so large that it underflows, and its `t` range scaled
+    /// back; and the scale. Scaling by a power of two is exact, so the ray is the same set of
+    /// points; only `t` changes units. A component too small to come into range beside the
+    /// largest (2^-200 of it and less, far below single precision) becomes zero.
+    #[cold]
+    #[inline(never)]
+    fn scaled(ray: &Ray) -> (Ray, f32) {
+        let a = ray.dir.abs();
+        let largest = a.max_element();
+        let smallest = [a.x, a.y, a.z]
+            .into_iter()
+            .filter(|&x| x > 0.0)
+            .fold(f32::INFINITY, f32::min);
+        // The power of two that lifts the smallest component to LOW, but no further than
+        // keeps the largest at or below 2^100; or that brings the largest down to 2^100.
+        let k = if largest > HIGH {
+            100 - largest.log2().ceil() as i32
+        } else {
+            let up = (LOW / smallest).log2().ceil() as i32;
+            up.min(100 - largest.log2().ceil() as i32)
+        };
+        let scale = 2f32.powi(k.clamp(-126, 127));
+        let dir = (ray.dir * scale)
+            .to_array()
+            .map(|c| if c.abs() < LOW { 0.0 } else { c });
+        let scaled = Ray {
+            origin: ray.origin,
+            dir: Vec3::from_array(dir),
+            tmin: ray.tmin / scale,
+            tmax: ray.tmax / scale,
+        };
+        (scaled, scale)
+    }
+
+    /// A hit of this prepared ray in the units of the ray it was made from.
+    #[inline]
+    pub fn to_ray_units(&self, mut hit: Hit) -> Hit {
+        hit.t *= self.t_unit;
+        hit
+    }
+
+    /// An empty hit for this prepared ray: nothing found up to its `tmax`.
+    #[inline]
+    pub fn no_hit(&self) -> Hit {
+        Hit::none(self.ray.tmax)
     }
 }

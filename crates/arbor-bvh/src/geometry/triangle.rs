@@ -61,28 +61,17 @@ impl Triangle {
         let by = b[ky] - r.sy * b[kz];
         let cx = c[kx] - r.sx * c[kz];
         let cy = c[ky] - r.sy * c[kz];
-        let u = cx * by - cy * bx;
-        let v = ax * cy - ay * cx;
-        let w = bx * ay - by * ax;
-        let inside = if u != 0.0 && v != 0.0 && w != 0.0 && (u + v + w).is_finite() {
-            // No edge function on an edge, none overflowed: same signs is inside (their
-            // sum is then finite and non-zero).
-            (u > 0.0) == (v > 0.0) && (v > 0.0) == (w > 0.0)
-        } else {
-            // On an edge, or a product below or beyond single precision (coordinates near
-            // 1e-30 or 1e30): redo the edge functions in double precision.
-            let (ax, ay, bx, by, cx, cy) = (
-                ax as f64, ay as f64, bx as f64, by as f64, cx as f64, cy as f64,
-            );
-            let u = cx * by - cy * bx;
-            let v = ax * cy - ay * cx;
-            let w = bx * ay - by * ax;
-            let det = u + v + w;
-            !((u < 0.0 || v < 0.0 || w < 0.0) && (u > 0.0 || v > 0.0 || w > 0.0))
-                && det != 0.0
-                && !det.is_nan()
-        };
-        if !inside {
+        let mut u = cx * by - cy * bx;
+        let mut v = ax * cy - ay * cx;
+        let mut w = bx * ay - by * ax;
+        if u == 0.0 || v == 0.0 || w == 0.0 || !(u + v + w).is_finite() {
+            (u, v, w) = edges_f64([ax, ay, bx, by, cx, cy])?;
+        }
+        if (u < 0.0 || v < 0.0 || w < 0.0) && (u > 0.0 || v > 0.0 || w > 0.0) {
+            return None;
+        }
+        let det = u + v + w;
+        if det == 0.0 || det.is_nan() {
             return None;
         }
         let (t, bu, bv) = self.distance_f64(r);
@@ -129,13 +118,38 @@ impl Triangle {
     }
 }
 
+/// The edge functions of [`Triangle::intersect`] redone in double precision, for a ray on an
+/// edge or products below or beyond single precision (coordinates near 1e-30 or 1e30), and
+/// brought back to single precision divided by the largest, which keeps their signs; `None`
+/// when all are zero (the triangle is degenerate in the ray's view) or NaN. Out of line: the
+/// hot path stays small.
+#[cold]
+#[inline(never)]
+fn edges_f64(sheared: [f32; 6]) -> Option<(f32, f32, f32)> {
+    let [ax, ay, bx, by, cx, cy] = sheared.map(f64::from);
+    let (u, v, w) = (cx * by - cy * bx, ax * cy - ay * cx, bx * ay - by * ax);
+    let largest = u.abs().max(v.abs()).max(w.abs());
+    if largest > 0.0 {
+        Some((
+            (u / largest) as f32,
+            (v / largest) as f32,
+            (w / largest) as f32,
+        ))
+    } else {
+        None
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
     use crate::Ray;
 
+    /// `(t, u, v)` in the units of the ray given (a prepared ray may scale its direction).
     fn hit(tri: &Triangle, o: Vec3, d: Vec3) -> Option<(f32, f32, f32)> {
-        tri.intersect(&PreparedRay::new(&Ray::new(o, d)).unwrap(), f32::INFINITY)
+        let r = PreparedRay::new(&Ray::new(o, d)).unwrap();
+        tri.intersect(&r, f32::INFINITY)
+            .map(|(t, u, v)| (t * r.t_unit, u, v))
     }
 
     #[test]

@@ -72,10 +72,10 @@ where
 {
     run(rays, options, |ray, stats| {
         let r = PreparedRay::new(ray)?;
-        let mut hit = Hit::none(ray.tmax);
+        let mut hit = r.no_hit();
         query
             .closest_hit_from(prims, &r, &mut hit, stats)
-            .then_some(hit)
+            .then(|| r.to_ray_units(hit))
     })
 }
 
@@ -91,8 +91,7 @@ where
     Q: Query<P> + ?Sized,
 {
     run(rays, options, |ray, stats| {
-        PreparedRay::new(ray)
-            .is_some_and(|r| query.any_hit_from(prims, &r, &mut Hit::none(ray.tmax), stats))
+        PreparedRay::new(ray).is_some_and(|r| query.any_hit_from(prims, &r, &mut r.no_hit(), stats))
     })
 }
 

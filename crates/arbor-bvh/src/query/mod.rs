@@ -20,9 +20,10 @@ use crate::{Hit, PreparedRay, Primitives, Ray};
 /// layout reads its own copy, and ignores the set it is given). The trait is object safe, so
 /// `Box<dyn Query<P>>` holds any structure.
 pub trait Query<P: Primitives + ?Sized>: Send + Sync {
-    /// Continue a closest-hit search. `hit` is the best hit so far: [`Hit::none`] with the
-    /// ray's `tmax` to start afresh, or the answer of an earlier query (another structure's,
-    /// say) to improve on; only hits that [`Hit::accepts`] replace it. Returns whether `hit`
+    /// Continue a closest-hit search. `hit` is the best hit so far: [`PreparedRay::no_hit`]
+    /// to start afresh, or the answer of an earlier query with the same prepared ray (another
+    /// structure's, say) to improve on; its `t` is in the units of `ray.ray`
+    /// ([`PreparedRay::to_ray_units`] converts to those of the ray it was made from); only hits that [`Hit::accepts`] replace it. Returns whether `hit`
     /// was replaced. With `stats`, the box and primitive tests are added to it (a slower path:
     /// time the one without).
     fn closest_hit_from(
@@ -48,29 +49,28 @@ pub trait Query<P: Primitives + ?Sized>: Send + Sync {
     /// [`Ray::is_valid`]).
     fn closest_hit(&self, prims: &P, ray: &Ray) -> Option<Hit> {
         let r = PreparedRay::new(ray)?;
-        let mut hit = Hit::none(ray.tmax);
+        let mut hit = r.no_hit();
         self.closest_hit_from(prims, &r, &mut hit, None)
-            .then_some(hit)
+            .then(|| r.to_ray_units(hit))
     }
 
     /// Whether any primitive is hit within `[tmin, tmax]` (shadow rays).
     fn any_hit(&self, prims: &P, ray: &Ray) -> bool {
-        PreparedRay::new(ray)
-            .is_some_and(|r| self.any_hit_from(prims, &r, &mut Hit::none(ray.tmax), None))
+        PreparedRay::new(ray).is_some_and(|r| self.any_hit_from(prims, &r, &mut r.no_hit(), None))
     }
 
     /// [`Query::closest_hit`], adding the work done to `stats`.
     fn closest_hit_counted(&self, prims: &P, ray: &Ray, stats: &mut TraversalStats) -> Option<Hit> {
         let r = PreparedRay::new(ray)?;
-        let mut hit = Hit::none(ray.tmax);
+        let mut hit = r.no_hit();
         self.closest_hit_from(prims, &r, &mut hit, Some(stats))
-            .then_some(hit)
+            .then(|| r.to_ray_units(hit))
     }
 
     /// [`Query::any_hit`], adding the work done to `stats`.
     fn any_hit_counted(&self, prims: &P, ray: &Ray, stats: &mut TraversalStats) -> bool {
         PreparedRay::new(ray)
-            .is_some_and(|r| self.any_hit_from(prims, &r, &mut Hit::none(ray.tmax), Some(stats)))
+            .is_some_and(|r| self.any_hit_from(prims, &r, &mut r.no_hit(), Some(stats)))
     }
 
     /// Closest hits of many rays, in parallel over chunks of the slice with rayon, answers in

@@ -63,8 +63,6 @@ impl Stack {
 pub(crate) struct RayLanes<L> {
     org: [L; 3],
     inv: [L; 3],
-    /// The near planes' reciprocals ([`PreparedRay::inv_dir_near`]).
-    inv_near: [L; 3],
     /// Per axis, whether the near plane is the box's max (a negative direction).
     negative: [bool; 3],
     tmin: L,
@@ -77,11 +75,10 @@ impl<L> RayLanes<L> {
         L: Lanes<N>,
     {
         let o = r.ray.origin;
-        let (inv, near) = (r.inv_dir, r.inv_dir_near);
+        let inv = r.inv_dir;
         RayLanes {
             org: [L::splat(o.x), L::splat(o.y), L::splat(o.z)],
             inv: [L::splat(inv.x), L::splat(inv.y), L::splat(inv.z)],
-            inv_near: [L::splat(near.x), L::splat(near.y), L::splat(near.z)],
             negative: [inv.x < 0.0, inv.y < 0.0, inv.z < 0.0],
             tmin: L::splat(r.ray.tmin),
         }
@@ -104,7 +101,7 @@ fn test_children<const N: usize, L: Lanes<N>>(
             (&node.min[axis], &node.max[axis])
         };
         (
-            L::load(near).sub(r.org[axis]).mul(r.inv_near[axis]),
+            L::load(near).sub(r.org[axis]).mul(r.inv[axis]),
             L::load(far).sub(r.org[axis]).mul(r.inv[axis]),
         )
     };
