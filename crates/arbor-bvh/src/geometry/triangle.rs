@@ -28,8 +28,13 @@ impl Triangle {
 
     /// Whether the triangle has zero area (repeated or collinear corners). Such triangles are
     /// kept, as the user gave them, and are never hit.
+    ///
+    /// Decided in double precision, where the products of single-precision edges are exact,
+    /// so a tiny triangle (near 1e-38, whose single-precision cross product underflows) is not
+    /// taken for a degenerate one.
     pub fn is_degenerate(&self) -> bool {
-        self.normal() == Vec3::ZERO
+        let [a, b, c] = self.v.map(|p| p.as_dvec3());
+        (b - a).cross(c - a) == glam::DVec3::ZERO
     }
 
     /// Watertight ray-triangle intersection (Woop, Benthin and Wald 2013, "Watertight
@@ -71,7 +76,10 @@ impl Triangle {
             return None;
         }
         let det = u + v + w;
-        if det == 0.0 || det.is_nan() {
+        // A degenerate triangle (its corners collinear or repeated) is never hit: in the
+        // ray's view all three edge functions are rounding noise. Checked only here, where a
+        // hit is about to be reported.
+        if det == 0.0 || det.is_nan() || self.is_degenerate() {
             return None;
         }
         let (t, bu, bv) = self.distance_f64(r);
@@ -99,6 +107,14 @@ impl Triangle {
         let u = cx * by - cy * bx;
         let v = ax * cy - ay * cx;
         let w = bx * ay - by * ax;
+        // The edge test decided the ray passes inside; near an edge these recomputed values
+        // may disagree with it by a rounding, and a minority sign would cancel in the sum
+        // (on a sliver, to a `t` far from the triangle). So the weights are clamped to the
+        // side of their sum: the hit is a convex combination of the corners, within the
+        // triangle, and its barycentrics lie in [0, 1]. When all three agree, as they do but
+        // at edges, nothing changes.
+        let side = if u + v + w < 0.0 { -1.0 } else { 1.0 };
+        let [u, v, w] = [u, v, w].map(|e| (e * side).max(0.0));
         let det = u + v + w;
         let t = (u * (sz * a[kz]) + v * (sz * b[kz]) + w * (sz * c[kz])) / det;
         (t as f32, (v / det) as f32, (w / det) as f32)
@@ -150,6 +166,28 @@ mod tests {
         let r = PreparedRay::new(&Ray::new(o, d)).unwrap();
         tri.intersect(&r, f32::INFINITY)
             .map(|(t, u, v)| (t * r.t_unit, u, v))
+    }
+
+    #[test]
+    fn a_degenerate_triangle_is_never_hit_even_through_its_line() {
+        // Found by fuzzing (fuzz/regressions/query/): three collinear corners on the z axis,
+        // a ray crossing that line at (0, 0, 4). The edge functions were rounding noise,
+        // passed as a hit at t = 0.203 (a point off the triangle), and brute force found it
+        // where a tree, culling by the triangle's box, did not.
+        let t = Triangle::new(
+            Vec3::ZERO,
+            Vec3::new(0.0, 0.0, 8.0),
+            Vec3::new(0.0, 0.0, -16.0),
+        );
+        assert!(t.is_degenerate());
+        let o = Vec3::new(0.8565211, -2.2450466, -1.0207505);
+        assert_eq!(
+            hit(&t, o, Vec3::new(-0.8565211, 2.2450466, 5.0207505)),
+            None
+        );
+        // Tiny but not degenerate: not taken for degenerate where f32 products underflow.
+        let tiny = Triangle::new(Vec3::ZERO, Vec3::X * 1e-38, Vec3::Y * 1e-38);
+        assert!(!tiny.is_degenerate());
     }
 
     #[test]

@@ -195,7 +195,11 @@ impl Leaves for TriangleBlocks {
             while pass != 0 {
                 let lane = pass.trailing_zeros() as usize;
                 pass &= pass - 1;
-                let (t, bu, bv) = block.triangle(lane).distance_f64(r);
+                let triangle = block.triangle(lane);
+                if triangle.is_degenerate() {
+                    continue; // as the scalar test: never hit
+                }
+                let (t, bu, bv) = triangle.distance_f64(r);
                 let id = block.id[lane];
                 if t >= r.ray.tmin && t <= hit.t && hit.accepts(t, r.instance, id) {
                     hit.set(t, r.instance, id, bu, bv);
