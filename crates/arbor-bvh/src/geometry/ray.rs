@@ -136,14 +136,14 @@ impl PreparedRay {
         if !ray.is_valid() {
             return None;
         }
-        // On the bits of |component|, in a few integer operations: a component needs scaling
-        // when it is non-zero and below LOW, or above HIGH.
-        let needs = |c: f32| {
-            let b = c.to_bits() & 0x7fff_ffff;
-            b.wrapping_sub(1) < LOW.to_bits() - 1 || b > HIGH.to_bits()
-        };
+        // On the bits of |component|, in a few integer operations: the ray needs scaling when
+        // a component is non-zero and below LOW (bits - 1 wraps for a zero), or above HIGH.
         let d = ray.dir;
-        if needs(d.x) | needs(d.y) | needs(d.z) {
+        let bits = [d.x, d.y, d.z].map(|c| c.to_bits() & 0x7fff_ffff);
+        let low = bits.map(|b| b.wrapping_sub(1));
+        if low[0].min(low[1]).min(low[2]) < LOW.to_bits() - 1
+            || bits[0].max(bits[1]).max(bits[2]) > HIGH.to_bits()
+        {
             let (scaled, t_unit) = Self::scaled(ray);
             return Some(Self::prepare(&scaled, t_unit));
         }

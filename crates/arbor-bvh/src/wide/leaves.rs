@@ -85,8 +85,9 @@ impl<P: crate::Permute + Send + Sync> Leaves for Indexed<P> {
     }
 }
 
-/// Four triangles, structure of arrays: `v[corner][axis][lane]`, and each one's index in the
-/// caller's set (`u32::MAX` in lanes a leaf does not fill).
+/// Four triangles, structure of arrays: `v[corner][axis][lane]` (NaN for a degenerate
+/// triangle), and each one's index in the caller's set (`u32::MAX` in lanes a leaf does not
+/// fill).
 #[derive(Clone, Copy, Debug)]
 #[repr(C, align(16))]
 pub(crate) struct TriangleBlock {
@@ -125,7 +126,15 @@ impl TriangleBlocks {
                 v: [[[0.0; 4]; 3]; 3],
                 id: [u32::MAX; 4],
             });
-            for (c, p) in t.v.iter().enumerate() {
+            // A degenerate triangle is never hit (as in the scalar test, which checks at a
+            // hit): its lane holds NaN, which no lane test passes, so the check costs the
+            // SIMD test nothing.
+            let corners = if t.is_degenerate() {
+                [glam::Vec3::NAN; 3]
+            } else {
+                t.v
+            };
+            for (c, p) in corners.iter().enumerate() {
                 for axis in 0..3 {
                     b.v[c][axis][lane] = p[axis];
                 }
@@ -195,11 +204,7 @@ impl Leaves for TriangleBlocks {
             while pass != 0 {
                 let lane = pass.trailing_zeros() as usize;
                 pass &= pass - 1;
-                let triangle = block.triangle(lane);
-                if triangle.is_degenerate() {
-                    continue; // as the scalar test: never hit
-                }
-                let (t, bu, bv) = triangle.distance_f64(r);
+                let (t, bu, bv) = block.triangle(lane).distance_f64(r);
                 let id = block.id[lane];
                 if t >= r.ray.tmin && t <= hit.t && hit.accepts(t, r.instance, id) {
                     hit.set(t, r.instance, id, bu, bv);
