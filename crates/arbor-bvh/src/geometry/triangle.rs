@@ -108,15 +108,29 @@ impl Triangle {
         let v = ax * cy - ay * cx;
         let w = bx * ay - by * ax;
         // The edge test decided the ray passes inside; near an edge these recomputed values
-        // may disagree with it by a rounding, and a minority sign would cancel in the sum
-        // (on a sliver, to a `t` far from the triangle). So the weights are clamped to the
-        // side of their sum: the hit is a convex combination of the corners, within the
-        // triangle, and its barycentrics lie in [0, 1]. When all three agree, as they do but
-        // at edges, nothing changes.
+        // may disagree with it by a rounding, so the weights are clamped to the side of their
+        // sum (the barycentrics lie in [0, 1]). When all three agree, nothing changes.
         let side = if u + v + w < 0.0 { -1.0 } else { 1.0 };
         let [u, v, w] = [u, v, w].map(|e| (e * side).max(0.0));
         let det = u + v + w;
-        let t = (u * (sz * a[kz]) + v * (sz * b[kz]) + w * (sz * c[kz])) / det;
+        let mut t = (u * (sz * a[kz]) + v * (sz * b[kz]) + w * (sz * c[kz])) / det;
+        // A sliver narrower, in the ray's view, than double precision resolves (fuzzing found
+        // one 1e-38 wide) has edge functions that are rounding noise: their weights put the
+        // hit at a corner's depth, off the triangle, where brute force reported it and a
+        // tree, culling by the triangle's box, did not. The distance then comes from the
+        // triangle's plane, whose normal, from the corners' own differences, is accurate.
+        let m = [ax, ay, bx, by, cx, cy]
+            .into_iter()
+            .fold(0.0f64, |m, x| m.max(x.abs()));
+        // (Written so that a NaN det also takes the plane.)
+        if det.is_nan() || det <= 1e-12 * m * m {
+            let [p0, p1, p2] = self.v.map(|p| p.as_dvec3());
+            let n = (p1 - p0).cross(p2 - p0);
+            let plane = n.dot(p0 - o) / n.dot(d);
+            if plane.is_finite() {
+                t = plane;
+            }
+        }
         (t as f32, (v / det) as f32, (w / det) as f32)
     }
 
