@@ -131,7 +131,12 @@ impl Triangle {
                 t = plane;
             }
         }
-        (t as f32, (v / det) as f32, (w / det) as f32)
+        if det > 0.0 {
+            (t as f32, (v / det) as f32, (w / det) as f32)
+        } else {
+            // No weight survived the clamp (a sliver's noise): the centroid, not NaN.
+            (t as f32, 1.0 / 3.0, 1.0 / 3.0)
+        }
     }
 
     /// [`Triangle::intersect`] as a [`Hit`] update for primitive `prim` (of the ray's
