@@ -3,72 +3,34 @@
 //! faces and axes, origins on surfaces, coordinates near the ends of the float range, needle
 //! and sliver triangles, and one tree queried from many threads at once.
 
-use std::path::PathBuf;
+mod common;
 
 use arbor_bvh::{
-    Accel, AccelKind, Brute, BuildOptions, BuilderKind, Isa, Layout, Query, Ray, SplitMix64,
-    Triangle, TriangleMesh, Vec3,
+    Accel, AccelKind, BuildOptions, BuilderKind, Query, Ray, SplitMix64, Triangle, TriangleMesh,
+    Vec3,
 };
 use arbor_render::Scene;
-
-/// Every structure: the binary tree in both layouts and the 4- and 8-wide trees (leaf-ordered
-/// SIMD triangle blocks and indexed leaves) on every ISA this machine has, from `builder`.
-fn structures(mesh: &TriangleMesh, builder: BuilderKind) -> Vec<(String, Accel<TriangleMesh>)> {
-    let options = BuildOptions::new(builder);
-    let mut out = Vec::new();
-    for kind in [AccelKind::Bvh2, AccelKind::Bvh4, AccelKind::Bvh8] {
-        for layout in [Layout::Indexed, Layout::Ordered] {
-            for isa in Isa::ALL.into_iter().filter(|i| i.available()) {
-                if kind == AccelKind::Bvh2 && isa != Isa::Scalar {
-                    continue; // the binary tree has no SIMD path
-                }
-                let a = Accel::build_on(kind, mesh, &options, layout, isa).unwrap();
-                out.push((format!("{builder} {kind} {layout} {isa}"), a));
-            }
-        }
-    }
-    out
-}
 
 /// Every structure of every builder named gives brute force's closest hit and any hit for
 /// every ray; returns how many rays hit.
 fn assert_like_brute(mesh: &TriangleMesh, rays: &[Ray], builders: &[BuilderKind]) -> usize {
-    let want: Vec<_> = rays.iter().map(|r| Brute.closest_hit(mesh, r)).collect();
+    let mut hits = 0;
     for &b in builders {
-        for (name, s) in structures(mesh, b) {
-            for (r, w) in rays.iter().zip(&want) {
-                assert_eq!(&s.closest_hit(mesh, r), w, "{name}: {r:?}");
-                assert_eq!(s.any_hit(mesh, r), w.is_some(), "{name}: {r:?}");
-            }
-        }
+        let structures = arbor_fuzz::every_structure(mesh, &BuildOptions::new(b)).unwrap();
+        hits = arbor_fuzz::assert_like_brute(mesh, &structures, rays);
     }
-    want.iter().filter(|w| w.is_some()).count()
+    hits
 }
 
 fn point(rng: &mut SplitMix64, half: f32) -> Vec3 {
     Vec3::new(rng.next_f32(), rng.next_f32(), rng.next_f32()) * (2.0 * half) - half
 }
 
-fn scenes_dir() -> Option<PathBuf> {
-    let dir = std::env::var_os("ARBOR_SCENES")
-        .map(PathBuf::from)
-        .unwrap_or_else(|| {
-            PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared/scenes")
-        });
-    if dir.join("suzanne.obj").exists() {
-        Some(dir)
-    } else {
-        eprintln!(
-            "SKIPPED: the shared scenes are not at {} (set ARBOR_SCENES); nothing was checked",
-            dir.display()
-        );
-        None
-    }
-}
-
 #[test]
 fn rays_through_the_vertices_and_edges_of_real_meshes() {
-    let Some(dir) = scenes_dir() else { return };
+    let Some(dir) = common::scenes_dir() else {
+        return;
+    };
     let mut scenes = 0;
     for entry in std::fs::read_dir(&dir).unwrap() {
         let path = entry.unwrap().path();

@@ -5,7 +5,7 @@
 //! The scenes live in `../shared/scenes` (or `$ARBOR_SCENES`); when they are absent the test
 //! says so loudly and checks nothing.
 
-use std::path::PathBuf;
+mod common;
 
 use arbor_bench::trace::{strided, trace};
 use arbor_bench::workloads::{generate, ray_hash, Frame, Workload};
@@ -85,23 +85,6 @@ const REFERENCE: &[(&str, [Expected; 3])] = &[
 
 /// Rays per workload compared ray by ray against brute force.
 const BRUTE_SAMPLE: usize = 1024;
-
-fn scenes_dir() -> Option<PathBuf> {
-    let dir = std::env::var_os("ARBOR_SCENES")
-        .map(PathBuf::from)
-        .unwrap_or_else(|| {
-            PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared/scenes")
-        });
-    if dir.join("suzanne.obj").exists() {
-        Some(dir)
-    } else {
-        eprintln!(
-            "SKIPPED: the shared scenes are not at {} (set ARBOR_SCENES); nothing was checked",
-            dir.display()
-        );
-        None
-    }
-}
 
 /// Every builder, with and without the optimiser, answers this share of each workload
 /// exactly as the default tree does (whose answers meet the reference in full).
@@ -205,7 +188,7 @@ macro_rules! scene_tests {
     ($($test:ident => $index:expr),* $(,)?) => {$(
         #[test]
         fn $test() {
-            let Some(dir) = scenes_dir() else { return };
+            let Some(dir) = common::scenes_dir() else { return };
             let (name, reference) = &REFERENCE[$index];
             check_scene(&dir, name, reference);
         }

@@ -25,7 +25,7 @@ use arbor_bvh::{
 };
 use arbor_render::{render, RenderOptions, Scene};
 
-pub use bytes::Bytes;
+use bytes::Bytes;
 
 /// A target's check: panics on a bug, returns otherwise.
 pub type Check = fn(&[u8]);
@@ -242,32 +242,57 @@ pub fn query(data: &[u8]) {
         }
     }
     let mesh = TriangleMesh::new(triangles);
-    let options = BuildOptions::new(kind);
-    let mut structures: Vec<(String, Accel<TriangleMesh>)> = Vec::new();
-    for accel in [AccelKind::Bvh2, AccelKind::Bvh4, AccelKind::Bvh8] {
+    match every_structure(&mesh, &BuildOptions::new(kind)) {
+        Ok(structures) => {
+            assert_like_brute(&mesh, &structures, &rays);
+        }
+        // Only non-finite vertices are refused.
+        Err(e) => assert!(
+            mesh.triangles
+                .iter()
+                .any(|t| t.v.iter().any(|v| !v.is_finite())),
+            "{e}"
+        ),
+    }
+}
+
+/// Every structure over `mesh` from one build preset, named: the binary tree in both layouts
+/// and the 4- and 8-wide trees (leaf-ordered SIMD triangle blocks and indexed leaves) on
+/// every ISA this machine has (the binary tree has no SIMD path, so it is built once).
+pub fn every_structure(
+    mesh: &TriangleMesh,
+    options: &BuildOptions,
+) -> Result<Vec<(String, Accel<TriangleMesh>)>, BuildError> {
+    let mut out = Vec::new();
+    for kind in [AccelKind::Bvh2, AccelKind::Bvh4, AccelKind::Bvh8] {
         for layout in [Layout::Indexed, Layout::Ordered] {
             for isa in Isa::ALL.into_iter().filter(|i| i.available()) {
-                match Accel::build_on(accel, &mesh, &options, layout, isa) {
-                    Ok(a) => structures.push((format!("{kind} {accel} {layout} {isa}"), a)),
-                    Err(e) => {
-                        // Only non-finite vertices are refused.
-                        assert!(
-                            mesh.triangles
-                                .iter()
-                                .any(|t| t.v.iter().any(|v| !v.is_finite())),
-                            "{e}"
-                        );
-                        return;
-                    }
+                if kind == AccelKind::Bvh2 && isa != Isa::Scalar {
+                    continue;
                 }
+                let a = Accel::build_on(kind, mesh, options, layout, isa)?;
+                out.push((format!("{} {kind} {layout} {isa}", options.kind()), a));
             }
         }
     }
-    for ray in &rays {
-        let want = Brute.closest_hit(&mesh, ray);
-        for (name, s) in &structures {
-            assert_eq!(s.closest_hit(&mesh, ray), want, "{name}, {ray:?}");
-            assert_eq!(s.any_hit(&mesh, ray), want.is_some(), "{name}, {ray:?}");
+    Ok(out)
+}
+
+/// Panics where a structure's closest hit or any hit of a ray differs from brute force's;
+/// returns how many rays hit.
+pub fn assert_like_brute(
+    mesh: &TriangleMesh,
+    structures: &[(String, Accel<TriangleMesh>)],
+    rays: &[Ray],
+) -> usize {
+    let mut hits = 0;
+    for ray in rays {
+        let want = Brute.closest_hit(mesh, ray);
+        for (name, s) in structures {
+            assert_eq!(s.closest_hit(mesh, ray), want, "{name}, {ray:?}");
+            assert_eq!(s.any_hit(mesh, ray), want.is_some(), "{name}, {ray:?}");
         }
+        hits += usize::from(want.is_some());
     }
+    hits
 }

@@ -47,23 +47,32 @@ impl SceneError {
 /// gives a confusing read error, and a device or pipe (`/dev/zero`, `/dev/stdin`) never ends,
 /// so a loader would read until memory runs out.
 pub(crate) fn open_regular(path: &std::path::Path) -> Result<std::fs::File, SceneError> {
-    let io = |error| SceneError::Io {
+    check_regular(path)?;
+    std::fs::File::open(path).map_err(|error| SceneError::Io {
         path: path.to_path_buf(),
         error,
-    };
-    let meta = std::fs::metadata(path).map_err(io)?;
-    if !meta.is_file() {
-        let what = if meta.is_dir() {
-            "a directory"
-        } else {
-            "a device, pipe or socket"
-        };
-        return Err(SceneError::invalid(
-            path,
-            format!("is {what}, not a regular file"),
-        ));
+    })
+}
+
+/// Whether `path` is a regular file, for a reader that opens it itself (see
+/// [`open_regular`]).
+pub(crate) fn check_regular(path: &std::path::Path) -> Result<(), SceneError> {
+    let meta = std::fs::metadata(path).map_err(|error| SceneError::Io {
+        path: path.to_path_buf(),
+        error,
+    })?;
+    if meta.is_file() {
+        return Ok(());
     }
-    std::fs::File::open(path).map_err(io)
+    let what = if meta.is_dir() {
+        "a directory"
+    } else {
+        "a device, pipe or socket"
+    };
+    Err(SceneError::invalid(
+        path,
+        format!("is {what}, not a regular file"),
+    ))
 }
 
 /// The 1-based line of a byte offset in `text`.

@@ -205,10 +205,15 @@ pub fn load(path: &Path) -> Result<Scene, SceneError> {
             error,
         },
     )?;
+    parse_as_file(&text, path)
+}
+
+/// Parse scene-file text as the file at `path`, named by its stem.
+pub(crate) fn parse_as_file(text: &str, path: &Path) -> Result<Scene, SceneError> {
     let name = path
         .file_stem()
         .map_or_else(|| "scene".into(), |s| s.to_string_lossy().into_owned());
-    parse(&text, path, &name)
+    parse(text, path, &name)
 }
 
 /// Parse scene-file text; `path` names it in errors and anchors relative mesh paths.

@@ -292,10 +292,7 @@ impl Scene {
     /// Scene-file text, as if read from `path`, which names it in errors and anchors
     /// relative mesh paths.
     pub fn from_toml(text: &str, path: &Path) -> Result<Scene, SceneError> {
-        let name = path
-            .file_stem()
-            .map_or_else(|| "scene".into(), |s| s.to_string_lossy().into_owned());
-        let scene = file::parse(text, path, &name)?;
+        let scene = file::parse_as_file(text, path)?;
         if scene.geometry.is_empty() {
             return Err(SceneError::Empty(path.display().to_string()));
         }

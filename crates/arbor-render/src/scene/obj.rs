@@ -88,8 +88,8 @@ pub fn load_obj(path: &Path) -> Result<ObjMesh, SceneError> {
         let full = dir.join(mtl);
         // Only a regular file: a device or pipe named as a material library would be read
         // forever.
-        let r = match super::error::open_regular(&full) {
-            Ok(_) => tobj::load_mtl(&full).map_err(|e| e.to_string()),
+        let r = match super::error::check_regular(&full) {
+            Ok(()) => tobj::load_mtl(&full).map_err(|e| e.to_string()),
             Err(SceneError::Io { error, .. }) => Err(error.to_string()),
             Err(SceneError::Invalid { message, .. }) => Err(message),
             Err(e) => Err(e.to_string()),
