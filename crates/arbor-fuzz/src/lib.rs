@@ -288,8 +288,16 @@ pub fn assert_like_brute(
     let mut hits = 0;
     for ray in rays {
         let want = Brute.closest_hit(mesh, ray);
+        // The triangle brute force hit, or else the one the structure hit, for the message.
+        let triangle = |h: Option<Hit>| h.map(|h| mesh.triangles[h.prim as usize]);
         for (name, s) in structures {
-            assert_eq!(s.closest_hit(mesh, ray), want, "{name}, {ray:?}");
+            let got = s.closest_hit(mesh, ray);
+            assert_eq!(
+                got,
+                want,
+                "{name}, {ray:?}, {:?}",
+                triangle(want).or(triangle(got))
+            );
             assert_eq!(s.any_hit(mesh, ray), want.is_some(), "{name}, {ray:?}");
         }
         hits += usize::from(want.is_some());

@@ -82,7 +82,7 @@ impl Triangle {
         if det == 0.0 || det.is_nan() || self.is_degenerate() {
             return None;
         }
-        let (t, bu, bv) = self.distance_f64(r);
+        let (t, bu, bv) = self.distance_f64(r)?;
         if t >= r.ray.tmin && t <= tmax {
             Some((t, bu, bv))
         } else {
@@ -90,9 +90,11 @@ impl Triangle {
         }
     }
 
-    /// The sheared-space distance and barycentrics of a hit, in double precision.
+    /// The sheared-space distance and barycentrics of a hit, in double precision; `None` when
+    /// the point at that distance lies outside the triangle's box, so the edge test's
+    /// verdict was rounding noise (below).
     #[inline]
-    pub(crate) fn distance_f64(&self, r: &PreparedRay) -> (f32, f32, f32) {
+    pub(crate) fn distance_f64(&self, r: &PreparedRay) -> Option<(f32, f32, f32)> {
         let o = r.ray.origin.as_dvec3();
         let (kx, ky, kz) = (r.kx, r.ky, r.kz);
         let d = r.ray.dir.as_dvec3();
@@ -131,12 +133,28 @@ impl Triangle {
                 t = plane;
             }
         }
-        if det > 0.0 {
+        // A hit must lie in the triangle's box. Far from a huge triangle's corners (fuzzing
+        // found a ray 0.25 from one whose corners lie near 1e21) the edge functions' products
+        // are beyond any precision and the edge test may pass a ray that misses; a tree,
+        // culling by the triangle's box, then disagrees with brute force. The tolerance,
+        // 2^-20 of the coordinates' size, is far above what a true hit can be off by (the
+        // edge test runs in single precision: a ray at a shared edge, hit by the watertight
+        // rule, lies up to about an ulp of single precision outside one of the two
+        // triangles) and far below a miss of this kind.
+        // (Relative to the origin, as the corners `a`, `b`, `c` are.)
+        let point = d * t;
+        let tolerance = (o.abs().max_element() + point.abs().max_element()) * TOLERANCE;
+        let lo = a.min(b).min(c) - tolerance;
+        let hi = a.max(b).max(c) + tolerance;
+        if point.cmplt(lo).any() || point.cmpgt(hi).any() {
+            return None;
+        }
+        Some(if det > 0.0 {
             (t as f32, (v / det) as f32, (w / det) as f32)
         } else {
             // No weight survived the clamp (a sliver's noise): the centroid, not NaN.
             (t as f32, 1.0 / 3.0, 1.0 / 3.0)
-        }
+        })
     }
 
     /// [`Triangle::intersect`] as a [`Hit`] update for primitive `prim` (of the ray's
@@ -152,6 +170,10 @@ impl Triangle {
         }
     }
 }
+
+/// How far (relative to the size of the coordinates) a hit may lie outside its triangle's box
+/// before it is taken for rounding noise: 2^-20.
+const TOLERANCE: f64 = 1.0 / (1u64 << 20) as f64;
 
 /// The edge functions of [`Triangle::intersect`] redone in double precision, for a ray on an
 /// edge or products below or beyond single precision (coordinates near 1e-30 or 1e30), and
@@ -185,6 +207,26 @@ mod tests {
         let r = PreparedRay::new(&Ray::new(o, d)).unwrap();
         tri.intersect(&r, f32::INFINITY)
             .map(|(t, u, v)| (t * r.t_unit, u, v))
+    }
+
+    #[test]
+    fn a_ray_outside_a_huge_triangles_box_is_not_hit() {
+        // Found by fuzzing (fuzz/regressions/query/origin-on-surface-hit-at-minus-zero.bin):
+        // the corners lie near 1e21 and 4e34, and the ray starts 0.25 above the triangle's box
+        // and leaves it. Its edge functions' products are beyond any precision, the edge test
+        // passed it, and brute force reported a hit at t = -0.0 that a tree did not.
+        let tri = Triangle::new(
+            Vec3::new(-8.78065e21, -8.780711e21, -8.780711e21),
+            Vec3::new(-8.780711e21, 9e-44, 6.8697e-41),
+            Vec3::new(3.8333437e34, 3.4681e-41, 1.8435796e-38),
+        );
+        let o = Vec3::new(-1.0, 0.0, 0.25);
+        assert!(o.z > tri.bounds().max.z);
+        assert_eq!(hit(&tri, o, Vec3::new(-1.0, 0.0, 2.0)), None);
+        // The same triangle is still hit where a ray does cross it, at its first corner.
+        let corner = tri.v[0];
+        let (t, _, _) = hit(&tri, corner + Vec3::new(0.0, 0.0, 1e21), Vec3::NEG_Z).unwrap();
+        assert!((t - 1e21).abs() <= 1e21 * 1e-6, "{t}");
     }
 
     #[test]

@@ -204,7 +204,9 @@ impl Leaves for TriangleBlocks {
             while pass != 0 {
                 let lane = pass.trailing_zeros() as usize;
                 pass &= pass - 1;
-                let (t, bu, bv) = block.triangle(lane).distance_f64(r);
+                let Some((t, bu, bv)) = block.triangle(lane).distance_f64(r) else {
+                    continue;
+                };
                 let id = block.id[lane];
                 if t >= r.ray.tmin && t <= hit.t && hit.accepts(t, r.instance, id) {
                     hit.set(t, r.instance, id, bu, bv);
