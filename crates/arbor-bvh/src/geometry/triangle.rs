@@ -134,16 +134,16 @@ impl Triangle {
             }
         }
         // A hit must lie in the triangle's box. Far from a huge triangle's corners (fuzzing
-        // found a ray 0.25 from one whose corners lie near 1e21) the edge functions' products
-        // are beyond any precision and the edge test may pass a ray that misses; a tree,
-        // culling by the triangle's box, then disagrees with brute force. The tolerance,
-        // 2^-20 of the coordinates' size, is far above what a true hit can be off by (the
+        // found rays 0.25 and 4e-39 from one whose corners lie near 1e21) the edge functions'
+        // products are beyond any precision and the edge test may pass a ray that misses; a
+        // tree, culling by the triangle's box, then disagrees with brute force. Per axis, the
+        // tolerance is 2^-20 of that axis's coordinates (the origin's and the point's), and
+        // 16 of the smallest subnormal floats: far above what a true hit can be off by (the
         // edge test runs in single precision: a ray at a shared edge, hit by the watertight
-        // rule, lies up to about an ulp of single precision outside one of the two
-        // triangles) and far below a miss of this kind.
-        // (Relative to the origin, as the corners `a`, `b`, `c` are.)
+        // rule, lies up to about an ulp outside one of the two triangles) and far below a
+        // miss of this kind. (Relative to the origin, as the corners `a`, `b`, `c` are.)
         let point = d * t;
-        let tolerance = (o.abs().max_element() + point.abs().max_element()) * TOLERANCE;
+        let tolerance = (o.abs() + point.abs()) * TOLERANCE + SUBNORMAL_TOLERANCE;
         let lo = a.min(b).min(c) - tolerance;
         let hi = a.max(b).max(c) + tolerance;
         if point.cmplt(lo).any() || point.cmpgt(hi).any() {
@@ -172,8 +172,11 @@ impl Triangle {
 }
 
 /// How far (relative to the size of the coordinates) a hit may lie outside its triangle's box
-/// before it is taken for rounding noise: 2^-20.
+/// before it is taken for rounding noise: 2^-20, and [`SUBNORMAL_TOLERANCE`] besides.
 const TOLERANCE: f64 = 1.0 / (1u64 << 20) as f64;
+
+/// Sixteen of the smallest positive subnormal single-precision float (2^-149).
+const SUBNORMAL_TOLERANCE: f64 = 16.0 * 1.401298464324817e-45;
 
 /// The edge functions of [`Triangle::intersect`] redone in double precision, for a ray on an
 /// edge or products below or beyond single precision (coordinates near 1e-30 or 1e30), and
@@ -223,6 +226,11 @@ mod tests {
         let o = Vec3::new(-1.0, 0.0, 0.25);
         assert!(o.z > tri.bounds().max.z);
         assert_eq!(hit(&tri, o, Vec3::new(-1.0, 0.0, 2.0)), None);
+        // (...origin-4e-39-beside-a-huge-triangles-box.bin) A ray whose origin lies 4e-39
+        // beside the box, its subnormal direction leading away: the tolerance is per axis.
+        let o = Vec3::new(-1.0, 4.316268e-39, -0.0);
+        assert!(o.y > tri.bounds().max.y);
+        assert_eq!(hit(&tri, o, Vec3::new(-8.7e-44, 2.68e-43, 0.0)), None);
         // The same triangle is still hit where a ray does cross it, at its first corner.
         let corner = tri.v[0];
         let (t, _, _) = hit(&tri, corner + Vec3::new(0.0, 0.0, 1e21), Vec3::NEG_Z).unwrap();
