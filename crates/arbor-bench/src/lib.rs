@@ -4,11 +4,12 @@
 //! ([`workloads`]), the trace loop with its answers, dump format and agreement rule
 //! ([`trace`]), the contenders by typed id ([`contender`]), the peer libraries
 //! (`peers`, with the cargo feature of that name), the run itself ([`run`]) and what it writes
-//! ([`results`], [`report`], [`charts`]). The `arbor trace` and `arbor bench` commands are thin
+//! ([`results`], [`report`], [`charts`]; the peak memory of each scene by [`memory`]). The `arbor trace` and `arbor bench` commands are thin
 //! layers over this crate; the tests that check arbor against the reference answers use it too.
 
 pub mod charts;
 pub mod contender;
+pub mod memory;
 #[cfg(feature = "peers")]
 pub mod peers;
 pub mod report;

@@ -184,6 +184,15 @@ pub fn report_md(r: &Results, charts_note: &str) -> String {
             "## {} ({} triangles; brute force sampled on {} rays per workload)\n",
             s.scene, s.triangles, s.brute_rays
         );
+        if let (Some(peak), Some(per)) = (s.peak_rss_bytes, s.peak_rss_bytes_per_triangle) {
+            let _ = writeln!(
+                m,
+                "Peak resident memory while this scene was loaded, built by every contender \
+                 below and traced: {:.1} MB, {per:.0} bytes a triangle (the bench's own memory \
+                 included).\n",
+                peak as f64 / 1e6
+            );
+        }
         // Structure.
         let mut head = "| contender |".to_string();
         let mut rule = "|---|".to_string();

@@ -125,6 +125,11 @@ pub struct SceneResult {
     pub brute_rays: usize,
     pub built: Vec<Built>,
     pub traced: Vec<Traced>,
+    /// The process's peak resident memory while this scene was loaded, built by every
+    /// contender and traced (the bench's own memory included), where the system can say
+    /// (Linux: `VmHWM`, reset before each scene).
+    pub peak_rss_bytes: Option<u64>,
+    pub peak_rss_bytes_per_triangle: Option<f64>,
 }
 
 impl SceneResult {

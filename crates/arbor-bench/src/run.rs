@@ -18,6 +18,7 @@ use indicatif::{ProgressBar, ProgressStyle};
 
 use crate::contender::ContenderId;
 use crate::median;
+use crate::memory;
 use crate::report;
 use crate::results::{BuildTime, Built, Rate, Results, Row, SceneResult, Traced};
 use crate::trace::{agreement, strided, trace, Answer};
@@ -348,6 +349,7 @@ fn run_scene(
     rows: &mut Vec<Row>,
     bar: &ProgressBar,
 ) -> Result<SceneResult> {
+    let peak_measured = memory::reset_peak();
     let scene = Scene::load(spec).with_context(|| format!("scene {spec}"))?;
     let g = &scene.geometry;
     bar.set_message(scene.name.clone());
@@ -434,12 +436,16 @@ fn run_scene(
             );
         }
     }
+    let peak_rss_bytes = if peak_measured { memory::peak() } else { None };
     Ok(SceneResult {
         scene: scene.name.clone(),
         triangles: g.triangles.len(),
         brute_rays,
         built,
         traced,
+        peak_rss_bytes,
+        peak_rss_bytes_per_triangle: peak_rss_bytes
+            .map(|b| b as f64 / g.triangles.len().max(1) as f64),
     })
 }
 
