@@ -6,6 +6,7 @@
 //! sequence. Hits still report the caller's index, and ties still go by it, so the answers are
 //! exactly those of the indexed layout; the copy costs memory and a little build time.
 
+use crate::bvh::traverse::{dispatch, Flat};
 use crate::primitives::Permute;
 use crate::{Aabb, Bvh, Hit, PreparedRay, Primitives, Query, TraversalStats, Vec3};
 
@@ -75,7 +76,7 @@ impl<P: Primitives> Primitives for LeafOrdered<P> {
 
     #[inline(always)]
     fn intersect_as(&self, i: u32, _id: u32, ray: &PreparedRay, hit: &mut Hit) -> bool {
-        self.prims.intersect_as(i, self.ids[i as usize], ray, hit)
+        self.prims.intersect_as_listed(i, &self.ids, ray, hit)
     }
 }
 
@@ -85,6 +86,8 @@ impl<P: Primitives> Primitives for LeafOrdered<P> {
 pub struct OrderedBvh<P> {
     /// The tree, its order turned to index `prims`.
     bvh: Bvh,
+    /// Whether the order is the identity (the copy of a set of one kind).
+    identity: bool,
     prims: LeafOrdered<P>,
 }
 
@@ -107,6 +110,7 @@ impl<P: Permute> OrderedBvh<P> {
         };
         bvh.order = position;
         Self {
+            identity: bvh.order.iter().enumerate().all(|(i, &p)| p == i as u32),
             bvh,
             prims: LeafOrdered::from_parts(copy, ids),
         }
@@ -128,6 +132,24 @@ impl<P: Permute> OrderedBvh<P> {
     }
 }
 
+impl<P: Primitives> OrderedBvh<P> {
+    /// Either query, on the flat tree (without reading its order where that is the identity).
+    #[inline(always)]
+    fn query<const ANY: bool>(
+        &self,
+        ray: &PreparedRay,
+        hit: &mut Hit,
+        stats: Option<&mut TraversalStats>,
+    ) -> bool {
+        let b = &self.bvh;
+        if self.identity {
+            dispatch::<_, _, ANY>(&Flat::<true>::of(b), &self.prims, ray, hit, stats)
+        } else {
+            dispatch::<_, _, ANY>(&Flat::<false>::of(b), &self.prims, ray, hit, stats)
+        }
+    }
+}
+
 impl<P: Primitives + Send + Sync, Q: Primitives + ?Sized> Query<Q> for OrderedBvh<P> {
     fn closest_hit_from(
         &self,
@@ -136,7 +158,7 @@ impl<P: Primitives + Send + Sync, Q: Primitives + ?Sized> Query<Q> for OrderedBv
         hit: &mut Hit,
         stats: Option<&mut TraversalStats>,
     ) -> bool {
-        self.bvh.closest_hit_from(&self.prims, ray, hit, stats)
+        self.query::<false>(ray, hit, stats)
     }
 
     fn any_hit_from(
@@ -146,6 +168,6 @@ impl<P: Primitives + Send + Sync, Q: Primitives + ?Sized> Query<Q> for OrderedBv
         hit: &mut Hit,
         stats: Option<&mut TraversalStats>,
     ) -> bool {
-        self.bvh.any_hit_from(&self.prims, ray, hit, stats)
+        self.query::<true>(ray, hit, stats)
     }
 }

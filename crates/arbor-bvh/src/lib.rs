@@ -40,7 +40,7 @@ pub use brute::Brute;
 pub use builders::{
     optimize, BuildError, BuildInput, BuildOptions, Builder, BuilderKind, Optimized, MAX_BINS,
 };
-pub use bvh::{Bvh, BvhStats, Node, SahCosts, ValidationError, MAX_DEPTH};
+pub use bvh::{Bvh, BvhStats, Node, Nodes, SahCosts, ValidationError, MAX_DEPTH};
 pub use dynamic::DynamicBvh;
 pub use geometry::{Aabb, Hit, PreparedRay, Ray, Sphere, Triangle};
 pub use layout::{Layout, LeafOrdered, OrderedBvh};

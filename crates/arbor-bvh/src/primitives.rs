@@ -32,6 +32,13 @@ pub trait Primitives: Sync {
     /// primitives into another order ([`crate::LeafOrdered`]) and reports the original index.
     fn intersect_as(&self, i: u32, id: u32, ray: &PreparedRay, hit: &mut Hit) -> bool;
 
+    /// [`Primitives::intersect_as`] primitive `i` as `ids[i]`: how a leaf-ordered copy tests
+    /// its primitives. A set may read `ids` only when the ray hits (triangles do).
+    #[inline(always)]
+    fn intersect_as_listed(&self, i: u32, ids: &[u32], ray: &PreparedRay, hit: &mut Hit) -> bool {
+        self.intersect_as(i, ids[i as usize], ray, hit)
+    }
+
     /// [`Primitives::intersect_as`] primitive `i` as itself.
     #[inline(always)]
     fn intersect(&self, i: u32, ray: &PreparedRay, hit: &mut Hit) -> bool {
@@ -105,6 +112,11 @@ impl Primitives for TriangleMesh {
     #[inline(always)]
     fn intersect_as(&self, i: u32, id: u32, ray: &PreparedRay, hit: &mut Hit) -> bool {
         self.triangles[i as usize].intersect_hit(ray, id, hit)
+    }
+
+    #[inline(always)]
+    fn intersect_as_listed(&self, i: u32, ids: &[u32], ray: &PreparedRay, hit: &mut Hit) -> bool {
+        self.triangles[i as usize].intersect_hit_lazy(ray, || ids[i as usize], hit)
     }
 }
 

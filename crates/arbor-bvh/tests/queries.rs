@@ -187,7 +187,7 @@ fn validate_finds_a_child_stored_before_its_parent() {
         Node::leaf(unit, 2, 1),
     ];
     let bvh = Bvh {
-        nodes,
+        nodes: nodes.into(),
         order: vec![0, 1, 2],
     };
     assert_eq!(
@@ -205,7 +205,8 @@ fn validate_finds_a_child_stored_before_its_parent() {
             Node::leaf(unit, 2, 1),
             Node::leaf(unit, 0, 1),
             Node::leaf(unit, 1, 1),
-        ],
+        ]
+        .into(),
         order: vec![0, 1, 2],
     };
     assert_eq!(good.validate(&[unit; 3]), Ok(()));

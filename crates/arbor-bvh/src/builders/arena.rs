@@ -4,7 +4,7 @@
 //! Leaves cover a range `order[first .. first + count]` of primitive indices, so a tree from
 //! a top-down builder (leaves of several primitives) converts to an arena and back unchanged.
 
-use crate::bvh::Node;
+use crate::bvh::{Node, Nodes};
 use crate::{Aabb, Bvh, SahCosts};
 
 /// "No node": the root's parent, a leaf's children.
@@ -140,7 +140,7 @@ impl Arena {
             }
         }
         let mut out = Bvh {
-            nodes: Vec::with_capacity(n),
+            nodes: Nodes::with_capacity(n),
             order: Vec::with_capacity(self.order.len()),
         };
         out.nodes.push(Node::leaf(Aabb::EMPTY, 0, 1));

@@ -143,3 +143,28 @@ fn unknown_builder_names_the_known_ones() {
     assert!(e.contains("midpoint"), "{e}");
     assert_eq!("midpoint".parse::<BuilderKind>(), Ok(BuilderKind::Midpoint));
 }
+
+#[test]
+fn every_builder_puts_sibling_pairs_on_one_cache_line() {
+    // Siblings at an odd `first` share a line of `Nodes`; at an even one they would straddle
+    // two, and every visit of their parent would read both.
+    let mut rng = crate::SplitMix64::new(7);
+    let pts: Vec<Vec3> = (0..3000)
+        .map(|_| Vec3::new(rng.next_f32(), rng.next_f32(), rng.next_f32()) * 100.0)
+        .collect();
+    let input = input_of_points(&pts, 0.7);
+    for &b in BuilderKind::ALL {
+        let bvh = check(&input, b);
+        for (i, n) in bvh.nodes.iter().enumerate() {
+            if !n.is_leaf() {
+                assert!(
+                    n.first % 2 == 1,
+                    "{b}: node {i} has its children at {}",
+                    n.first
+                );
+                let a = &bvh.nodes[n.first as usize] as *const _ as usize;
+                assert_eq!(a % 64, 0, "{b}: node {i}'s children start mid-line");
+            }
+        }
+    }
+}

@@ -13,7 +13,7 @@
 
 use glam::Vec3;
 
-use crate::bvh::Node;
+use crate::bvh::{Node, Nodes};
 use crate::{Aabb, BuildInput, Bvh};
 
 /// A primitive as the top-down builders move it around: its box and centroid travel with
@@ -146,7 +146,7 @@ fn build_range(
 
 /// Drop the unused slots, keeping the order of the used ones (so parents stay before their
 /// children and sibling pairs stay adjacent): two sequential passes.
-fn compact(slots: &[Node]) -> Vec<Node> {
+fn compact(slots: &[Node]) -> Nodes {
     let mut rank = Vec::with_capacity(slots.len());
     let mut used = 0u32;
     for s in slots {

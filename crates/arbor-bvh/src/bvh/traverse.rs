@@ -1,13 +1,15 @@
 //! The traversal of binary trees that closest-hit and any-hit queries share, written once
-//! for every binary layout ([`Bvh`]'s flat array with sibling pairs, and the arena that
-//! [`crate::DynamicBvh`] edits in place) through the small [`BinaryTree`] view.
+//! for every binary layout ([`Bvh`]'s flat array with sibling pairs, read through [`Flat`],
+//! and the arena that [`crate::DynamicBvh`] edits in place) through the small [`BinaryTree`]
+//! view.
 //!
 //! The traversal keeps a fixed-size stack of `(node, entry distance)`, visits the nearer child
 //! first, and skips a popped node whose entry distance is beyond the closest hit found since it
 //! was pushed. An any-hit query returns at the first primitive hit within the segment.
 
 use super::MAX_DEPTH;
-use crate::{Aabb, Bvh, Hit, PreparedRay, Primitives, Query, TraversalStats};
+use crate::query::stack::Stack;
+use crate::{Aabb, Bvh, Hit, Node, PreparedRay, Primitives, Query, TraversalStats};
 
 /// How far past the closest hit a box may start and still be visited, relative to the hit's
 /// distance: the box's slab distances and the primitive's `t` are computed differently and
@@ -37,7 +39,11 @@ pub(crate) trait BinaryTree {
 /// What a node holds, read with one look-up.
 pub(crate) enum Visit<'a> {
     Inner(u32, u32),
+    /// A leaf's primitives, listed.
     Leaf(&'a [u32]),
+    /// A leaf's primitives `first .. first + count`, where the order is the identity (a
+    /// leaf-ordered copy of one kind): no list to read.
+    Slots(u32, u32),
 }
 
 /// A stack of `(node, entry distance)`.
@@ -47,32 +53,17 @@ pub(crate) trait TraversalStack: Default {
 }
 
 /// A stack of [`MAX_DEPTH`] entries, enough for any tree that passes [`Bvh::validate`].
-pub(crate) struct FixedStack {
-    entries: [(u32, f32); MAX_DEPTH],
-    len: usize,
-}
-
-impl Default for FixedStack {
-    #[inline(always)]
-    fn default() -> Self {
-        Self {
-            entries: [(0, 0.0); MAX_DEPTH],
-            len: 0,
-        }
-    }
-}
+pub(crate) type FixedStack = Stack<(u32, f32), MAX_DEPTH>;
 
 impl TraversalStack for FixedStack {
     #[inline(always)]
     fn push(&mut self, entry: (u32, f32)) {
-        self.entries[self.len] = entry;
-        self.len += 1;
+        Stack::push(self, entry);
     }
 
     #[inline(always)]
     fn pop(&mut self) -> Option<(u32, f32)> {
-        self.len = self.len.checked_sub(1)?;
-        Some(self.entries[self.len])
+        Stack::pop(self)
     }
 }
 
@@ -88,7 +79,25 @@ impl TraversalStack for Vec<(u32, f32)> {
     }
 }
 
-impl BinaryTree for Bvh {
+/// A flat tree ([`Bvh`]'s nodes and order) as traversal reads it. Where the order is the
+/// identity (`IDENTITY`: a leaf-ordered copy of a set of one kind), leaves test their slots
+/// directly and the order is not read, which saves a load and a cache line a leaf.
+pub(crate) struct Flat<'a, const IDENTITY: bool> {
+    nodes: &'a [Node],
+    order: &'a [u32],
+}
+
+impl<'a, const IDENTITY: bool> Flat<'a, IDENTITY> {
+    #[inline(always)]
+    pub(crate) fn of(bvh: &'a Bvh) -> Self {
+        Self {
+            nodes: &bvh.nodes,
+            order: &bvh.order,
+        }
+    }
+}
+
+impl<const IDENTITY: bool> BinaryTree for Flat<'_, IDENTITY> {
     type Stack = FixedStack;
 
     #[inline(always)]
@@ -104,10 +113,12 @@ impl BinaryTree for Bvh {
     #[inline(always)]
     fn visit(&self, node: u32) -> Visit<'_> {
         let n = &self.nodes[node as usize];
-        if n.is_leaf() {
-            Visit::Leaf(&self.order[n.first as usize..(n.first + n.count) as usize])
-        } else {
+        if !n.is_leaf() {
             Visit::Inner(n.first, n.first + 1)
+        } else if IDENTITY {
+            Visit::Slots(n.first, n.count)
+        } else {
+            Visit::Leaf(&self.order[n.first as usize..(n.first + n.count) as usize])
         }
     }
 }
@@ -120,7 +131,7 @@ impl<P: Primitives + ?Sized> Query<P> for Bvh {
         hit: &mut Hit,
         stats: Option<&mut TraversalStats>,
     ) -> bool {
-        dispatch::<_, P, false>(self, prims, ray, hit, stats)
+        dispatch::<_, P, false>(&Flat::<false>::of(self), prims, ray, hit, stats)
     }
 
     fn any_hit_from(
@@ -130,7 +141,7 @@ impl<P: Primitives + ?Sized> Query<P> for Bvh {
         hit: &mut Hit,
         stats: Option<&mut TraversalStats>,
     ) -> bool {
-        dispatch::<_, P, true>(self, prims, ray, hit, stats)
+        dispatch::<_, P, true>(&Flat::<false>::of(self), prims, ray, hit, stats)
     }
 }
 
@@ -174,6 +185,19 @@ fn traverse<T: BinaryTree, P: Primitives + ?Sized, const ANY: bool, const STATS:
         match tree.visit(current) {
             Visit::Leaf(prims_of_leaf) => {
                 for &p in prims_of_leaf {
+                    if STATS {
+                        stats.prim_tests += 1;
+                    }
+                    if prims.intersect(p, r, hit) {
+                        found = true;
+                        if ANY {
+                            return true;
+                        }
+                    }
+                }
+            }
+            Visit::Slots(first, count) => {
+                for p in first..first + count {
                     if STATS {
                         stats.prim_tests += 1;
                     }

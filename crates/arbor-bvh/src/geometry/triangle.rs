@@ -161,12 +161,28 @@ impl Triangle {
     /// instance): returns whether `hit` was replaced.
     #[inline(always)]
     pub fn intersect_hit(&self, r: &PreparedRay, prim: u32, hit: &mut Hit) -> bool {
-        match self.intersect(r, hit.t) {
-            Some((t, u, v)) if hit.accepts(t, r.instance, prim) => {
-                hit.set(t, r.instance, prim, u, v);
-                true
-            }
-            _ => false,
+        self.intersect_hit_lazy(r, || prim, hit)
+    }
+
+    /// [`Triangle::intersect_hit`] with the primitive index read only when the ray hits: a
+    /// leaf-ordered copy keeps its original indices in an array of their own, which most
+    /// tests then never touch.
+    #[inline(always)]
+    pub fn intersect_hit_lazy(
+        &self,
+        r: &PreparedRay,
+        prim: impl FnOnce() -> u32,
+        hit: &mut Hit,
+    ) -> bool {
+        let Some((t, u, v)) = self.intersect(r, hit.t) else {
+            return false;
+        };
+        let prim = prim();
+        if hit.accepts(t, r.instance, prim) {
+            hit.set(t, r.instance, prim, u, v);
+            true
+        } else {
+            false
         }
     }
 }

@@ -7,6 +7,7 @@
 //! with the trait.
 
 mod batch;
+pub(crate) mod stack;
 mod stats;
 
 pub use batch::{BatchError, BatchOptions, Batched};

@@ -4,14 +4,13 @@
 //! the others pushed farthest first. A popped entry farther than the closest hit (with the
 //! binary traversal's slack) is skipped; any-hit returns at the first primitive hit.
 
-use std::mem::MaybeUninit;
-
 use super::lanes::Lanes;
 use super::leaves::Leaves;
 use super::node::{WideNode, LEAF};
 use crate::bvh::traverse::cull_limit;
 use crate::bvh::MAX_DEPTH;
 use crate::geometry::FAR_SCALE;
+use crate::query::stack::Stack;
 use crate::{Hit, PreparedRay, TraversalStats};
 
 /// A node or leaf to visit: a node index (`count == 0`) or a leaf's first slot and count.
@@ -27,37 +26,6 @@ pub(crate) struct Entry {
 /// (A tree deeper than that, which no builder makes, panics on overflow: the pushes are
 /// bounds-checked.)
 pub(crate) const STACK: usize = 7 * MAX_DEPTH + 1;
-
-/// A stack of entries that is not cleared when made: clearing it per ray would cost more
-/// than a shallow query (the binary traversal's zeroed 1 KB stack was 2.7 % of all
-/// instructions on suzanne's primary rays under callgrind).
-pub(crate) struct Stack {
-    entries: [MaybeUninit<Entry>; STACK],
-    len: usize,
-}
-
-impl Stack {
-    #[inline(always)]
-    pub fn new() -> Self {
-        Self {
-            entries: [const { MaybeUninit::uninit() }; STACK],
-            len: 0,
-        }
-    }
-
-    #[inline(always)]
-    fn push(&mut self, e: Entry) {
-        self.entries[self.len] = MaybeUninit::new(e);
-        self.len += 1;
-    }
-
-    #[inline(always)]
-    fn pop(&mut self) -> Option<Entry> {
-        self.len = self.len.checked_sub(1)?;
-        // SAFETY: every slot below `len` was written by `push`.
-        Some(unsafe { self.entries[self.len].assume_init() })
-    }
-}
 
 /// What a node test needs of the ray, in lanes, computed once per query.
 pub(crate) struct RayLanes<L> {
@@ -152,7 +120,7 @@ pub(crate) fn traverse<
         return false;
     }
     let lanes = RayLanes::<L>::new::<N>(r);
-    let mut stack = Stack::new();
+    let mut stack: Stack<Entry, STACK> = Stack::new();
     let mut next = Entry {
         node: 0,
         count: 0,
