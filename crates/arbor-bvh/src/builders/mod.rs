@@ -33,6 +33,8 @@ pub struct BuildInput {
 pub enum BuildError {
     #[error("primitive {index} has a non-finite bounding box ({bounds:?}): NaN or infinite coordinates cannot be placed in a tree")]
     NonFiniteBox { index: usize, bounds: Aabb },
+    #[error("primitive {index} has a non-finite centroid ({centroid:?}) in a finite box")]
+    NonFiniteCentroid { index: usize, centroid: Vec3 },
     #[error("primitive {index} has an empty bounding box ({bounds:?})")]
     EmptyBox { index: usize, bounds: Aabb },
     #[error("{boxes} boxes but {centroids} centroids")]
@@ -56,8 +58,14 @@ impl BuildInput {
             return Err(BuildError::TooMany(boxes.len()));
         }
         for (index, (b, c)) in boxes.iter().zip(&centroids).enumerate() {
-            if !b.is_finite() || !c.is_finite() {
+            if !b.is_finite() {
                 return Err(BuildError::NonFiniteBox { index, bounds: *b });
+            }
+            if !c.is_finite() {
+                return Err(BuildError::NonFiniteCentroid {
+                    index,
+                    centroid: *c,
+                });
             }
             if b.is_empty() {
                 return Err(BuildError::EmptyBox { index, bounds: *b });

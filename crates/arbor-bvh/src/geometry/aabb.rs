@@ -76,8 +76,15 @@ impl Aabb {
         }
     }
 
+    /// The centre; for a finite box near the largest float, whose corners' sum overflows,
+    /// the halves are added instead.
     pub fn center(&self) -> Vec3 {
-        (self.min + self.max) * 0.5
+        let c = (self.min + self.max) * 0.5;
+        if c.is_finite() || !self.is_finite() {
+            c
+        } else {
+            self.min * 0.5 + self.max * 0.5
+        }
     }
 
     /// Surface area; 0 for an empty box.

@@ -17,8 +17,16 @@ impl Triangle {
         Aabb::from_points(self.v)
     }
 
+    /// The mean of the corners. Corners near the largest float, whose sum overflows, get the
+    /// mean in double precision (fuzzing found one), so a finite triangle has a finite centroid.
     pub fn centroid(&self) -> Vec3 {
-        (self.v[0] + self.v[1] + self.v[2]) / 3.0
+        let c = (self.v[0] + self.v[1] + self.v[2]) / 3.0;
+        if c.is_finite() || !self.v.iter().all(|p| p.is_finite()) {
+            c
+        } else {
+            let [a, b, c] = self.v.map(|p| p.as_dvec3());
+            ((a + b + c) / 3.0).as_vec3()
+        }
     }
 
     /// The geometric normal (not normalised), by the winding `v0, v1, v2`.
@@ -226,6 +234,22 @@ mod tests {
         let r = PreparedRay::new(&Ray::new(o, d)).unwrap();
         tri.intersect(&r, f32::INFINITY)
             .map(|(t, u, v)| (t * r.t_unit, u, v))
+    }
+
+    #[test]
+    fn the_centroid_of_corners_near_the_largest_float_is_finite() {
+        // Found by fuzzing (fuzz/regressions/query/centroid-overflows.bin): the build
+        // refused a finite triangle whose corners' sum overflowed.
+        let t = Triangle::new(
+            Vec3::new(-4.286385e-34, 2.0555553e25, -3.1307986e38),
+            Vec3::new(-4.046114e-34, 8.42124e28, -3.1307986e38),
+            Vec3::new(-4.1e-34, 1e26, -1.9401035e37),
+        );
+        let c = t.centroid();
+        assert!(c.is_finite(), "{c}");
+        assert!(t.bounds().min.cmple(c).all() && c.cmple(t.bounds().max).all());
+        let nan = Triangle::new(Vec3::NAN, Vec3::ZERO, Vec3::ONE);
+        assert!(!nan.centroid().is_finite());
     }
 
     #[test]
