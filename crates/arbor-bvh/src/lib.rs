@@ -42,10 +42,12 @@ pub use builders::{
 };
 pub use bvh::{Bvh, BvhStats, Node, Nodes, SahCosts, ValidationError, MAX_DEPTH};
 pub use dynamic::DynamicBvh;
-pub use geometry::{Aabb, Hit, PreparedRay, Ray, Sphere, Triangle};
+pub use geometry::{Aabb, ClosestPoint, Hit, PreparedRay, Ray, Sphere, Triangle};
 pub use layout::{Layout, LeafOrdered, OrderedBvh};
 pub use primitives::{triangle_bounds, Permute, Primitives, TriangleMesh};
-pub use query::{BatchError, BatchOptions, Batched, Query, TraversalStats};
+pub use query::{
+    BatchError, BatchOptions, Batched, ClosestPoints, PointHit, Query, TraversalStats,
+};
 pub use rng::SplitMix64;
 pub use wide::{Indexed, Isa, Leaves, TriangleBlocks, WideBvh, WideNode, WideValidationError};
 

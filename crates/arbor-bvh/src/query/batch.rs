@@ -95,11 +95,16 @@ where
     })
 }
 
-/// The parallel loop both batch queries share.
-fn run<T, F>(rays: &[Ray], options: &BatchOptions, one: F) -> Result<Batched<T>, BatchError>
+/// The parallel loop every batch query shares, over rays or points.
+pub(crate) fn run<I, T, F>(
+    rays: &[I],
+    options: &BatchOptions,
+    one: F,
+) -> Result<Batched<T>, BatchError>
 where
+    I: Sync,
     T: Send,
-    F: Fn(&Ray, Option<&mut TraversalStats>) -> T + Sync,
+    F: Fn(&I, Option<&mut TraversalStats>) -> T + Sync,
 {
     let work = || {
         // Small batches (brute force's samples) still spread over every thread.

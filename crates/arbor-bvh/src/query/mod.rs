@@ -6,11 +6,14 @@
 //! conveniences and the batch queries ([`Query::closest_hits`], [`Query::any_hits`]) come
 //! with the trait.
 
+mod all_hits;
 mod batch;
+mod nearest;
 pub(crate) mod stack;
 mod stats;
 
 pub use batch::{BatchError, BatchOptions, Batched};
+pub use nearest::{ClosestPoints, PointHit};
 pub use stats::TraversalStats;
 
 use crate::{Hit, PreparedRay, Primitives, Ray};
