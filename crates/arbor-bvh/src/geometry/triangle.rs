@@ -1,6 +1,7 @@
 use glam::Vec3;
 
 use super::{Aabb, Hit, PreparedRay};
+use crate::bvh::traverse::cull_limit;
 
 /// A triangle by its three corners.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -99,8 +100,8 @@ impl Triangle {
     }
 
     /// The sheared-space distance and barycentrics of a hit, in double precision; `None` when
-    /// the point at that distance lies outside the triangle's box, so the edge test's
-    /// verdict was rounding noise (below).
+    /// the ray does not reach the triangle's box by that distance, so the edge test's verdict
+    /// was rounding noise (below).
     #[inline]
     pub(crate) fn distance_f64(&self, r: &PreparedRay) -> Option<(f32, f32, f32)> {
         let o = r.ray.origin.as_dvec3();
@@ -141,27 +142,24 @@ impl Triangle {
                 t = plane;
             }
         }
-        // A hit must lie in the triangle's box. Far from a huge triangle's corners (fuzzing
-        // found rays 0.25 and 4e-39 from one whose corners lie near 1e21) the edge functions'
-        // products are beyond any precision and the edge test may pass a ray that misses; a
-        // tree, culling by the triangle's box, then disagrees with brute force. Per axis, the
-        // tolerance is 2^-20 of that axis's coordinates (the origin's and the point's), and
-        // 16 of the smallest subnormal floats: far above what a true hit can be off by (the
-        // edge test runs in single precision: a ray at a shared edge, hit by the watertight
-        // rule, lies up to about an ulp outside one of the two triangles) and far below a
-        // miss of this kind. (Relative to the origin, as the corners `a`, `b`, `c` are.)
-        let point = d * t;
-        let tolerance = (o.abs() + point.abs()) * TOLERANCE + SUBNORMAL_TOLERANCE;
-        let lo = a.min(b).min(c) - tolerance;
-        let hi = a.max(b).max(c) + tolerance;
-        if point.cmplt(lo).any() || point.cmpgt(hi).any() {
-            return None;
-        }
+        // A hit must be one the triangle's own box lets through, by the test a tree culls
+        // with: its slab test up to the hit's distance (with the tree's slack). Far from a
+        // huge triangle's corners the edge functions' products are beyond any precision
+        // (fuzzing found rays 0.25, 6e-8 and 4e-39 beside boxes of triangles with corners
+        // near 1e21 to 4e34), and the edge test may pass a ray that misses: brute force then
+        // reported a hit where a tree, culling by the box, did not. A box test this exact
+        // and a tree's test of every box above it (each of which holds this box, and which a
+        // tree tests up to a distance no nearer than this hit) agree, so both now refuse it.
+        // A true hit passes: the ray reaches the box by then. A ray through a shared edge,
+        // hit by the watertight rule a rounding outside one triangle, passes too, since it
+        // enters that triangle's box within the slack.
+        let t32 = t as f32;
+        self.bounds().intersect(r, cull_limit(t32))?;
         Some(if det > 0.0 {
-            (t as f32, (v / det) as f32, (w / det) as f32)
+            (t32, (v / det) as f32, (w / det) as f32)
         } else {
             // No weight survived the clamp (a sliver's noise): the centroid, not NaN.
-            (t as f32, 1.0 / 3.0, 1.0 / 3.0)
+            (t32, 1.0 / 3.0, 1.0 / 3.0)
         })
     }
 
@@ -194,13 +192,6 @@ impl Triangle {
         }
     }
 }
-
-/// How far (relative to the size of the coordinates) a hit may lie outside its triangle's box
-/// before it is taken for rounding noise: 2^-20, and [`SUBNORMAL_TOLERANCE`] besides.
-const TOLERANCE: f64 = 1.0 / (1u64 << 20) as f64;
-
-/// Sixteen of the smallest positive subnormal single-precision float (2^-149).
-const SUBNORMAL_TOLERANCE: f64 = 16.0 * 1.401298464324817e-45;
 
 /// The edge functions of [`Triangle::intersect`] redone in double precision, for a ray on an
 /// edge or products below or beyond single precision (coordinates near 1e-30 or 1e30), and
@@ -267,10 +258,24 @@ mod tests {
         assert!(o.z > tri.bounds().max.z);
         assert_eq!(hit(&tri, o, Vec3::new(-1.0, 0.0, 2.0)), None);
         // (...origin-4e-39-beside-a-huge-triangles-box.bin) A ray whose origin lies 4e-39
-        // beside the box, its subnormal direction leading away: the tolerance is per axis.
+        // beside the box, its subnormal direction leading away.
         let o = Vec3::new(-1.0, 4.316268e-39, -0.0);
         assert!(o.y > tri.bounds().max.y);
         assert_eq!(hit(&tri, o, Vec3::new(-8.7e-44, 2.68e-43, 0.0)), None);
+        // (...ray-6e-8-beside-a-deep-triangles-box.bin) A triangle 1e37 deep and 1e-17 wide,
+        // and a ray that crosses the plane of its width 6e-8 before that of its height.
+        let deep = Triangle::new(
+            Vec3::new(-7.7014525e-28, 2.342306e-28, 4.6138596e31),
+            Vec3::new(-1.3340692e-17, -9.476153e-34, 3.2896418e26),
+            Vec3::new(3.57e-43, 0.0, -1.940118e37),
+        );
+        let (o, d) = (
+            Vec3::new(0.13107777, 3.5692315, 2.7977724),
+            Vec3::new(-0.13107783, -3.5692315, 8.421482e28),
+        );
+        let r = PreparedRay::new(&Ray::new(o, d)).unwrap();
+        assert_eq!(deep.bounds().intersect(&r, f32::INFINITY), None);
+        assert_eq!(hit(&deep, o, d), None);
         // The same triangle is still hit where a ray does cross it, at its first corner.
         let corner = tri.v[0];
         let (t, _, _) = hit(&tri, corner + Vec3::new(0.0, 0.0, 1e21), Vec3::NEG_Z).unwrap();
