@@ -70,7 +70,7 @@ fn regions(a: DVec3, b: DVec3, c: DVec3, p: DVec3) -> (f64, f64) {
         return (1.0 - w, w); // edge bc
     }
     let denom = va + vb + vc;
-    if !(denom > 0.0) {
+    if denom.is_nan() || denom <= 0.0 {
         // Nearly degenerate beyond what the region test resolves: the edges decide.
         return degenerate(a, b, c, p);
     }
