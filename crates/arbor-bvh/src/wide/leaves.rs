@@ -88,8 +88,12 @@ impl<P: crate::Permute + Send + Sync> Leaves for Indexed<P> {
 /// Four triangles, structure of arrays: `v[corner][axis][lane]` (NaN for a degenerate
 /// triangle), and each one's index in the caller's set (`u32::MAX` in lanes a leaf does not
 /// fill).
+///
+/// Aligned to 32 bytes, so a block (160 bytes, two and a half cache lines) starts on a line or
+/// half-way through one and spans three lines. At 16 bytes, as a large allocation starts,
+/// every other block started 48 bytes into a line and spanned four.
 #[derive(Clone, Copy, Debug)]
-#[repr(C, align(16))]
+#[repr(C, align(32))]
 pub(crate) struct TriangleBlock {
     pub v: [[[f32; 4]; 3]; 3],
     pub id: [u32; 4],
