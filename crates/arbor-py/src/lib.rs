@@ -1,0 +1,339 @@
+//! `arbor._arbor`: the compiled half of the Python package. The Python half
+//! (`python/arbor/__init__.py`) turns whatever arrays the caller passes into contiguous
+//! `(n, 3)` float32 arrays and back into the caller's leading shape; this half checks the
+//! mesh, builds the trees and answers queries with the GIL released, on all cores or on
+//! `threads`.
+//!
+//! A mesh keeps two trees over its triangles, built from one binary tree: the 8-wide tree
+//! with triangles in SIMD blocks for rays (the fastest arbor has), and the binary tree itself
+//! for closest points and all hits along a ray.
+
+use arbor_bvh::{
+    BatchOptions, BuildOptions, BuilderKind, Bvh, Hit, Isa, PointHit, Query, Ray, Triangle,
+    TriangleBlocks, TriangleMesh, Vec3, WideBvh,
+};
+use numpy::ndarray::Array2;
+use numpy::{IntoPyArray, PyArray1, PyArray2, PyReadonlyArray2};
+use pyo3::exceptions::{PyRuntimeError, PyValueError};
+use pyo3::prelude::*;
+
+/// A triangle mesh with its trees, ready for queries.
+#[pyclass(module = "arbor._arbor", frozen)]
+struct Mesh {
+    mesh: TriangleMesh,
+    bvh: Bvh,
+    wide: WideBvh<8, TriangleBlocks>,
+    builder: BuilderKind,
+}
+
+/// Rows of an `(n, 3)` array as points.
+fn points(a: &PyReadonlyArray2<'_, f32>, what: &str) -> PyResult<Vec<Vec3>> {
+    let v = a.as_array();
+    if v.ncols() != 3 {
+        return Err(PyValueError::new_err(format!(
+            "{what} must have shape (n, 3), not {:?}",
+            v.shape()
+        )));
+    }
+    Ok(v.rows()
+        .into_iter()
+        .map(|r| Vec3::new(r[0], r[1], r[2]))
+        .collect())
+}
+
+fn rays(
+    origins: &PyReadonlyArray2<'_, f32>,
+    directions: &PyReadonlyArray2<'_, f32>,
+    tmin: f32,
+    tmax: f32,
+) -> PyResult<Vec<Ray>> {
+    let (o, d) = (
+        points(origins, "origins")?,
+        points(directions, "directions")?,
+    );
+    if o.len() != d.len() {
+        return Err(PyValueError::new_err(format!(
+            "{} origins but {} directions",
+            o.len(),
+            d.len()
+        )));
+    }
+    if tmin.is_nan() || tmax.is_nan() {
+        return Err(PyValueError::new_err("tmin and tmax must not be NaN"));
+    }
+    Ok(o.into_iter()
+        .zip(d)
+        .map(|(o, d)| Ray::segment(o, d, tmin, tmax))
+        .collect())
+}
+
+fn options(threads: Option<usize>) -> PyResult<BatchOptions> {
+    match threads {
+        None => Ok(BatchOptions::default()),
+        Some(0) => Err(PyValueError::new_err("threads must be at least 1")),
+        Some(n) => Ok(BatchOptions::threads(n)),
+    }
+}
+
+fn batch_error(e: arbor_bvh::BatchError) -> PyErr {
+    PyRuntimeError::new_err(e.to_string())
+}
+
+/// `(n, k)` floats as a numpy array.
+fn matrix<'py, T: numpy::Element>(py: Python<'py>, k: usize, v: Vec<T>) -> Bound<'py, PyArray2<T>> {
+    let n = v.len() / k;
+    Array2::from_shape_vec((n, k), v)
+        .expect("k values a row")
+        .into_pyarray(py)
+}
+
+#[pymethods]
+impl Mesh {
+    /// Check the mesh and build its trees. `vertices` is `(n, 3)` float32, `faces` `(m, 3)`
+    /// int64 (the Python wrapper converts); `builder` names one of arbor's builders.
+    #[new]
+    fn new(
+        py: Python<'_>,
+        vertices: PyReadonlyArray2<'_, f32>,
+        faces: PyReadonlyArray2<'_, i64>,
+        builder: &str,
+    ) -> PyResult<Self> {
+        let builder: BuilderKind = builder.parse().map_err(PyValueError::new_err)?;
+        let v = points(&vertices, "vertices")?;
+        if let Some(i) = v.iter().position(|p| !p.is_finite()) {
+            return Err(PyValueError::new_err(format!(
+                "vertex {i} is not finite: {:?}",
+                v[i].to_array()
+            )));
+        }
+        let f = faces.as_array();
+        if f.ncols() != 3 {
+            return Err(PyValueError::new_err(format!(
+                "faces must have shape (m, 3), not {:?}",
+                f.shape()
+            )));
+        }
+        let mut triangles = Vec::with_capacity(f.nrows());
+        for (k, row) in f.rows().into_iter().enumerate() {
+            let mut corner = [Vec3::ZERO; 3];
+            for (c, &index) in corner.iter_mut().zip(row.iter()) {
+                *c = usize::try_from(index)
+                    .ok()
+                    .and_then(|i| v.get(i).copied())
+                    .ok_or_else(|| {
+                        PyValueError::new_err(format!(
+                            "face {k} refers to vertex {index}, outside the {} vertices",
+                            v.len()
+                        ))
+                    })?;
+            }
+            triangles.push(Triangle::new(corner[0], corner[1], corner[2]));
+        }
+        let mesh = TriangleMesh::new(triangles);
+        let (bvh, wide) = py
+            .allow_threads(|| {
+                let bvh = Bvh::build_primitives(&mesh, &BuildOptions::new(builder))?;
+                let wide = WideBvh::<8, TriangleBlocks>::over_triangles(
+                    &bvh,
+                    &mesh.triangles,
+                    Isa::best(),
+                );
+                Ok::<_, arbor_bvh::BuildError>((bvh, wide))
+            })
+            .map_err(|e| PyValueError::new_err(e.to_string()))?;
+        Ok(Self {
+            mesh,
+            bvh,
+            wide,
+            builder,
+        })
+    }
+
+    /// Number of triangles.
+    #[getter]
+    fn triangles(&self) -> usize {
+        self.mesh.triangles.len()
+    }
+
+    /// The builder's name.
+    #[getter]
+    fn builder(&self) -> &'static str {
+        self.builder.name()
+    }
+
+    /// Bytes of the trees and their copy of the triangles.
+    #[getter]
+    fn nbytes(&self) -> usize {
+        self.bvh.bytes() + self.wide.bytes()
+    }
+
+    /// Closest hits: `(t, prim, uv)` with `t` inf and `prim` -1 on a miss.
+    #[pyo3(signature = (origins, directions, tmin, tmax, threads=None))]
+    #[allow(clippy::type_complexity)]
+    fn intersect<'py>(
+        &self,
+        py: Python<'py>,
+        origins: PyReadonlyArray2<'py, f32>,
+        directions: PyReadonlyArray2<'py, f32>,
+        tmin: f32,
+        tmax: f32,
+        threads: Option<usize>,
+    ) -> PyResult<(
+        Bound<'py, PyArray1<f32>>,
+        Bound<'py, PyArray1<i64>>,
+        Bound<'py, PyArray2<f32>>,
+    )> {
+        let rays = rays(&origins, &directions, tmin, tmax)?;
+        let opts = options(threads)?;
+        let answers = py
+            .allow_threads(|| self.wide.closest_hits(&self.mesh, &rays, &opts))
+            .map_err(batch_error)?
+            .answers;
+        let n = answers.len();
+        let (mut t, mut prim, mut uv) = (
+            Vec::with_capacity(n),
+            Vec::with_capacity(n),
+            Vec::with_capacity(2 * n),
+        );
+        for a in &answers {
+            let h = a.unwrap_or(Hit {
+                t: f32::INFINITY,
+                prim: u32::MAX,
+                instance: Hit::NO_INSTANCE,
+                u: 0.0,
+                v: 0.0,
+            });
+            t.push(h.t);
+            prim.push(if a.is_some() { h.prim as i64 } else { -1 });
+            uv.extend([h.u, h.v]);
+        }
+        Ok((t.into_pyarray(py), prim.into_pyarray(py), matrix(py, 2, uv)))
+    }
+
+    /// Whether each ray hits anything within `[tmin, tmax]`.
+    #[pyo3(signature = (origins, directions, tmin, tmax, threads=None))]
+    fn occluded<'py>(
+        &self,
+        py: Python<'py>,
+        origins: PyReadonlyArray2<'py, f32>,
+        directions: PyReadonlyArray2<'py, f32>,
+        tmin: f32,
+        tmax: f32,
+        threads: Option<usize>,
+    ) -> PyResult<Bound<'py, PyArray1<bool>>> {
+        let rays = rays(&origins, &directions, tmin, tmax)?;
+        let opts = options(threads)?;
+        let answers = py
+            .allow_threads(|| self.wide.any_hits(&self.mesh, &rays, &opts))
+            .map_err(batch_error)?
+            .answers;
+        Ok(answers.into_pyarray(py))
+    }
+
+    /// Every hit of each ray, nearest first, at most `max_hits` a ray: flat arrays
+    /// `(ray, prim, t)`.
+    #[pyo3(signature = (origins, directions, tmin, tmax, max_hits, threads=None))]
+    #[allow(clippy::type_complexity, clippy::too_many_arguments)]
+    fn intersect_all<'py>(
+        &self,
+        py: Python<'py>,
+        origins: PyReadonlyArray2<'py, f32>,
+        directions: PyReadonlyArray2<'py, f32>,
+        tmin: f32,
+        tmax: f32,
+        max_hits: usize,
+        threads: Option<usize>,
+    ) -> PyResult<(
+        Bound<'py, PyArray1<i64>>,
+        Bound<'py, PyArray1<i64>>,
+        Bound<'py, PyArray1<f32>>,
+    )> {
+        let rays = rays(&origins, &directions, tmin, tmax)?;
+        let opts = options(threads)?;
+        let answers = py
+            .allow_threads(|| self.bvh.all_hits_batch(&self.mesh, &rays, max_hits, &opts))
+            .map_err(batch_error)?
+            .answers;
+        let total = answers.iter().map(Vec::len).sum();
+        let (mut ray, mut prim, mut t) = (
+            Vec::with_capacity(total),
+            Vec::with_capacity(total),
+            Vec::with_capacity(total),
+        );
+        for (i, hits) in answers.iter().enumerate() {
+            for h in hits {
+                ray.push(i as i64);
+                prim.push(h.prim as i64);
+                t.push(h.t);
+            }
+        }
+        Ok((
+            ray.into_pyarray(py),
+            prim.into_pyarray(py),
+            t.into_pyarray(py),
+        ))
+    }
+
+    /// The nearest point of the mesh to each point, within `max_distance`:
+    /// `(point, distance, prim, uv)`, with NaN, inf and -1 where nothing lies that near.
+    #[pyo3(signature = (points, max_distance, threads=None))]
+    #[allow(clippy::type_complexity)]
+    fn closest_point<'py>(
+        &self,
+        py: Python<'py>,
+        points: PyReadonlyArray2<'py, f32>,
+        max_distance: f32,
+        threads: Option<usize>,
+    ) -> PyResult<(
+        Bound<'py, PyArray2<f32>>,
+        Bound<'py, PyArray1<f32>>,
+        Bound<'py, PyArray1<i64>>,
+        Bound<'py, PyArray2<f32>>,
+    )> {
+        let p = self::points(&points, "points")?;
+        let opts = options(threads)?;
+        let answers = py
+            .allow_threads(|| self.bvh.closest_points(&self.mesh, &p, max_distance, &opts))
+            .map_err(batch_error)?
+            .answers;
+        let n = answers.len();
+        let mut point = Vec::with_capacity(3 * n);
+        let (mut distance, mut prim, mut uv) = (
+            Vec::with_capacity(n),
+            Vec::with_capacity(n),
+            Vec::with_capacity(2 * n),
+        );
+        for a in &answers {
+            let h = a.unwrap_or(PointHit {
+                point: Vec3::NAN,
+                distance: f32::INFINITY,
+                prim: u32::MAX,
+                u: f32::NAN,
+                v: f32::NAN,
+            });
+            point.extend(h.point.to_array());
+            distance.push(h.distance);
+            prim.push(if a.is_some() { h.prim as i64 } else { -1 });
+            uv.extend([h.u, h.v]);
+        }
+        Ok((
+            matrix(py, 3, point),
+            distance.into_pyarray(py),
+            prim.into_pyarray(py),
+            matrix(py, 2, uv),
+        ))
+    }
+}
+
+/// The builders a mesh can be built with.
+#[pyfunction]
+fn builders() -> Vec<&'static str> {
+    BuilderKind::ALL.iter().map(|b| b.name()).collect()
+}
+
+#[pymodule]
+fn _arbor(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_class::<Mesh>()?;
+    m.add_function(wrap_pyfunction!(builders, m)?)?;
+    Ok(())
+}
