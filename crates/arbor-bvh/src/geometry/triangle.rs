@@ -122,10 +122,7 @@ impl Triangle {
         // may disagree with it by a rounding, so the weights are clamped to the side of their
         // sum (the barycentrics lie in [0, 1]). When all three agree, nothing changes.
         let side = if u + v + w < 0.0 { -1.0 } else { 1.0 };
-        let [u, v, w] = [u, v, w].map(|e| e * side);
-        // (`!(e >= 0)` so that a NaN counts as a disagreement.)
-        let disagrees = !(u >= 0.0 && v >= 0.0 && w >= 0.0);
-        let [u, v, w] = [u, v, w].map(|e| e.max(0.0));
+        let [u, v, w] = [u, v, w].map(|e| (e * side).max(0.0));
         let det = u + v + w;
         let mut t = (u * (sz * a[kz]) + v * (sz * b[kz]) + w * (sz * c[kz])) / det;
         // A sliver narrower, in the ray's view, than double precision resolves (fuzzing found
@@ -137,8 +134,7 @@ impl Triangle {
             .into_iter()
             .fold(0.0f64, |m, x| m.max(x.abs()));
         // (Written so that a NaN det also takes the plane.)
-        let unresolved = det.is_nan() || det <= 1e-12 * m * m;
-        if unresolved {
+        if det.is_nan() || det <= 1e-12 * m * m {
             let [p0, p1, p2] = self.v.map(|p| p.as_dvec3());
             let n = (p1 - p0).cross(p2 - p0);
             let plane = n.dot(p0 - o) / n.dot(d);
@@ -156,16 +152,9 @@ impl Triangle {
         // tree tests up to a distance no nearer than this hit) agree, so both now refuse it.
         // A true hit passes: the ray reaches the box by then. A ray through a shared edge,
         // hit by the watertight rule a rounding outside one triangle, passes too, since it
-        // enters that triangle's box within the slack. Only hits whose double-precision edge
-        // functions disagree with the edge test, or cannot resolve the triangle, need the
-        // box: where they agree, the ray passes inside by far more than their rounding, and
-        // a box around the triangle passes it (this keeps the check off almost every hit:
-        // on the bunny it cost the 8-wide tree 7 to 11 % more instructions a ray, made on
-        // every hit).
+        // enters that triangle's box within the slack.
         let t32 = t as f32;
-        if disagrees || unresolved {
-            self.bounds().intersect(r, cull_limit(t32))?;
-        }
+        self.bounds().intersect(r, cull_limit(t32))?;
         Some(if det > 0.0 {
             (t32, (v / det) as f32, (w / det) as f32)
         } else {
