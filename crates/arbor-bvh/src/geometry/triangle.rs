@@ -276,6 +276,17 @@ mod tests {
         let r = PreparedRay::new(&Ray::new(o, d)).unwrap();
         assert_eq!(deep.bounds().intersect(&r, f32::INFINITY), None);
         assert_eq!(hit(&deep, o, d), None);
+        // (...origin-behind-a-plane-hit-at-zero.bin) A ray 3.6 below a 2e27-wide triangle in
+        // the plane z = 0, leading away from it with a direction of 1.7e38: its projection
+        // falls inside the triangle, even in double precision, and the distance rounded to
+        // t = 0. Only the box says no (so the box is checked at every hit).
+        let flat = Triangle::new(
+            Vec3::new(2.2044007e27, 0.0, 8.8e-44),
+            Vec3::new(-0.0, 2.2044289e27, 9.403955e-38),
+            Vec3::new(-6.189804e26, 8.878436e-39, 1.7586498e-38),
+        );
+        let o = Vec3::new(-2.5894527, 3.4118204, -3.5765915);
+        assert_eq!(hit(&flat, o, Vec3::splat(-1.6947395e38)), None);
         // The same triangle is still hit where a ray does cross it, at its first corner.
         let corner = tri.v[0];
         let (t, _, _) = hit(&tri, corner + Vec3::new(0.0, 0.0, 1e21), Vec3::NEG_Z).unwrap();
