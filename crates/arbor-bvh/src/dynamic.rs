@@ -2,7 +2,7 @@
 //! geometry can change at run time without a rebuild, queried in place.
 
 use crate::builders::arena::{Arena, ArenaNode, NONE};
-use crate::bvh::traverse::{dispatch, BinaryTree, Visit};
+use crate::bvh::traverse::{dispatch, BinaryTree, Leaf, Visit};
 use crate::{Aabb, BuildError, Bvh, Hit, PreparedRay, Primitives, Query, SahCosts, TraversalStats};
 
 /// A tree that primitives can be added to and removed from one at a time.
@@ -200,7 +200,9 @@ impl BinaryTree for Arena {
     fn visit(&self, node: u32) -> Visit<'_> {
         let n = &self.nodes[node as usize];
         if n.is_leaf() {
-            Visit::Leaf(&self.order[n.first as usize..(n.first + n.count) as usize])
+            Visit::Leaf(Leaf::Listed(
+                &self.order[n.first as usize..(n.first + n.count) as usize],
+            ))
         } else {
             Visit::Inner(n.left, n.right)
         }

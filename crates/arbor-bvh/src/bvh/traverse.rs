@@ -39,11 +39,28 @@ pub(crate) trait BinaryTree {
 /// What a node holds, read with one look-up.
 pub(crate) enum Visit<'a> {
     Inner(u32, u32),
-    /// A leaf's primitives, listed.
-    Leaf(&'a [u32]),
-    /// A leaf's primitives `first .. first + count`, where the order is the identity (a
-    /// leaf-ordered copy of one kind): no list to read.
+    Leaf(Leaf<'a>),
+}
+
+/// A leaf's primitives.
+pub(crate) enum Leaf<'a> {
+    /// Listed by the tree's order.
+    Listed(&'a [u32]),
+    /// `first .. first + count`, where the order is the identity (a leaf-ordered copy of a
+    /// set of one kind): no list to read.
     Slots(u32, u32),
+}
+
+impl Leaf<'_> {
+    /// Call `f` on each primitive in turn until it returns `true`; whether it did. The point
+    /// queries walk leaves through this; the ray traversal has the loops written out.
+    #[inline(always)]
+    pub(crate) fn any(self, mut f: impl FnMut(u32) -> bool) -> bool {
+        match self {
+            Leaf::Listed(slots) => slots.iter().any(|&p| f(p)),
+            Leaf::Slots(first, count) => (first..first + count).any(f),
+        }
+    }
 }
 
 /// A stack of `(node, entry distance)`.
@@ -116,9 +133,11 @@ impl<const IDENTITY: bool> BinaryTree for Flat<'_, IDENTITY> {
         if !n.is_leaf() {
             Visit::Inner(n.first, n.first + 1)
         } else if IDENTITY {
-            Visit::Slots(n.first, n.count)
+            Visit::Leaf(Leaf::Slots(n.first, n.count))
         } else {
-            Visit::Leaf(&self.order[n.first as usize..(n.first + n.count) as usize])
+            Visit::Leaf(Leaf::Listed(
+                &self.order[n.first as usize..(n.first + n.count) as usize],
+            ))
         }
     }
 }
@@ -183,8 +202,10 @@ fn traverse<T: BinaryTree, P: Primitives + ?Sized, const ANY: bool, const STATS:
     let mut found = false;
     loop {
         match tree.visit(current) {
-            Visit::Leaf(prims_of_leaf) => {
-                for &p in prims_of_leaf {
+            // The two kinds of leaf as two plain loops, not through `Leaf::any`: under
+            // callgrind the closure cost the bunny's rays 4 to 8 % more instructions.
+            Visit::Leaf(Leaf::Listed(slots)) => {
+                for &p in slots {
                     if STATS {
                         stats.prim_tests += 1;
                     }
@@ -196,7 +217,7 @@ fn traverse<T: BinaryTree, P: Primitives + ?Sized, const ANY: bool, const STATS:
                     }
                 }
             }
-            Visit::Slots(first, count) => {
+            Visit::Leaf(Leaf::Slots(first, count)) => {
                 for p in first..first + count {
                     if STATS {
                         stats.prim_tests += 1;

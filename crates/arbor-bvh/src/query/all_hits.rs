@@ -81,15 +81,11 @@ fn all<T: BinaryTree, P: Primitives + ?Sized>(
                 stack.push((b, 0.0));
                 next = Some(a);
             }
-            Visit::Leaf(slots) => {
-                for &i in slots {
+            Visit::Leaf(leaf) => {
+                leaf.any(|i| {
                     held.test(prims, i, &r);
-                }
-            }
-            Visit::Slots(first, count) => {
-                for i in first..first + count {
-                    held.test(prims, i, &r);
-                }
+                    false
+                });
             }
         }
     }

@@ -123,15 +123,11 @@ fn nearest<T: BinaryTree, P: ClosestPoints + ?Sized>(
                 stack.push(far);
                 stack.push(near);
             }
-            Visit::Leaf(slots) => {
-                for &i in slots {
+            Visit::Leaf(leaf) => {
+                leaf.any(|i| {
                     Best::offer(&mut best, limit, prims.closest_point(i, q), i);
-                }
-            }
-            Visit::Slots(first, count) => {
-                for i in first..first + count {
-                    Best::offer(&mut best, limit, prims.closest_point(i, q), i);
-                }
+                    false
+                });
             }
         }
     }
