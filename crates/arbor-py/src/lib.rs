@@ -9,8 +9,8 @@
 //! for closest points and all hits along a ray.
 
 use arbor_bvh::{
-    BatchOptions, BuildOptions, BuilderKind, Bvh, Hit, Isa, PointHit, Query, Ray, Triangle,
-    TriangleBlocks, TriangleMesh, Vec3, WideBvh,
+    BatchError, BatchOptions, Batched, BuildOptions, BuilderKind, Bvh, Hit, Isa, PointHit, Query,
+    Ray, Triangle, TriangleBlocks, TriangleMesh, Vec3, WideBvh,
 };
 use numpy::ndarray::Array2;
 use numpy::{IntoPyArray, PyArray1, PyArray2, PyReadonlyArray2};
@@ -75,8 +75,14 @@ fn options(threads: Option<usize>) -> PyResult<BatchOptions> {
     }
 }
 
-fn batch_error(e: arbor_bvh::BatchError) -> PyErr {
-    PyRuntimeError::new_err(e.to_string())
+/// Run a batch query with the GIL released; its answers, or its error as a `RuntimeError`.
+fn released<T: Send>(
+    py: Python<'_>,
+    query: impl Send + FnOnce() -> Result<Batched<T>, BatchError>,
+) -> PyResult<Vec<T>> {
+    py.allow_threads(query)
+        .map(|b| b.answers)
+        .map_err(|e| PyRuntimeError::new_err(e.to_string()))
 }
 
 /// `(n, k)` floats as a numpy array.
@@ -185,10 +191,7 @@ impl Mesh {
     )> {
         let rays = rays(&origins, &directions, tmin, tmax)?;
         let opts = options(threads)?;
-        let answers = py
-            .allow_threads(|| self.wide.closest_hits(&self.mesh, &rays, &opts))
-            .map_err(batch_error)?
-            .answers;
+        let answers = released(py, || self.wide.closest_hits(&self.mesh, &rays, &opts))?;
         let n = answers.len();
         let (mut t, mut prim, mut uv) = (
             Vec::with_capacity(n),
@@ -223,10 +226,7 @@ impl Mesh {
     ) -> PyResult<Bound<'py, PyArray1<bool>>> {
         let rays = rays(&origins, &directions, tmin, tmax)?;
         let opts = options(threads)?;
-        let answers = py
-            .allow_threads(|| self.wide.any_hits(&self.mesh, &rays, &opts))
-            .map_err(batch_error)?
-            .answers;
+        let answers = released(py, || self.wide.any_hits(&self.mesh, &rays, &opts))?;
         Ok(answers.into_pyarray(py))
     }
 
@@ -250,10 +250,9 @@ impl Mesh {
     )> {
         let rays = rays(&origins, &directions, tmin, tmax)?;
         let opts = options(threads)?;
-        let answers = py
-            .allow_threads(|| self.bvh.all_hits_batch(&self.mesh, &rays, max_hits, &opts))
-            .map_err(batch_error)?
-            .answers;
+        let answers = released(py, || {
+            self.bvh.all_hits_batch(&self.mesh, &rays, max_hits, &opts)
+        })?;
         let total = answers.iter().map(Vec::len).sum();
         let (mut ray, mut prim, mut t) = (
             Vec::with_capacity(total),
@@ -292,10 +291,9 @@ impl Mesh {
     )> {
         let p = self::points(&points, "points")?;
         let opts = options(threads)?;
-        let answers = py
-            .allow_threads(|| self.bvh.closest_points(&self.mesh, &p, max_distance, &opts))
-            .map_err(batch_error)?
-            .answers;
+        let answers = released(py, || {
+            self.bvh.closest_points(&self.mesh, &p, max_distance, &opts)
+        })?;
         let n = answers.len();
         let mut point = Vec::with_capacity(3 * n);
         let (mut distance, mut prim, mut uv) = (
