@@ -46,7 +46,8 @@ pub use geometry::{Aabb, ClosestPoint, Hit, PreparedRay, Ray, Sphere, Triangle};
 pub use layout::{Layout, LeafOrdered, OrderedBvh};
 pub use primitives::{triangle_bounds, Permute, Primitives, TriangleMesh};
 pub use query::{
-    BatchError, BatchOptions, Batched, ClosestPoints, PointHit, Query, TraversalStats,
+    BatchError, BatchOptions, Batched, ClosestPointTree, ClosestPoints, PointHit, Query,
+    TraversalStats, WindingNumbers, DEFAULT_BETA,
 };
 pub use rng::SplitMix64;
 pub use wide::{Indexed, Isa, Leaves, TriangleBlocks, WideBvh, WideNode, WideValidationError};

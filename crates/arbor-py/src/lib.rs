@@ -10,12 +10,13 @@
 
 use arbor_bvh::{
     BatchError, BatchOptions, Batched, BuildOptions, BuilderKind, Bvh, Hit, Isa, PointHit, Query,
-    Ray, Triangle, TriangleBlocks, TriangleMesh, Vec3, WideBvh,
+    Ray, Triangle, TriangleBlocks, TriangleMesh, Vec3, WideBvh, WindingNumbers,
 };
 use numpy::ndarray::Array2;
 use numpy::{IntoPyArray, PyArray1, PyArray2, PyReadonlyArray2};
 use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
+use std::sync::OnceLock;
 
 /// A triangle mesh with its trees, ready for queries.
 #[pyclass(module = "arbor._arbor", frozen)]
@@ -23,6 +24,8 @@ struct Mesh {
     mesh: TriangleMesh,
     bvh: Bvh,
     wide: WideBvh<8, TriangleBlocks>,
+    /// Built on the first inside/outside or signed-distance query.
+    winding: OnceLock<WindingNumbers>,
     builder: BuilderKind,
 }
 
@@ -93,6 +96,16 @@ fn matrix<'py, T: numpy::Element>(py: Python<'py>, k: usize, v: Vec<T>) -> Bound
         .into_pyarray(py)
 }
 
+impl Mesh {
+    /// The winding-number tree, built on first use (with the GIL released).
+    fn winding(&self, py: Python<'_>) -> &WindingNumbers {
+        py.allow_threads(|| {
+            self.winding
+                .get_or_init(|| WindingNumbers::new(&self.bvh, &self.mesh))
+        })
+    }
+}
+
 #[pymethods]
 impl Mesh {
     /// Check the mesh and build its trees. `vertices` is `(n, 3)` float32, `faces` `(m, 3)`
@@ -151,6 +164,7 @@ impl Mesh {
             mesh,
             bvh,
             wide,
+            winding: OnceLock::new(),
             builder,
         })
     }
@@ -170,7 +184,7 @@ impl Mesh {
     /// Bytes of the trees and their copy of the triangles.
     #[getter]
     fn nbytes(&self) -> usize {
-        self.bvh.bytes() + self.wide.bytes()
+        self.bvh.bytes() + self.wide.bytes() + self.winding.get().map_or(0, |w| w.bytes())
     }
 
     /// Closest hits: `(t, prim, uv)` with `t` inf and `prim` -1 on a miss.
@@ -292,7 +306,8 @@ impl Mesh {
         let p = self::points(&points, "points")?;
         let opts = options(threads)?;
         let answers = released(py, || {
-            self.bvh.closest_points(&self.mesh, &p, max_distance, &opts)
+            self.wide
+                .closest_points(&self.mesh, &p, max_distance, &opts)
         })?;
         let n = answers.len();
         let mut point = Vec::with_capacity(3 * n);
@@ -320,6 +335,50 @@ impl Mesh {
             prim.into_pyarray(py),
             matrix(py, 2, uv),
         ))
+    }
+
+    /// Generalised winding numbers at points (1 inside a closed mesh, 0 outside).
+    #[pyo3(signature = (points, threads=None))]
+    fn winding_number<'py>(
+        &self,
+        py: Python<'py>,
+        points: PyReadonlyArray2<'py, f32>,
+        threads: Option<usize>,
+    ) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        let p = self::points(&points, "points")?;
+        let opts = options(threads)?;
+        let w = self.winding(py);
+        Ok(released(py, || w.at_points(&p, &opts))?.into_pyarray(py))
+    }
+
+    /// Whether each point is inside (winding number above one half).
+    #[pyo3(signature = (points, threads=None))]
+    fn contains<'py>(
+        &self,
+        py: Python<'py>,
+        points: PyReadonlyArray2<'py, f32>,
+        threads: Option<usize>,
+    ) -> PyResult<Bound<'py, PyArray1<bool>>> {
+        let p = self::points(&points, "points")?;
+        let opts = options(threads)?;
+        let w = self.winding(py);
+        Ok(released(py, || w.contain(&p, &opts))?.into_pyarray(py))
+    }
+
+    /// Signed distances, negative inside.
+    #[pyo3(signature = (points, threads=None))]
+    fn signed_distance<'py>(
+        &self,
+        py: Python<'py>,
+        points: PyReadonlyArray2<'py, f32>,
+        threads: Option<usize>,
+    ) -> PyResult<Bound<'py, PyArray1<f32>>> {
+        let p = self::points(&points, "points")?;
+        let opts = options(threads)?;
+        let w = self.winding(py);
+        let answers = released(py, || w.signed_distances(&self.wide, &self.mesh, &p, &opts))?;
+        let d: Vec<f32> = answers.iter().map(|a| a.0).collect();
+        Ok(d.into_pyarray(py))
     }
 }
 

@@ -6,7 +6,7 @@ mod insertion;
 mod lbvh;
 mod median;
 mod midpoint;
-mod morton;
+pub(crate) mod morton;
 mod optimize;
 mod ploc;
 pub(crate) mod reinsert;

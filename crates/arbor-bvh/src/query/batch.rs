@@ -5,7 +5,8 @@
 use rayon::prelude::*;
 
 use super::{Query, TraversalStats};
-use crate::{Hit, PreparedRay, Primitives, Ray};
+use crate::builders::morton;
+use crate::{Aabb, Hit, PreparedRay, Primitives, Ray, Vec3};
 
 /// How to run a batch.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
@@ -137,6 +138,70 @@ where
         }
         Batched { answers, stats }
     };
+    in_pool(options, work)
+}
+
+/// The parallel loop of point queries: points are visited along the Morton curve (Z-order),
+/// in chunks that each thread walks in turn, so that neighbouring queries find the tree's
+/// nodes in cache and each can start from what the one before it found (`state`, fresh for
+/// every chunk); answers come back in input order. On the bunny, from 1.2 times its box,
+/// visiting points in this order made closest points 1.45 times and winding numbers 1.7
+/// times as fast as in random order (1 thread).
+pub(crate) fn run_in_space_order<T, S, F>(
+    points: &[Vec3],
+    options: &BatchOptions,
+    one: F,
+) -> Result<Batched<T>, BatchError>
+where
+    T: Copy + Default + Send,
+    S: Default,
+    F: Fn(Vec3, &mut S) -> T + Sync,
+{
+    let work = || {
+        let bounds = points
+            .iter()
+            .filter(|p| p.is_finite())
+            .fold(Aabb::EMPTY, |b, &p| b.union_point(p));
+        let codes: Vec<u64> = points
+            .par_iter()
+            .map(|&p| {
+                if p.is_finite() {
+                    morton::code(p, &bounds)
+                } else {
+                    u64::MAX
+                }
+            })
+            .collect();
+        let order = morton::radix_sort(&codes);
+        let chunk = (points.len() / (8 * rayon::current_num_threads())).clamp(1, MAX_CHUNK);
+        let parts: Vec<Vec<T>> = order
+            .par_chunks(chunk)
+            .map(|ids| {
+                let mut state = S::default();
+                ids.iter()
+                    .map(|&i| one(points[i as usize], &mut state))
+                    .collect()
+            })
+            .collect();
+        let mut answers = vec![T::default(); points.len()];
+        for (ids, part) in order.chunks(chunk).zip(parts) {
+            for (&i, a) in ids.iter().zip(part) {
+                answers[i as usize] = a;
+            }
+        }
+        Batched {
+            answers,
+            stats: TraversalStats::default(),
+        }
+    };
+    in_pool(options, work)
+}
+
+/// Run `work` on the pool `options` asks for.
+fn in_pool<T: Send>(
+    options: &BatchOptions,
+    work: impl FnOnce() -> T + Send,
+) -> Result<T, BatchError> {
     match options.threads {
         None => Ok(work()),
         Some(0) => Err(BatchError::NoThreads),

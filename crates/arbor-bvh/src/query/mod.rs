@@ -8,13 +8,16 @@
 
 mod all_hits;
 mod batch;
-mod nearest;
+pub(crate) mod nearest;
 pub(crate) mod stack;
 mod stats;
+mod winding;
 
+pub(crate) use batch::run_in_space_order;
 pub use batch::{BatchError, BatchOptions, Batched};
-pub use nearest::{ClosestPoints, PointHit};
+pub use nearest::{ClosestPointTree, ClosestPoints, PointHit};
 pub use stats::TraversalStats;
+pub use winding::{WindingNumbers, DEFAULT_BETA};
 
 use crate::{Hit, PreparedRay, Primitives, Ray};
 

@@ -8,7 +8,7 @@
 
 use glam::{DVec3, Vec3};
 
-use super::batch::{run, BatchError, BatchOptions, Batched};
+use super::batch::{run_in_space_order, BatchError, BatchOptions, Batched};
 use crate::bvh::traverse::{BinaryTree, Flat, Visit};
 use crate::geometry::ClosestPoint;
 use crate::{Aabb, Brute, Bvh, Primitives, TriangleMesh};
@@ -42,14 +42,14 @@ pub struct PointHit {
 
 /// The best point found so far, in double precision.
 #[derive(Clone, Copy)]
-struct Best {
-    c: ClosestPoint,
-    prim: u32,
+pub(crate) struct Best {
+    pub(crate) c: ClosestPoint,
+    pub(crate) prim: u32,
 }
 
 impl Best {
     /// Nearer wins; at the same distance the lower primitive index.
-    fn offer(this: &mut Option<Best>, limit: f64, c: ClosestPoint, prim: u32) {
+    pub(crate) fn offer(this: &mut Option<Best>, limit: f64, c: ClosestPoint, prim: u32) {
         let better = match this {
             None => c.distance_squared <= limit,
             Some(b) => {
@@ -62,7 +62,7 @@ impl Best {
         }
     }
 
-    fn answer(this: Option<Best>) -> Option<PointHit> {
+    pub(crate) fn answer(this: Option<Best>) -> Option<PointHit> {
         this.map(|b| PointHit {
             point: b.c.point.as_vec3(),
             distance: b.c.distance_squared.sqrt() as f32,
@@ -87,7 +87,7 @@ const SLACK: f64 = 1e-12;
 
 /// The limit on the squared distance for `max_distance`, or `None` when nothing can be found
 /// (a NaN or negative maximum, or a point that is not finite).
-fn limit_of(p: Vec3, max_distance: f32) -> Option<f64> {
+pub(crate) fn limit_of(p: Vec3, max_distance: f32) -> Option<f64> {
     (p.is_finite() && max_distance >= 0.0).then(|| (max_distance as f64).powi(2))
 }
 
@@ -96,11 +96,15 @@ fn nearest<T: BinaryTree, P: ClosestPoints + ?Sized>(
     prims: &P,
     p: Vec3,
     max_distance: f32,
+    hint: Option<u32>,
 ) -> Option<PointHit> {
     let limit = limit_of(p, max_distance)?;
     let root = tree.root()?;
     let q = p.as_dvec3();
     let mut best: Option<Best> = None;
+    if let Some(h) = hint.filter(|&h| (h as usize) < prims.len()) {
+        Best::offer(&mut best, limit, prims.closest_point(h, q), h);
+    }
     let bound = |best: &Option<Best>| best.map_or(limit, |b| b.c.distance_squared) * (1.0 + SLACK);
     let mut stack: Vec<(u32, f64)> = Vec::with_capacity(64);
     stack.push((root, box_distance_squared(&tree.bounds(root), q)));
@@ -144,10 +148,12 @@ impl Bvh {
         p: Vec3,
         max_distance: f32,
     ) -> Option<PointHit> {
-        nearest(&Flat::<false>::of(self), prims, p, max_distance)
+        nearest(&Flat::<false>::of(self), prims, p, max_distance, None)
     }
 
-    /// [`Bvh::closest_point`] of many points, in parallel, answers in input order.
+    /// [`Bvh::closest_point`] of many points, in parallel, answers in input order (visited
+    /// in space order, each starting from its predecessor's answer; the answers do not
+    /// depend on it).
     pub fn closest_points<P: ClosestPoints + Sync + ?Sized>(
         &self,
         prims: &P,
@@ -155,9 +161,38 @@ impl Bvh {
         max_distance: f32,
         options: &BatchOptions,
     ) -> Result<Batched<Option<PointHit>>, BatchError> {
-        run(points, options, |&p, _| {
-            self.closest_point(prims, p, max_distance)
+        let tree = Flat::<false>::of(self);
+        run_in_space_order(points, options, |p, hint: &mut Option<u32>| {
+            let h = nearest(&tree, prims, p, max_distance, *hint);
+            *hint = h.map(|h| h.prim).or(*hint);
+            h
         })
+    }
+}
+
+/// A tree that finds the closest point of the triangle mesh it was built over: the binary
+/// [`Bvh`] and the wide trees of triangle blocks. Signed distances take either.
+pub trait ClosestPointTree: Sync {
+    /// The point of `mesh` nearest to `p` within `max_distance`, starting from the distance
+    /// to triangle `hint` where one is given (a guess that only speeds the search).
+    fn closest_point_hinted(
+        &self,
+        mesh: &TriangleMesh,
+        p: Vec3,
+        max_distance: f32,
+        hint: Option<u32>,
+    ) -> Option<PointHit>;
+}
+
+impl ClosestPointTree for Bvh {
+    fn closest_point_hinted(
+        &self,
+        mesh: &TriangleMesh,
+        p: Vec3,
+        max_distance: f32,
+        hint: Option<u32>,
+    ) -> Option<PointHit> {
+        nearest(&Flat::<false>::of(self), mesh, p, max_distance, hint)
     }
 }
 

@@ -6,6 +6,7 @@
 mod collapse;
 mod lanes;
 mod leaves;
+mod nearest;
 mod node;
 mod traverse;
 

@@ -225,3 +225,37 @@ class Mesh:
             prim.reshape(lead),
             uv.reshape(lead + (2,)),
         )
+
+    def winding_number(self, points, threads: Optional[int] = None) -> np.ndarray:
+        """The generalised winding number of the mesh at each point (float64): 1 inside a
+        closed mesh whose faces run counter-clockwise seen from outside, 0 outside, 0.5 on the
+        surface, fractional near holes and around open meshes.
+
+        Computed by a tree (Barill et al. 2018, "Fast winding numbers for soups and clouds"):
+        far subtrees contribute by a second-order expansion, near triangles exactly; the error
+        is far below the 0.5 that separates inside from outside except at the rim of a hole.
+        The tree is built on the first call of this, :meth:`contains` or
+        :meth:`signed_distance`.
+        """
+        p, lead = _rows(points, "points")
+        return self._mesh.winding_number(p, threads).reshape(lead)
+
+    def contains(self, points, threads: Optional[int] = None) -> np.ndarray:
+        """Whether each point is inside the mesh: its winding number is above one half (bool).
+
+        Right for closed meshes whatever their shape, and for meshes with small holes away
+        from the holes (no ray is cast, so no answer depends on a direction or slips through
+        an edge). On an open mesh a point counts as inside where more than half of the
+        surface winds around it. Points that are not finite are outside.
+        """
+        p, lead = _rows(points, "points")
+        return self._mesh.contains(p, threads).reshape(lead)
+
+    def signed_distance(self, points, threads: Optional[int] = None) -> np.ndarray:
+        """The distance from each point to the mesh, **negative inside** (as Open3D and most
+        work on signed distance fields define it; trimesh's ``proximity.signed_distance`` has
+        the opposite sign): float32, the closest point's distance signed by :meth:`contains`.
+        NaN for points that are not finite and for an empty mesh.
+        """
+        p, lead = _rows(points, "points")
+        return self._mesh.signed_distance(p, threads).reshape(lead)

@@ -1,0 +1,495 @@
+//! Closest points over a wide tree of triangle blocks: branch and bound as over the binary
+//! tree ([`crate::Bvh::closest_point`]), with the work that decides nothing done in single
+//! precision, four or eight at a time.
+//!
+//! A node's children's box distances are computed together, in `f32` rows the compiler
+//! vectorises, and pushed farthest first, so the nearest is visited next. A leaf's triangles
+//! get a single-precision lower bound on their distance, four lanes at once and without
+//! branches: the distance to the triangle's plane where the point projects inside it, else
+//! the nearest of its three edges. Only triangles whose bound could beat the best so far (with
+//! a margin far above single precision's rounding) get the exact double-precision answer of
+//! [`Triangle::closest_point`], from the caller's own triangles, so the answer is brute
+//! force's exactly: the same triangle (the lower index at equal distances), point and
+//! distance. On the bunny from 1.2 times its box, about one triangle in ten that the boxes let
+//! through needs the exact test.
+//!
+//! [`Triangle::closest_point`]: crate::Triangle::closest_point
+
+use glam::Vec3;
+
+use super::leaves::TriangleBlock;
+use super::node::{EMPTY, LEAF};
+use super::{TriangleBlocks, WideBvh};
+use crate::query::nearest::{limit_of, Best};
+use crate::query::{
+    run_in_space_order, BatchError, BatchOptions, Batched, ClosestPointTree, ClosestPoints,
+    PointHit,
+};
+use crate::TriangleMesh;
+
+/// The relative margin on squared distances that single-precision bounds get: rounding is
+/// about 1e-7 relative; this is a thousand times that.
+const REL_MARGIN: f64 = 1e-4;
+
+/// The margin on distances for rounding relative to the size of the coordinates (an `f32`
+/// difference of nearly equal coordinates is exact to about 6e-8 of their magnitude).
+const ABS_MARGIN: f64 = 1e-5;
+
+impl<const N: usize> WideBvh<N, TriangleBlocks> {
+    /// The point of `mesh` (the triangles this tree was built over) nearest to `p`, within
+    /// `max_distance`: the same answer as [`crate::Bvh::closest_point`] and brute force.
+    pub fn closest_point(
+        &self,
+        mesh: &TriangleMesh,
+        p: Vec3,
+        max_distance: f32,
+    ) -> Option<PointHit> {
+        self.closest_point_hinted(mesh, p, max_distance, None)
+    }
+
+    /// [`WideBvh::closest_point`], starting from the distance to triangle `hint` (a guess:
+    /// the answer of a nearby point), so that the search prunes from its first step. The
+    /// answer is the same whatever the hint.
+    pub fn closest_point_hinted(
+        &self,
+        mesh: &TriangleMesh,
+        p: Vec3,
+        max_distance: f32,
+        hint: Option<u32>,
+    ) -> Option<PointHit> {
+        let limit = limit_of(p, max_distance)?;
+        if self.nodes.is_empty() {
+            return None;
+        }
+        let q = p.as_dvec3();
+        // Coordinates' magnitude, for the absolute margin: the point's and the root's boxes'.
+        let root = &self.nodes[0];
+        let mut scale = p.abs().max_element();
+        for axis in 0..3 {
+            for s in 0..N {
+                if root.child[s] != EMPTY {
+                    scale = scale
+                        .max(root.min[axis][s].abs())
+                        .max(root.max[axis][s].abs());
+                }
+            }
+        }
+        let abs2 = (ABS_MARGIN * scale as f64).powi(2);
+        let mut best: Option<Best> = None;
+        if let Some(h) = hint.filter(|&h| (h as usize) < mesh.triangles.len()) {
+            Best::offer(&mut best, limit, mesh.closest_point(h, q), h);
+        }
+        let bound = |best: &Option<Best>| {
+            best.map_or(limit, |b| b.c.distance_squared) * (1.0 + REL_MARGIN) + abs2
+        };
+        let pf = [p.x, p.y, p.z];
+        // (child, count, squared distance): an inner node (count 0) or a leaf's blocks.
+        let mut stack: Vec<(u32, u32, f32)> = Vec::with_capacity(self.stack_need() + N);
+        stack.push((0, 0, 0.0));
+        while let Some((child, count, d2)) = stack.pop() {
+            if d2 as f64 > bound(&best) {
+                continue;
+            }
+            if count > 0 {
+                let first = (child & !LEAF) as usize;
+                let blocks = &self.leaves.blocks[first..first + count.div_ceil(4) as usize];
+                let b32 = bound(&best);
+                for (k, block) in blocks.iter().enumerate() {
+                    let lanes = (count as usize - 4 * k).min(4);
+                    let lower = lower_bounds(block, pf);
+                    for (lane, &lb) in lower.iter().enumerate().take(lanes) {
+                        // NaN (a degenerate triangle's lane) is tested too.
+                        if lb as f64 <= b32 || lb.is_nan() {
+                            let id = block.id[lane];
+                            Best::offer(&mut best, limit, mesh.closest_point(id, q), id);
+                        }
+                    }
+                }
+                continue;
+            }
+            let node = &self.nodes[child as usize];
+            let d = box_distances(node, pf);
+            let b32 = bound(&best) as f32;
+            // The children near enough, sorted by insertion (at most N), pushed farthest
+            // first.
+            let mut near: [(f32, u32); N] = [(0.0, 0); N];
+            let mut n = 0;
+            for (s, &ds) in d.iter().enumerate() {
+                if node.child[s] != EMPTY && ds <= b32 {
+                    let mut at = n;
+                    while at > 0 && near[at - 1].0 < ds {
+                        near[at] = near[at - 1];
+                        at -= 1;
+                    }
+                    near[at] = (ds, s as u32);
+                    n += 1;
+                }
+            }
+            for &(dist, s) in &near[..n] {
+                stack.push((node.child[s as usize], node.count[s as usize], dist));
+            }
+        }
+        Best::answer(best)
+    }
+
+    /// [`WideBvh::closest_point`] of many points, in parallel, answers in input order (visited
+    /// in space order, each starting from its predecessor's answer).
+    pub fn closest_points(
+        &self,
+        mesh: &TriangleMesh,
+        points: &[Vec3],
+        max_distance: f32,
+        options: &BatchOptions,
+    ) -> Result<Batched<Option<PointHit>>, BatchError> {
+        run_in_space_order(points, options, |p, hint: &mut Option<u32>| {
+            let h = self.closest_point_hinted(mesh, p, max_distance, *hint);
+            *hint = h.map(|h| h.prim).or(*hint);
+            h
+        })
+    }
+}
+
+impl<const N: usize> ClosestPointTree for WideBvh<N, TriangleBlocks> {
+    fn closest_point_hinted(
+        &self,
+        mesh: &TriangleMesh,
+        p: Vec3,
+        max_distance: f32,
+        hint: Option<u32>,
+    ) -> Option<PointHit> {
+        WideBvh::closest_point_hinted(self, mesh, p, max_distance, hint)
+    }
+}
+
+/// The squared distances from `p` to a node's child boxes, four children at a time (an
+/// unused slot's empty box gives infinity or NaN, and is skipped by its `EMPTY` child).
+#[inline(always)]
+fn box_distances<const N: usize>(node: &super::WideNode<N>, p: [f32; 3]) -> [f32; N] {
+    let mut out = [0f32; N];
+    let zero = F4::splat(0.0);
+    for half in 0..N / 4 {
+        let mut sum = zero;
+        for (axis, &pa) in p.iter().enumerate() {
+            let at = |row: &[f32; N]| F4::load(row[4 * half..4 * half + 4].try_into().expect("4"));
+            let q = F4::splat(pa);
+            let gap = (at(&node.min[axis]) - q)
+                .max(q - at(&node.max[axis]))
+                .max(zero);
+            sum = sum + gap * gap;
+        }
+        out[4 * half..4 * half + 4].copy_from_slice(&sum.store());
+    }
+    out
+}
+
+/// Four lanes of `f32`. On x86-64 one SSE register (SSE2 is part of the x86-64 baseline, so
+/// no run-time dispatch is needed): written as plain loops the compiler left these scalar, at
+/// 2.5 times the instructions of the whole binary-tree query. Elsewhere an array, lane by
+/// lane.
+#[derive(Clone, Copy)]
+struct F4(lanes4::Reg);
+
+/// A lane mask: all bits set where true.
+#[derive(Clone, Copy)]
+struct M4(lanes4::Reg);
+
+#[cfg(target_arch = "x86_64")]
+mod lanes4 {
+    use super::{F4, M4};
+    use std::arch::x86_64::*;
+
+    pub(super) type Reg = __m128;
+
+    // SAFETY (every block below): SSE and SSE2 are enabled on every x86-64 target.
+    macro_rules! op {
+        ($trait:ident, $method:ident, $intr:ident) => {
+            impl std::ops::$trait for F4 {
+                type Output = F4;
+                #[inline(always)]
+                fn $method(self, o: F4) -> F4 {
+                    F4(unsafe { $intr(self.0, o.0) })
+                }
+            }
+        };
+    }
+    op!(Add, add, _mm_add_ps);
+    op!(Sub, sub, _mm_sub_ps);
+    op!(Mul, mul, _mm_mul_ps);
+    op!(Div, div, _mm_div_ps);
+
+    impl F4 {
+        #[inline(always)]
+        pub(super) fn load(v: &[f32; 4]) -> F4 {
+            F4(unsafe { _mm_loadu_ps(v.as_ptr()) })
+        }
+        #[inline(always)]
+        pub(super) fn splat(x: f32) -> F4 {
+            F4(unsafe { _mm_set1_ps(x) })
+        }
+        /// `minps`: where a lane is NaN, the second operand's.
+        #[inline(always)]
+        pub(super) fn min(self, o: F4) -> F4 {
+            F4(unsafe { _mm_min_ps(self.0, o.0) })
+        }
+        #[inline(always)]
+        pub(super) fn max(self, o: F4) -> F4 {
+            F4(unsafe { _mm_max_ps(self.0, o.0) })
+        }
+        #[inline(always)]
+        pub(super) fn ge(self, o: F4) -> M4 {
+            M4(unsafe { _mm_cmpge_ps(self.0, o.0) })
+        }
+        #[inline(always)]
+        pub(super) fn le(self, o: F4) -> M4 {
+            M4(unsafe { _mm_cmple_ps(self.0, o.0) })
+        }
+        #[inline(always)]
+        pub(super) fn is_nan(self) -> M4 {
+            M4(unsafe { _mm_cmpunord_ps(self.0, self.0) })
+        }
+        #[inline(always)]
+        pub(super) fn store(self) -> [f32; 4] {
+            let mut out = [0.0; 4];
+            unsafe { _mm_storeu_ps(out.as_mut_ptr(), self.0) };
+            out
+        }
+    }
+
+    impl M4 {
+        #[inline(always)]
+        pub(super) fn and(self, o: M4) -> M4 {
+            M4(unsafe { _mm_and_ps(self.0, o.0) })
+        }
+        /// Lanes of `yes` where set, of `no` elsewhere.
+        #[inline(always)]
+        pub(super) fn select(self, yes: F4, no: F4) -> F4 {
+            F4(unsafe { _mm_or_ps(_mm_and_ps(self.0, yes.0), _mm_andnot_ps(self.0, no.0)) })
+        }
+    }
+}
+
+#[cfg(not(target_arch = "x86_64"))]
+mod lanes4 {
+    use super::{F4, M4};
+
+    pub(super) type Reg = [f32; 4];
+
+    fn zip(a: Reg, b: Reg, f: impl Fn(f32, f32) -> f32) -> Reg {
+        [0, 1, 2, 3].map(|i| f(a[i], b[i]))
+    }
+    fn mask(a: Reg, b: Reg, f: impl Fn(f32, f32) -> bool) -> M4 {
+        M4([0, 1, 2, 3].map(|i| {
+            if f(a[i], b[i]) {
+                f32::from_bits(!0)
+            } else {
+                0.0
+            }
+        }))
+    }
+    macro_rules! op {
+        ($trait:ident, $method:ident, $op:tt) => {
+            impl std::ops::$trait for F4 {
+                type Output = F4;
+                fn $method(self, o: F4) -> F4 {
+                    F4(zip(self.0, o.0, |a, b| a $op b))
+                }
+            }
+        };
+    }
+    op!(Add, add, +);
+    op!(Sub, sub, -);
+    op!(Mul, mul, *);
+    op!(Div, div, /);
+
+    impl F4 {
+        pub(super) fn load(v: &[f32; 4]) -> F4 {
+            F4(*v)
+        }
+        pub(super) fn splat(x: f32) -> F4 {
+            F4([x; 4])
+        }
+        pub(super) fn min(self, o: F4) -> F4 {
+            F4(zip(self.0, o.0, |a, b| if a < b { a } else { b }))
+        }
+        pub(super) fn max(self, o: F4) -> F4 {
+            F4(zip(self.0, o.0, |a, b| if a > b { a } else { b }))
+        }
+        pub(super) fn ge(self, o: F4) -> M4 {
+            mask(self.0, o.0, |a, b| a >= b)
+        }
+        pub(super) fn le(self, o: F4) -> M4 {
+            mask(self.0, o.0, |a, b| a <= b)
+        }
+        pub(super) fn is_nan(self) -> M4 {
+            mask(self.0, self.0, |a, _| a.is_nan())
+        }
+        pub(super) fn store(self) -> [f32; 4] {
+            self.0
+        }
+    }
+
+    impl M4 {
+        pub(super) fn and(self, o: M4) -> M4 {
+            M4(zip(self.0, o.0, |a, b| {
+                f32::from_bits(a.to_bits() & b.to_bits())
+            }))
+        }
+        pub(super) fn select(self, yes: F4, no: F4) -> F4 {
+            F4([0, 1, 2, 3].map(|i| {
+                if self.0[i].to_bits() != 0 {
+                    yes.0[i]
+                } else {
+                    no.0[i]
+                }
+            }))
+        }
+    }
+}
+
+/// Three rows of four lanes: a vector per lane.
+#[derive(Clone, Copy)]
+struct V4([F4; 3]);
+
+impl V4 {
+    #[inline(always)]
+    fn sub(self, o: V4) -> V4 {
+        V4([self.0[0] - o.0[0], self.0[1] - o.0[1], self.0[2] - o.0[2]])
+    }
+
+    #[inline(always)]
+    fn dot(self, o: V4) -> F4 {
+        self.0[0] * o.0[0] + self.0[1] * o.0[1] + self.0[2] * o.0[2]
+    }
+
+    #[inline(always)]
+    fn cross(self, o: V4) -> V4 {
+        let ([x, y, z], [a, b, c]) = (self.0, o.0);
+        V4([y * c - z * b, z * a - x * c, x * b - y * a])
+    }
+
+    #[inline(always)]
+    fn scale(self, t: F4) -> V4 {
+        V4([self.0[0] * t, self.0[1] * t, self.0[2] * t])
+    }
+}
+
+/// Lower bounds on the squared distances from `p` to a block's four triangles, in single
+/// precision (before the margins): the squared distance to the plane where `p` projects
+/// inside the triangle, else to the nearest edge. A lane whose triangle is a sliver (its
+/// corners' cross product tiny beside its edges) gets 0, so it is always tested exactly; a
+/// degenerate triangle's lane (NaN corners) gets NaN, which the caller tests too.
+#[inline(always)]
+fn lower_bounds(block: &TriangleBlock, p: [f32; 3]) -> [f32; 4] {
+    let corner = |c: usize| {
+        V4([
+            F4::load(&block.v[c][0]),
+            F4::load(&block.v[c][1]),
+            F4::load(&block.v[c][2]),
+        ])
+    };
+    let (a, b, c) = (corner(0), corner(1), corner(2));
+    let p = V4(p.map(F4::splat));
+    let (ab, bc, ca) = (b.sub(a), c.sub(b), a.sub(c));
+    let (ap, bp, cp) = (p.sub(a), p.sub(b), p.sub(c));
+    let n = ab.cross(c.sub(a));
+    let nn = n.dot(n);
+    // Inside the prism over the triangle: p is on the inner side of all three edges.
+    let zero = F4::splat(0.0);
+    let inside = ab
+        .cross(ap)
+        .dot(n)
+        .ge(zero)
+        .and(bc.cross(bp).dot(n).ge(zero))
+        .and(ca.cross(cp).dot(n).ge(zero));
+    let h = n.dot(ap);
+    let plane = h * h / nn;
+    let one = F4::splat(1.0);
+    let edge = |d: V4, sp: V4| {
+        let t = (sp.dot(d) / d.dot(d)).max(zero).min(one);
+        let e = sp.sub(d.scale(t));
+        e.dot(e)
+    };
+    let edges = edge(ab, ap).min(edge(bc, bp)).min(edge(ca, cp));
+    let longest = ab.dot(ab).max(bc.dot(bc)).max(ca.dot(ca));
+    let sliver = (nn - F4::splat(1e-6) * longest * longest).le(zero);
+    let bound = sliver.select(zero, inside.select(plane, edges));
+    // NaN corners make `nn` NaN: keep the lane NaN so the caller tests it exactly.
+    nn.is_nan().select(nn, bound).store()
+}
+
+#[cfg(test)]
+mod tests {
+    use crate::{BatchOptions, Brute, BuildOptions, BuilderKind, Bvh, Isa, SplitMix64, Triangle};
+    use crate::{TriangleBlocks, TriangleMesh, Vec3, WideBvh};
+
+    /// Random triangles of every size and shape, with slivers, degenerate triangles and
+    /// triangles sharing edges.
+    fn soup(n: usize, seed: u64) -> TriangleMesh {
+        let mut rng = SplitMix64::new(seed);
+        let mut f = move || rng.next_f32();
+        let mut tris = Vec::new();
+        for i in 0..n {
+            let c = Vec3::new(f(), f(), f()) * 10.0;
+            let s = if i % 3 == 0 { 0.05 } else { 1.0 };
+            let mut e = || (Vec3::new(f(), f(), f()) - 0.5) * s;
+            let (a, b) = (c + e(), c + e());
+            let t = match i % 7 {
+                0 => Triangle::new(c, a, a),                 // repeated corner
+                1 => Triangle::new(c, a, c + (a - c) * 2.0), // collinear
+                2 => Triangle::new(c, a, c + (a - c) * 0.5 + (b - c) * 1e-5), // sliver
+                _ => Triangle::new(c, a, b),
+            };
+            tris.push(t);
+            if i % 5 == 0 {
+                tris.push(Triangle::new(t.v[1], t.v[0], c + e()));
+            }
+        }
+        TriangleMesh::new(tris)
+    }
+
+    #[test]
+    fn every_builder_and_width_gives_brute_forces_closest_point() {
+        let mesh = soup(600, 21);
+        let mut rng = SplitMix64::new(8);
+        let mut points: Vec<Vec3> = (0..400)
+            .map(|_| Vec3::new(rng.next_f32(), rng.next_f32(), rng.next_f32()) * 16.0 - 3.0)
+            .collect();
+        // Points on the surface and on corners, where ties are likely.
+        points.extend(mesh.triangles.iter().step_by(11).map(|t| t.centroid()));
+        points.extend(mesh.triangles.iter().step_by(13).map(|t| t.v[0]));
+        for &kind in BuilderKind::ALL {
+            let bvh = Bvh::build_primitives(&mesh, &BuildOptions::new(kind)).unwrap();
+            let w8 =
+                WideBvh::<8, TriangleBlocks>::over_triangles(&bvh, &mesh.triangles, Isa::best());
+            let w4 =
+                WideBvh::<4, TriangleBlocks>::over_triangles(&bvh, &mesh.triangles, Isa::best());
+            for &p in &points {
+                for max in [f32::INFINITY, 0.3] {
+                    let want = Brute.closest_point(&mesh, p, max);
+                    assert_eq!(w8.closest_point(&mesh, p, max), want, "{kind} 8 at {p}");
+                    assert_eq!(w4.closest_point(&mesh, p, max), want, "{kind} 4 at {p}");
+                }
+            }
+            let batch = w8
+                .closest_points(&mesh, &points, f32::INFINITY, &BatchOptions::threads(2))
+                .unwrap();
+            for (p, got) in points.iter().zip(&batch.answers) {
+                assert_eq!(*got, Brute.closest_point(&mesh, *p, f32::INFINITY));
+            }
+        }
+    }
+
+    #[test]
+    fn nothing_for_bad_points_and_empty_trees() {
+        let mesh = soup(30, 2);
+        let bvh = Bvh::build_primitives(&mesh, &BuildOptions::default()).unwrap();
+        let w = WideBvh::<8, TriangleBlocks>::over_triangles(&bvh, &mesh.triangles, Isa::best());
+        assert_eq!(w.closest_point(&mesh, Vec3::NAN, f32::INFINITY), None);
+        assert_eq!(w.closest_point(&mesh, Vec3::ZERO, -1.0), None);
+        assert_eq!(w.closest_point(&mesh, Vec3::splat(1e6), 1.0), None);
+        let empty = TriangleMesh::default();
+        let bvh = Bvh::build_primitives(&empty, &BuildOptions::default()).unwrap();
+        let w = WideBvh::<8, TriangleBlocks>::over_triangles(&bvh, &empty.triangles, Isa::best());
+        assert_eq!(w.closest_point(&empty, Vec3::ZERO, f32::INFINITY), None);
+    }
+}
