@@ -12,6 +12,7 @@ pub(crate) mod nearest;
 pub(crate) mod stack;
 mod stats;
 mod winding;
+mod winding_cells;
 
 pub(crate) use batch::run_in_space_order;
 pub use batch::{BatchError, BatchOptions, Batched};

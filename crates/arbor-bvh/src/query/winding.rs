@@ -20,8 +20,9 @@
 use glam::{DMat3, DVec3, Vec3};
 
 use super::batch::{run_in_space_order, BatchError, BatchOptions, Batched};
+use super::winding_cells::{caps, Cell, Cells};
 use super::{ClosestPointTree, PointHit};
-use crate::{Brute, Bvh, TriangleMesh};
+use crate::{Aabb, Brute, BuildOptions, Bvh, PreparedRay, Ray, Triangle, TriangleMesh};
 
 /// The default accuracy: a subtree is expanded when the point is more than this many times
 /// its radius from its centre (Barill et al. use 2).
@@ -51,7 +52,16 @@ pub struct WindingNumbers {
     nodes: Vec<Moments>,
     /// The triangles in the tree's leaf order, in double precision.
     corners: Vec<[DVec3; 3]>,
+    /// The nodes' boxes, for the segments that cross the surface (see
+    /// [`WindingNumbers::crossings`]).
+    boxes: Vec<Aabb>,
     beta: f64,
+    /// The triangles' total area (each counted once, whatever its orientation).
+    area: f64,
+    /// The grid that answers most points by a look-up (see [`super::winding_cells`]).
+    cells: Option<Cells>,
+    /// The winding numbers of the caps that close the mesh's holes (none for a closed mesh).
+    caps: Option<Box<WindingNumbers>>,
 }
 
 /// A triangle's area vector: half the cross product of two edges, pointing out of the side
@@ -82,6 +92,34 @@ impl WindingNumbers {
     /// As [`WindingNumbers::new`], expanding a subtree only where the point is more than
     /// `beta` (at least 1) times its radius away: larger is slower and more accurate.
     pub fn with_beta(bvh: &Bvh, mesh: &TriangleMesh, beta: f64) -> Self {
+        let mut w = Self::tree(bvh, mesh, beta);
+        if bvh.nodes.is_empty() {
+            return w;
+        }
+        let lids = caps(mesh);
+        if !lids.is_empty() {
+            let lid_mesh = TriangleMesh::new(
+                lids.iter()
+                    .map(|&[a, b, c]| Triangle::new(a, b, c))
+                    .collect(),
+            );
+            match Bvh::build_primitives(&lid_mesh, &BuildOptions::default()) {
+                Ok(lid_bvh) => w.caps = Some(Box::new(Self::tree(&lid_bvh, &lid_mesh, w.beta))),
+                // Caps of finite corners always build; without them no grid is sound.
+                Err(_) => return w,
+            }
+        }
+        let bounds = bvh.nodes[0].bounds();
+        let tris = mesh.triangles.iter().map(|t| &t.v).chain(lids.iter());
+        let cells = Cells::new(bounds, tris, mesh.triangles.len() + lids.len(), |c| {
+            w.tree_at(c) + w.caps.as_ref().map_or(0.0, |k| k.tree_at(c))
+        });
+        w.cells = Some(cells);
+        w
+    }
+
+    /// The tree alone, without caps or grid.
+    fn tree(bvh: &Bvh, mesh: &TriangleMesh, beta: f64) -> Self {
         let beta = if beta.is_nan() {
             DEFAULT_BETA
         } else {
@@ -132,10 +170,16 @@ impl WindingNumbers {
                 m
             };
         }
+        let area = corners.iter().map(|t| area_vector(t).length()).sum();
+        let boxes = bvh.nodes.iter().map(|n| n.bounds()).collect();
         Self {
             nodes,
             corners,
+            boxes,
             beta,
+            area,
+            cells: None,
+            caps: None,
         }
     }
 
@@ -145,10 +189,83 @@ impl WindingNumbers {
         if !p.is_finite() {
             return f64::NAN;
         }
+        let q = p.as_dvec3();
+        match self.closed_at(p) {
+            Some(k) => k - self.caps.as_ref().map_or(0.0, |c| c.tree_at(q)),
+            None => self.tree_at(q),
+        }
+    }
+
+    /// The winding number at `p` of the mesh and its caps together (an integer), where the
+    /// grid and a short segment decide it: 0 outside the box; a clean cell's integer; in a
+    /// cell the surface touches, a clean neighbour's integer plus the signed crossings of
+    /// the segment from `p` to that neighbour's centre. `None` where no neighbour is clean or
+    /// a crossing is too close to call (at an edge, grazing, or at `p` itself).
+    fn closed_at(&self, p: Vec3) -> Option<f64> {
+        let cells = self.cells.as_ref()?;
+        let q = p.as_dvec3();
+        match cells.look_up(q) {
+            Cell::Outside => Some(0.0),
+            Cell::Clean(k) => Some(k as f64),
+            Cell::Dirty => {
+                let (c, k) = cells.clean_near(q)?;
+                let r = PreparedRay::new(&Ray::segment(p, c.as_vec3() - p, 0.0, 1.0))?;
+                let mut crossed = self.crossings(&r)?;
+                if let Some(caps) = &self.caps {
+                    crossed += caps.crossings(&r)?;
+                }
+                Some((k as i32 + crossed) as f64)
+            }
+        }
+    }
+
+    /// The signed number of times the segment `r` crosses the triangles: +1 where it runs
+    /// along a triangle's area vector (leaving a closed mesh wound outwards), -1 against, so
+    /// that the winding number at its start is that at its end plus this. `None` where a
+    /// crossing is too close to call: within a millionth of an edge (in barycentric terms),
+    /// of the segment's start, or of the triangle's plane in direction.
+    fn crossings(&self, r: &PreparedRay) -> Option<i32> {
+        if self.nodes.is_empty() {
+            return Some(0);
+        }
+        let (tmax, d) = (r.ray.tmax, r.ray.dir.as_dvec3());
+        let mut total = 0;
+        let mut stack: Vec<u32> = Vec::with_capacity(64);
+        stack.push(0);
+        while let Some(i) = stack.pop() {
+            if self.boxes[i as usize].intersect(r, tmax).is_none() {
+                continue;
+            }
+            let n = &self.nodes[i as usize];
+            if n.count == 0 {
+                stack.extend([n.start, n.start + 1]);
+                continue;
+            }
+            for t in &self.corners[n.start as usize..(n.start + n.count) as usize] {
+                let tri = Triangle::new(t[0].as_vec3(), t[1].as_vec3(), t[2].as_vec3());
+                let Some((at, u, v)) = tri.intersect(r, tmax) else {
+                    continue;
+                };
+                let normal = area_vector(t);
+                let along = normal.dot(d);
+                let edge = u.min(v).min(1.0 - u - v);
+                if at <= 1e-6 * tmax
+                    || edge <= 1e-6
+                    || along.abs() <= 1e-6 * normal.length() * d.length()
+                {
+                    return None;
+                }
+                total += if along > 0.0 { 1 } else { -1 };
+            }
+        }
+        Some(total)
+    }
+
+    /// The winding number at `q` by the tree alone.
+    fn tree_at(&self, q: DVec3) -> f64 {
         if self.nodes.is_empty() {
             return 0.0;
         }
-        let q = p.as_dvec3();
         let mut total = 0.0;
         let mut stack: Vec<u32> = Vec::with_capacity(64);
         stack.push(0);
@@ -172,9 +289,39 @@ impl WindingNumbers {
         total
     }
 
-    /// Whether `p` is inside: its winding number is above one half.
+    /// Whether `p` is inside: its winding number is above one half. The same answer as
+    /// `at(p) > 0.5`, sooner: where a clean cell's integer is at least 1 or at most 0 and the
+    /// caps are too far to subtend the half that could change it, they are not evaluated.
     pub fn contains(&self, p: Vec3) -> bool {
-        self.at(p) > 0.5
+        if !p.is_finite() {
+            return false;
+        }
+        let q = p.as_dvec3();
+        let Some(k) = self.closed_at(p) else {
+            return self.tree_at(q) > 0.5;
+        };
+        let Some(caps) = &self.caps else {
+            return k > 0.5;
+        };
+        if caps.at_most(q) < (k - 0.5).abs() {
+            return k > 0.5;
+        }
+        k - caps.tree_at(q) > 0.5
+    }
+
+    /// A bound on the size of the winding number at `q`: the triangles' total area over 4π
+    /// times the squared distance to the nearest point of the root's ball (infinite inside
+    /// it).
+    fn at_most(&self, q: DVec3) -> f64 {
+        let Some(root) = self.nodes.first() else {
+            return 0.0;
+        };
+        let gap = root.center.distance(q) - root.radius;
+        if gap > 0.0 {
+            self.area / (FOUR_PI * gap * gap)
+        } else {
+            f64::INFINITY
+        }
     }
 
     /// [`WindingNumbers::at`] of many points, in parallel, in input order.
@@ -221,6 +368,8 @@ impl WindingNumbers {
     pub fn bytes(&self) -> usize {
         self.nodes.len() * std::mem::size_of::<Moments>()
             + self.corners.len() * std::mem::size_of::<[DVec3; 3]>()
+            + self.cells.as_ref().map_or(0, Cells::bytes)
+            + self.caps.as_ref().map_or(0, |c| c.bytes())
     }
 }
 
@@ -439,6 +588,96 @@ mod tests {
         assert!(d[2].is_nan());
         let inside = w.contain(&points, &BatchOptions::threads(1)).unwrap();
         assert_eq!(inside.answers, vec![true, false, false]);
+    }
+
+    /// A cube of side `2 h` about `c`, wound outwards, or inwards when `inward`.
+    fn cube(c: Vec3, h: f32, inward: bool) -> Vec<Triangle> {
+        let corner = |i: usize| {
+            c + Vec3::new(
+                if i & 1 == 0 { -h } else { h },
+                if i & 2 == 0 { -h } else { h },
+                if i & 4 == 0 { -h } else { h },
+            )
+        };
+        let quads = [
+            [0, 2, 3, 1],
+            [4, 5, 7, 6],
+            [0, 1, 5, 4],
+            [2, 6, 7, 3],
+            [0, 4, 6, 2],
+            [1, 3, 7, 5],
+        ];
+        let mut tris = Vec::new();
+        for q in quads {
+            let [a, b, cc, d] = q.map(corner);
+            if inward {
+                tris.extend([Triangle::new(a, cc, b), Triangle::new(a, d, cc)]);
+            } else {
+                tris.extend([Triangle::new(a, b, cc), Triangle::new(a, cc, d)]);
+            }
+        }
+        tris
+    }
+
+    #[test]
+    fn the_grid_and_its_segments_agree_with_the_exact_sum() {
+        let mut holed = sphere(20, Vec3::ZERO);
+        for i in [40, 200, 201, 333] {
+            holed.triangles.remove(i);
+        }
+        let mut cavity = cube(Vec3::ZERO, 1.0, false);
+        cavity.extend(cube(Vec3::splat(0.2), 0.3, true));
+        let mut rng = SplitMix64::new(17);
+        let mut f = || rng.next_f32();
+        let soup: Vec<Triangle> = (0..150)
+            .map(|_| {
+                let c = Vec3::new(f(), f(), f()) * 2.0 - 1.0;
+                let mut e = || (Vec3::new(f(), f(), f()) - 0.5) * 0.8;
+                Triangle::new(c, c + e(), c + e())
+            })
+            .collect();
+        let meshes = [
+            ("sphere", sphere(20, Vec3::ZERO)),
+            ("holed sphere", holed),
+            ("cube with a cavity", TriangleMesh::new(cavity)),
+            ("soup", TriangleMesh::new(soup)),
+        ];
+        for (name, mesh) in meshes {
+            let bvh = Bvh::build_primitives(&mesh, &BuildOptions::default()).unwrap();
+            let w = WindingNumbers::new(&bvh, &mesh);
+            let mut points = random_points(1500, 5, -1.4, 1.4);
+            // Points just off the surface, where the cells are dirty and segments decide.
+            let mut rng = SplitMix64::new(23);
+            for t in &mesh.triangles {
+                let n = t.normal().normalize_or_zero();
+                for s in [-1e-3, 1e-3, 0.02] {
+                    let jitter =
+                        (Vec3::new(rng.next_f32(), rng.next_f32(), rng.next_f32()) - 0.5) * 0.01;
+                    points.push(t.centroid() + n * s + jitter);
+                }
+            }
+            let (mut decided, mut checked) = (0, 0);
+            for p in points {
+                let exact = Brute.winding_number(&mesh, p);
+                let got = w.at(p);
+                assert!(
+                    (got - exact).abs() < 0.05,
+                    "{name} at {p}: {got} vs {exact}"
+                );
+                if (exact - 0.5).abs() > 0.05 {
+                    assert_eq!(
+                        w.contains(p),
+                        exact > 0.5,
+                        "{name} at {p}: {got} vs {exact}"
+                    );
+                    checked += 1;
+                }
+                decided += w.closed_at(p).is_some() as usize;
+            }
+            assert!(checked > 1000, "{name}: {checked}");
+            // Most points are decided by the grid or a segment, not the tree.
+            assert!(decided > checked / 2, "{name}: {decided} of {checked}");
+        }
     }
 
     #[test]
