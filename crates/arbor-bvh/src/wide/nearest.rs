@@ -93,10 +93,12 @@ impl<const N: usize> WideBvh<N, TriangleBlocks> {
             if count > 0 {
                 let first = (child & !LEAF) as usize;
                 let blocks = &self.leaves.blocks[first..first + count.div_ceil(4) as usize];
-                let b32 = bound(&best);
                 for (k, block) in blocks.iter().enumerate() {
                     let lanes = (count as usize - 4 * k).min(4);
-                    let lower = lower_bounds(block, pf);
+                    let b32 = bound(&best);
+                    let Some(lower) = lower_bounds(block, pf, b32 as f32) else {
+                        continue;
+                    };
                     for (lane, &lb) in lower.iter().enumerate().take(lanes) {
                         // NaN (a degenerate triangle's lane) is tested too.
                         if lb as f64 <= b32 || lb.is_nan() {
@@ -265,6 +267,11 @@ mod lanes4 {
         pub(super) fn select(self, yes: F4, no: F4) -> F4 {
             F4(unsafe { _mm_or_ps(_mm_and_ps(self.0, yes.0), _mm_andnot_ps(self.0, no.0)) })
         }
+        /// No lane set.
+        #[inline(always)]
+        pub(super) fn none(self) -> bool {
+            unsafe { _mm_movemask_ps(self.0) == 0 }
+        }
     }
 }
 
@@ -379,7 +386,7 @@ impl V4 {
 /// corners' cross product tiny beside its edges) gets 0, so it is always tested exactly; a
 /// degenerate triangle's lane (NaN corners) gets NaN, which the caller tests too.
 #[inline(always)]
-fn lower_bounds(block: &TriangleBlock, p: [f32; 3]) -> [f32; 4] {
+fn lower_bounds(block: &TriangleBlock, p: [f32; 3], bound: f32) -> Option<[f32; 4]> {
     let corner = |c: usize| {
         V4([
             F4::load(&block.v[c][0]),
@@ -389,12 +396,26 @@ fn lower_bounds(block: &TriangleBlock, p: [f32; 3]) -> [f32; 4] {
     };
     let (a, b, c) = (corner(0), corner(1), corner(2));
     let p = V4(p.map(F4::splat));
+    let zero = F4::splat(0.0);
+    // First the triangles' boxes, which cost a fifth as much: a block whose four boxes are
+    // all beyond the bound is done (unless a lane is a degenerate triangle's NaN).
+    let mut boxed = zero;
+    for k in 0..3 {
+        let (lo, hi) = (
+            a.0[k].min(b.0[k]).min(c.0[k]),
+            a.0[k].max(b.0[k]).max(c.0[k]),
+        );
+        let gap = (lo - p.0[k]).max(p.0[k] - hi).max(zero);
+        boxed = boxed + gap * gap;
+    }
+    if boxed.le(F4::splat(bound)).none() && a.0[0].is_nan().none() {
+        return None;
+    }
     let (ab, bc, ca) = (b.sub(a), c.sub(b), a.sub(c));
     let (ap, bp, cp) = (p.sub(a), p.sub(b), p.sub(c));
     let n = ab.cross(c.sub(a));
     let nn = n.dot(n);
     // Inside the prism over the triangle: p is on the inner side of all three edges.
-    let zero = F4::splat(0.0);
     let inside = ab
         .cross(ap)
         .dot(n)
@@ -412,9 +433,9 @@ fn lower_bounds(block: &TriangleBlock, p: [f32; 3]) -> [f32; 4] {
     let edges = edge(ab, ap).min(edge(bc, bp)).min(edge(ca, cp));
     let longest = ab.dot(ab).max(bc.dot(bc)).max(ca.dot(ca));
     let sliver = (nn - F4::splat(1e-6) * longest * longest).le(zero);
-    let bound = sliver.select(zero, inside.select(plane, edges));
+    let lower = sliver.select(zero, inside.select(plane, edges));
     // NaN corners make `nn` NaN: keep the lane NaN so the caller tests it exactly.
-    nn.is_nan().select(nn, bound).store()
+    Some(nn.is_nan().select(nn, lower).store())
 }
 
 #[cfg(test)]
