@@ -142,7 +142,10 @@ proptest! {
         let any: Vec<bool> = rays.iter().map(|r| accel.any_hit(&mesh, r)).collect();
         let mut counted = None;
         for threads in [None, Some(1), Some(3)] {
-            let o = BatchOptions { threads, count: false };
+            let o = BatchOptions {
+                threads,
+                ..BatchOptions::default()
+            };
             prop_assert_eq!(&accel.closest_hits(&mesh, &rays, &o).unwrap().answers, &closest);
             prop_assert_eq!(&accel.any_hits(&mesh, &rays, &o).unwrap().answers, &any);
             let c = accel.closest_hits(&mesh, &rays, &o.counted()).unwrap();

@@ -29,7 +29,7 @@ struct Mesh {
     builder: BuilderKind,
 }
 
-/// Rows of an `(n, 3)` array as points.
+/// Rows of an `(n, 3)` array as points (read straight from memory when it is contiguous).
 fn points(a: &PyReadonlyArray2<'_, f32>, what: &str) -> PyResult<Vec<Vec3>> {
     let v = a.as_array();
     if v.ncols() != 3 {
@@ -37,6 +37,12 @@ fn points(a: &PyReadonlyArray2<'_, f32>, what: &str) -> PyResult<Vec<Vec3>> {
             "{what} must have shape (n, 3), not {:?}",
             v.shape()
         )));
+    }
+    if let Some(flat) = v.as_slice() {
+        return Ok(flat
+            .chunks_exact(3)
+            .map(|c| Vec3::new(c[0], c[1], c[2]))
+            .collect());
     }
     Ok(v.rows()
         .into_iter()

@@ -6,7 +6,7 @@ mod insertion;
 mod lbvh;
 mod median;
 mod midpoint;
-pub(crate) mod morton;
+mod morton;
 mod optimize;
 mod ploc;
 pub(crate) mod reinsert;

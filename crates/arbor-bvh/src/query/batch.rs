@@ -5,14 +5,14 @@
 use rayon::prelude::*;
 
 use super::{Query, TraversalStats};
-use crate::builders::morton;
 use crate::{Aabb, Hit, PreparedRay, Primitives, Ray, Vec3};
 
 /// How to run a batch.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub struct BatchOptions {
     /// Worker threads: `None` runs on the current rayon pool (all cores unless the caller
-    /// installed a smaller pool); `Some(n)` starts a pool of `n` threads for the call.
+    /// installed a smaller pool); `Some(n)` runs on a pool of `n` threads (started at the first call that asks
+    /// for that many, then kept).
     pub threads: Option<usize>,
     /// Count box and primitive tests into [`Batched::stats`] (a slower loop: time the other).
     pub count: bool,
@@ -23,7 +23,7 @@ impl BatchOptions {
     pub fn threads(threads: usize) -> Self {
         Self {
             threads: Some(threads),
-            count: false,
+            ..Self::default()
         }
     }
 
@@ -147,40 +147,29 @@ where
 /// every chunk); answers come back in input order. On the bunny, from 1.2 times its box,
 /// visiting points in this order made closest points 1.45 times and winding numbers 1.7
 /// times as fast as in random order (1 thread).
-pub(crate) fn run_in_space_order<T, S, F>(
-    points: &[Vec3],
+pub(crate) fn run_in_space_order<I, T, S, F>(
+    points: &[I],
     options: &BatchOptions,
+    position: impl Fn(&I) -> Vec3 + Sync,
     one: F,
 ) -> Result<Batched<T>, BatchError>
 where
+    I: Copy + Send + Sync,
     T: Copy + Default + Send,
     S: Default,
-    F: Fn(Vec3, &mut S) -> T + Sync,
+    F: Fn(&I, &mut S) -> T + Sync,
 {
     let work = || {
-        let bounds = points
-            .iter()
-            .filter(|p| p.is_finite())
-            .fold(Aabb::EMPTY, |b, &p| b.union_point(p));
-        let codes: Vec<u64> = points
-            .par_iter()
-            .map(|&p| {
-                if p.is_finite() {
-                    morton::code(p, &bounds)
-                } else {
-                    u64::MAX
-                }
-            })
-            .collect();
-        let order = morton::radix_sort(&codes);
+        let order = space_order(points, &position);
+        // Gathered into one sorted copy first: reading the items at random in a tight loop
+        // overlaps the cache misses, where reading each just before its query stalls on each.
+        let sorted: Vec<I> = order.par_iter().map(|&i| points[i as usize]).collect();
         let chunk = (points.len() / (8 * rayon::current_num_threads())).clamp(1, MAX_CHUNK);
-        let parts: Vec<Vec<T>> = order
+        let parts: Vec<Vec<T>> = sorted
             .par_chunks(chunk)
-            .map(|ids| {
+            .map(|items| {
                 let mut state = S::default();
-                ids.iter()
-                    .map(|&i| one(points[i as usize], &mut state))
-                    .collect()
+                items.iter().map(|item| one(item, &mut state)).collect()
             })
             .collect();
         let mut answers = vec![T::default(); points.len()];
@@ -197,18 +186,84 @@ where
     in_pool(options, work)
 }
 
-/// Run `work` on the pool `options` asks for.
+/// Bits per axis of the grid [`space_order`] sorts by: 32^3 cells, whose counters (128 KB)
+/// stay in cache. Queries within a cell come in input order; neighbouring cells follow each
+/// other along the Morton curve.
+const ORDER_BITS: u32 = 5;
+
+/// The indices of `items` ordered by the Morton code of their positions on a coarse grid
+/// over the positions' box (one counting sort; positions that are not finite last).
+fn space_order<I>(items: &[I], position: impl Fn(&I) -> Vec3) -> Vec<u32> {
+    let bounds = items
+        .iter()
+        .map(&position)
+        .filter(|p| p.is_finite())
+        .fold(Aabb::EMPTY, |b, p| b.union_point(p));
+    let cells = 1usize << (3 * ORDER_BITS);
+    let side = ((1u32 << ORDER_BITS) - 1) as f32;
+    let scale = bounds
+        .extent()
+        .map(|e| if e > 0.0 { side / e } else { 0.0 });
+    // The low ORDER_BITS bits of x, two zero bits after each.
+    let spread = |x: u32| (0..ORDER_BITS).fold(0u32, |s, b| s | ((x >> b) & 1) << (3 * b));
+    let key = |p: Vec3| -> usize {
+        if !p.is_finite() {
+            return cells; // a bucket of its own, after every cell
+        }
+        let q = ((p - bounds.min) * scale).clamp(Vec3::ZERO, Vec3::splat(side));
+        (spread(q.x as u32) << 2 | spread(q.y as u32) << 1 | spread(q.z as u32)) as usize
+    };
+    let keys: Vec<u32> = items.iter().map(|i| key(position(i)) as u32).collect();
+    let mut start = vec![0u32; cells + 2];
+    for &k in &keys {
+        start[k as usize + 1] += 1;
+    }
+    for c in 1..start.len() {
+        start[c] += start[c - 1];
+    }
+    let mut order = vec![0u32; items.len()];
+    for (i, &k) in keys.iter().enumerate() {
+        let at = &mut start[k as usize];
+        order[*at as usize] = i as u32;
+        *at += 1;
+    }
+    order
+}
+
+/// Run `work` on the pool `options` asks for. A pool of a given size is started once and
+/// kept: starting one per call cost more than a batch of 20,000 points took to answer.
 fn in_pool<T: Send>(
     options: &BatchOptions,
     work: impl FnOnce() -> T + Send,
 ) -> Result<T, BatchError> {
+    use std::sync::{Arc, Mutex, OnceLock};
+    /// The pools started so far, by size.
+    type Pools = Mutex<Vec<(usize, Arc<rayon::ThreadPool>)>>;
+    static POOLS: OnceLock<Pools> = OnceLock::new();
     match options.threads {
         None => Ok(work()),
         Some(0) => Err(BatchError::NoThreads),
-        Some(threads) => rayon::ThreadPoolBuilder::new()
-            .num_threads(threads)
-            .build()
-            .map_err(|source| BatchError::Pool { threads, source })
-            .map(|pool| pool.install(work)),
+        Some(threads) => {
+            let pool = {
+                let mut pools = POOLS
+                    .get_or_init(Default::default)
+                    .lock()
+                    .unwrap_or_else(|e| e.into_inner());
+                match pools.iter().find(|(n, _)| *n == threads) {
+                    Some((_, p)) => Arc::clone(p),
+                    None => {
+                        let p = Arc::new(
+                            rayon::ThreadPoolBuilder::new()
+                                .num_threads(threads)
+                                .build()
+                                .map_err(|source| BatchError::Pool { threads, source })?,
+                        );
+                        pools.push((threads, Arc::clone(&p)));
+                        p
+                    }
+                }
+            };
+            Ok(pool.install(work))
+        }
     }
 }

@@ -162,11 +162,16 @@ impl Bvh {
         options: &BatchOptions,
     ) -> Result<Batched<Option<PointHit>>, BatchError> {
         let tree = Flat::<false>::of(self);
-        run_in_space_order(points, options, |p, hint: &mut Option<u32>| {
-            let h = nearest(&tree, prims, p, max_distance, *hint);
-            *hint = h.map(|h| h.prim).or(*hint);
-            h
-        })
+        run_in_space_order(
+            points,
+            options,
+            |&p| p,
+            |&p, hint: &mut Option<u32>| {
+                let h = nearest(&tree, prims, p, max_distance, *hint);
+                *hint = h.map(|h| h.prim).or(*hint);
+                h
+            },
+        )
     }
 }
 

@@ -330,7 +330,7 @@ impl WindingNumbers {
         points: &[Vec3],
         options: &BatchOptions,
     ) -> Result<Batched<f64>, BatchError> {
-        run_in_space_order(points, options, |p, _: &mut ()| self.at(p))
+        run_in_space_order(points, options, |&p| p, |&p, _: &mut ()| self.at(p))
     }
 
     /// [`WindingNumbers::contains`] of many points, in parallel, in input order.
@@ -339,7 +339,7 @@ impl WindingNumbers {
         points: &[Vec3],
         options: &BatchOptions,
     ) -> Result<Batched<bool>, BatchError> {
-        run_in_space_order(points, options, |p, _: &mut ()| self.contains(p))
+        run_in_space_order(points, options, |&p| p, |&p, _: &mut ()| self.contains(p))
     }
 
     /// The signed distance from each point to `mesh` (which `tree` and these winding numbers
@@ -353,15 +353,20 @@ impl WindingNumbers {
         points: &[Vec3],
         options: &BatchOptions,
     ) -> Result<Batched<(f32, Option<PointHit>)>, BatchError> {
-        run_in_space_order(points, options, |p, hint: &mut Option<u32>| {
-            let h = tree.closest_point_hinted(mesh, p, f32::INFINITY, *hint);
-            *hint = h.map(|h| h.prim).or(*hint);
-            match h {
-                Some(c) if self.contains(p) => (-c.distance, h),
-                Some(c) => (c.distance, h),
-                None => (f32::NAN, None),
-            }
-        })
+        run_in_space_order(
+            points,
+            options,
+            |&p| p,
+            |&p, hint: &mut Option<u32>| {
+                let h = tree.closest_point_hinted(mesh, p, f32::INFINITY, *hint);
+                *hint = h.map(|h| h.prim).or(*hint);
+                match h {
+                    Some(c) if self.contains(p) => (-c.distance, h),
+                    Some(c) => (c.distance, h),
+                    None => (f32::NAN, None),
+                }
+            },
+        )
     }
 
     /// Bytes of the tree's moments and its copy of the triangles.

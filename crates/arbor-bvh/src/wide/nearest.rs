@@ -143,11 +143,16 @@ impl<const N: usize> WideBvh<N, TriangleBlocks> {
         max_distance: f32,
         options: &BatchOptions,
     ) -> Result<Batched<Option<PointHit>>, BatchError> {
-        run_in_space_order(points, options, |p, hint: &mut Option<u32>| {
-            let h = self.closest_point_hinted(mesh, p, max_distance, *hint);
-            *hint = h.map(|h| h.prim).or(*hint);
-            h
-        })
+        run_in_space_order(
+            points,
+            options,
+            |&p| p,
+            |&p, hint: &mut Option<u32>| {
+                let h = self.closest_point_hinted(mesh, p, max_distance, *hint);
+                *hint = h.map(|h| h.prim).or(*hint);
+                h
+            },
+        )
     }
 }
 
