@@ -22,7 +22,7 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
+import os
 import platform
 import statistics
 import sys
@@ -247,7 +247,7 @@ def chart(rows, out: Path):
         ax.set_title(f"stanford-bunny, {threads} thread{'s' if threads > 1 else ''}")
         ax.grid(axis="y", which="both", alpha=0.3)
     axes[0].set_ylabel("million rays or points per second (log scale)")
-    axes[0].legend()
+    axes[0].legend(loc="lower left")
     fig.suptitle("Python ray and point queries: higher is better")
     fig.tight_layout()
     for ext in ("svg", "png"):
@@ -259,7 +259,7 @@ def report(rows, agree, out: Path, args):
         "# arbor from Python against Open3D and trimesh + embreex",
         "",
         f"Measured by `{' '.join(sys.argv)}` (wrapped by `scripts/bench-python`), on "
-        f"{platform.machine()} with {platform.python_version()}, numpy {np.__version__}, "
+        f"{platform.machine()} ({os.cpu_count()} cores) with Python {platform.python_version()}, numpy {np.__version__}, "
         f"Open3D {o3d.__version__}, trimesh {trimesh.__version__}, embreex "
         f"{__import__('embreex').__version__}, arbor built from this repository. Median of "
         f"{args.runs} runs after a warm-up; trees built before timing. "

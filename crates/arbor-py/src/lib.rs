@@ -5,8 +5,9 @@
 //! `threads`.
 //!
 //! A mesh keeps two trees over its triangles, built from one binary tree: the 8-wide tree
-//! with triangles in SIMD blocks for rays (the fastest arbor has), and the binary tree itself
-//! for closest points and all hits along a ray.
+//! with triangles in SIMD blocks for rays and closest points (the fastest arbor has), and the
+//! binary tree itself for all hits along a ray and, built on first use, the winding-number
+//! tree and grid for inside/outside and signed distance.
 
 use arbor_bvh::{
     BatchError, BatchOptions, Batched, BuildOptions, BuilderKind, Bvh, Hit, Isa, PointHit, Query,
