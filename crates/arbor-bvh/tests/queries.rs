@@ -5,7 +5,7 @@ mod common;
 use arbor_bvh::{
     Aabb, Accel, AccelKind, BatchError, BatchOptions, Brute, BuildOptions, BuilderKind, Bvh,
     DynamicBvh, Hit, Indexed, Isa, Layout, Node, OrderedBvh, PreparedRay, Query, Ray, Sphere,
-    Triangle, TriangleBlocks, TriangleMesh, ValidationError, Vec3, WideBvh,
+    Triangle, TriangleBlocks, TriangleMesh, ValidationError, Vec3, WideBvh, WindingNumbers,
 };
 use common::{boxes, rays, soup, Masked};
 use proptest::prelude::*;
@@ -344,4 +344,42 @@ fn nan_triangle_is_refused_with_its_index() {
     let err = Bvh::build_primitives(&mesh, &BuildOptions::default()).unwrap_err();
     assert!(err.to_string().contains("primitive 1"), "{err}");
     assert!(Accel::build(AccelKind::Brute, &mesh, &BuildOptions::default()).is_err());
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(48))]
+
+    /// Closest points by every tree equal brute force's (the same triangle, point and
+    /// distance), one at a time and in batches; winding numbers are near the exact sum, and
+    /// inside/outside agrees with it wherever it is clearly on one side of one half.
+    #[test]
+    fn point_queries_match_brute_force(
+        tris in soup(0, 200),
+        points in prop::collection::vec(common::vec3(15.0), 40),
+        max in prop_oneof![Just(f32::INFINITY), 0.0f32..3.0],
+    ) {
+        let mesh = TriangleMesh::new(tris);
+        let bvh = Bvh::build_primitives(&mesh, &BuildOptions::default()).unwrap();
+        let w8 = WideBvh::<8, TriangleBlocks>::over_triangles(&bvh, &mesh.triangles, Isa::best());
+        let w4 = WideBvh::<4, TriangleBlocks>::over_triangles(&bvh, &mesh.triangles, Isa::best());
+        let want: Vec<_> = points.iter().map(|&p| Brute.closest_point(&mesh, p, max)).collect();
+        for (i, &p) in points.iter().enumerate() {
+            prop_assert_eq!(bvh.closest_point(&mesh, p, max), want[i]);
+            prop_assert_eq!(w8.closest_point(&mesh, p, max), want[i]);
+            prop_assert_eq!(w4.closest_point(&mesh, p, max), want[i]);
+        }
+        let o = BatchOptions::threads(2);
+        prop_assert_eq!(&w8.closest_points(&mesh, &points, max, &o).unwrap().answers, &want);
+        prop_assert_eq!(&bvh.closest_points(&mesh, &points, max, &o).unwrap().answers, &want);
+        let winding = WindingNumbers::new(&bvh, &mesh);
+        let inside = winding.contain(&points, &o).unwrap().answers;
+        for (i, &p) in points.iter().enumerate() {
+            let exact = Brute.winding_number(&mesh, p);
+            let got = winding.at(p);
+            prop_assert!((got - exact).abs() < 0.05, "{}: {} vs {}", p, got, exact);
+            if (exact - 0.5).abs() > 0.05 {
+                prop_assert_eq!(inside[i], exact > 0.5, "{}: {} vs {}", p, got, exact);
+            }
+        }
+    }
 }
