@@ -21,7 +21,7 @@ use std::path::{Path, PathBuf};
 use arbor_bvh::{
     optimize, Aabb, Accel, AccelKind, Brute, BuildError, BuildInput, BuildOptions, BuilderKind,
     Bvh, DynamicBvh, Hit, Indexed, Isa, Layout, Permute, PreparedRay, Primitives, Query, Ray,
-    SplitMix64, Triangle, TriangleMesh, Vec3, WideBvh,
+    SplitMix64, Triangle, TriangleBlocks, TriangleMesh, Vec3, WideBvh, WindingNumbers,
 };
 use arbor_render::{render, RenderOptions, Scene};
 
@@ -245,6 +245,8 @@ pub fn query(data: &[u8]) {
     match every_structure(&mesh, &BuildOptions::new(kind)) {
         Ok(structures) => {
             assert_like_brute(&mesh, &structures, &rays);
+            let points: Vec<Vec3> = rays.iter().map(|r| r.origin).collect();
+            assert_points_like_brute(&mesh, &BuildOptions::new(kind), &points);
         }
         // Only non-finite vertices are refused.
         Err(e) => assert!(
@@ -303,4 +305,58 @@ pub fn assert_like_brute(
         hits += usize::from(want.is_some());
     }
     hits
+}
+
+/// Panics where a closest point (of the binary tree, or the 4- or 8-wide tree of triangle
+/// blocks) differs from brute force's, or where the winding number is off the exact sum by
+/// more than the tree's expansion explains (0.05), or inside/outside is on the wrong side
+/// where the exact sum is clearly on one.
+pub fn assert_points_like_brute(mesh: &TriangleMesh, options: &BuildOptions, points: &[Vec3]) {
+    let bvh = Bvh::build_primitives(mesh, options).expect("built before");
+    let w8 = WideBvh::<8, TriangleBlocks>::over_triangles(&bvh, &mesh.triangles, Isa::best());
+    let w4 = WideBvh::<4, TriangleBlocks>::over_triangles(&bvh, &mesh.triangles, Isa::best());
+    let winding = WindingNumbers::new(&bvh, mesh);
+    let scale = mesh
+        .triangles
+        .iter()
+        .flat_map(|t| t.v)
+        .fold(0f32, |m, v| m.max(v.abs().max_element()));
+    for &p in points {
+        let want = Brute.closest_point(mesh, p, f32::INFINITY);
+        assert_eq!(
+            bvh.closest_point(mesh, p, f32::INFINITY),
+            want,
+            "binary at {p:?}"
+        );
+        assert_eq!(
+            w8.closest_point(mesh, p, f32::INFINITY),
+            want,
+            "8-wide at {p:?}"
+        );
+        assert_eq!(
+            w4.closest_point(mesh, p, f32::INFINITY),
+            want,
+            "4-wide at {p:?}"
+        );
+        let exact = Brute.winding_number(mesh, p);
+        let got = winding.at(p);
+        // The exact sum means something only off the surface by more than double precision
+        // resolves beside the mesh's largest coordinates (a point within 1e-41 of a 1e34-unit
+        // triangle's plane, from the fuzzer, summed to -0.25 for a closed mesh), and where it
+        // is finite (products overflow beyond about 1e30).
+        let clear = want.is_some_and(|h| h.distance > 1e-6 * scale.max(p.abs().max_element()));
+        if exact.is_finite() && clear {
+            assert!(
+                (got - exact).abs() < 0.05,
+                "winding at {p:?}: {got} vs {exact}"
+            );
+            if (exact - 0.5).abs() > 0.05 {
+                assert_eq!(
+                    winding.contains(p),
+                    exact > 0.5,
+                    "inside at {p:?}: {got} vs {exact}"
+                );
+            }
+        }
+    }
 }

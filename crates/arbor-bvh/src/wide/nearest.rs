@@ -100,8 +100,9 @@ impl<const N: usize> WideBvh<N, TriangleBlocks> {
                         continue;
                     };
                     for (lane, &lb) in lower.iter().enumerate().take(lanes) {
-                        // NaN (a degenerate triangle's lane) is tested too.
-                        if lb as f64 <= b32 || lb.is_nan() {
+                        // NaN (a degenerate triangle's lane) and infinity (a bound beyond
+                        // single precision, at coordinates near 1e38) are tested exactly.
+                        if lb as f64 <= b32 || !lb.is_finite() {
                             let id = block.id[lane];
                             Best::offer(&mut best, limit, mesh.closest_point(id, q), id);
                         }
