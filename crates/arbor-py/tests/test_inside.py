@@ -111,3 +111,12 @@ def test_the_trimesh_intersector_interface_on_a_cube():
     assert ray.contains_points([[1000, 1000, 1000], [1003, 1000, 1000]]).tolist() == [True, False]
     with pytest.raises(ValueError):
         ray.intersects_any(o, d[:2])
+
+
+def test_an_empty_mesh_contains_nothing_and_is_nowhere():
+    m = arbor.Mesh(np.zeros((0, 3)), np.zeros((0, 3), dtype=np.int64))
+    p = np.array([[0.0, 0, 0], [1, 2, 3]])
+    assert not m.contains(p).any()
+    assert np.isnan(m.signed_distance(p)).all()
+    assert (m.winding_number(p) == 0).all()
+    assert (m.closest_point(p).prim == -1).all()

@@ -29,7 +29,12 @@ impl Triangle {
         } else {
             regions(a, b, c, p)
         };
-        let point = a + (b - a) * u + (c - a) * v;
+        // Rounding can put the point a hair outside the triangle; on a triangle 1e34 units
+        // long it put it 0.018 outside its box, nearer than the box is (found by fuzzing),
+        // which a tree that skips boxes farther than the best could not match. The triangle
+        // lies in its box, so moving the point into the box only brings it nearer the true
+        // closest point, and no distance is below its box's.
+        let point = (a + (b - a) * u + (c - a) * v).clamp(a.min(b).min(c), a.max(b).max(c));
         ClosestPoint {
             point,
             distance_squared: (point - p).length_squared(),
@@ -188,5 +193,26 @@ mod tests {
         let c = dot.closest_point(DVec3::ZERO);
         assert_eq!(c.point, DVec3::ONE);
         assert!(c.u.is_finite() && c.v.is_finite());
+    }
+
+    #[test]
+    fn the_point_stays_in_the_triangles_box_on_a_huge_triangle() {
+        // From the fuzzer: double-precision rounding put the point 0.018 below the box.
+        let t = Triangle::new(
+            Vec3::new(988382660.0, -8.7521036e-18, 6.499565e30),
+            Vec3::new(1.13460765e-32, -2.5186405e-29, 0.017940596),
+            Vec3::new(-1.5219095e34, -6.190642e-27, 75.986824),
+        );
+        let p = DVec3::new(-0.18817663, -2.3453817, -1.1290812);
+        let c = t.closest_point(p);
+        let b = t.bounds();
+        let (lo, hi) = (b.min.as_dvec3(), b.max.as_dvec3());
+        assert!(
+            c.point.cmpge(lo).all() && c.point.cmple(hi).all(),
+            "{:?}",
+            c.point
+        );
+        let to_box = (lo - p).max(p - hi).max(DVec3::ZERO).length_squared();
+        assert!(c.distance_squared >= to_box);
     }
 }
