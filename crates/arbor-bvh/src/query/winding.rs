@@ -82,6 +82,7 @@ fn solid_angle(t: &[DVec3; 3], q: DVec3) -> f64 {
 }
 
 const FOUR_PI: f64 = 4.0 * std::f64::consts::PI;
+const TWO_PI: f64 = 2.0 * std::f64::consts::PI;
 
 impl WindingNumbers {
     /// Winding numbers over `mesh` by `bvh`, a tree built over it, at the default accuracy.
@@ -190,10 +191,17 @@ impl WindingNumbers {
             return f64::NAN;
         }
         let q = p.as_dvec3();
-        match self.closed_at(p) {
-            Some(k) => k - self.caps.as_ref().map_or(0.0, |c| c.tree_at(q)),
-            None => self.tree_at(q),
-        }
+        self.closed_at(p)
+            .and_then(|k| Some(k - self.caps_at(q)?))
+            .unwrap_or_else(|| self.tree_at(q))
+    }
+
+    /// The caps' winding number at `q` (0 without caps), or `None` where `q` lies on a cap,
+    /// where it jumps by one and the closed mesh's integer is not what the grid says.
+    fn caps_at(&self, q: DVec3) -> Option<f64> {
+        self.caps
+            .as_ref()
+            .map_or(Some(0.0), |c| c.tree_at_off_surface(q))
     }
 
     /// The winding number at `p` of the mesh and its caps together (an integer), where the
@@ -263,8 +271,18 @@ impl WindingNumbers {
 
     /// The winding number at `q` by the tree alone.
     fn tree_at(&self, q: DVec3) -> f64 {
+        self.sum(q, false).unwrap_or(f64::NAN)
+    }
+
+    /// [`WindingNumbers::tree_at`], or `None` where `q` lies on a triangle (its solid angle
+    /// there is a hemisphere's, to a millionth).
+    fn tree_at_off_surface(&self, q: DVec3) -> Option<f64> {
+        self.sum(q, true)
+    }
+
+    fn sum(&self, q: DVec3, off_surface: bool) -> Option<f64> {
         if self.nodes.is_empty() {
-            return 0.0;
+            return Some(0.0);
         }
         let mut total = 0.0;
         let mut stack: Vec<u32> = Vec::with_capacity(64);
@@ -278,15 +296,16 @@ impl WindingNumbers {
             } else if n.count == 0 {
                 stack.extend([n.start, n.start + 1]);
             } else {
-                let slots = n.start as usize..(n.start + n.count) as usize;
-                total += self.corners[slots]
-                    .iter()
-                    .map(|t| solid_angle(t, q))
-                    .sum::<f64>()
-                    / FOUR_PI;
+                for t in &self.corners[n.start as usize..(n.start + n.count) as usize] {
+                    let omega = solid_angle(t, q);
+                    if off_surface && omega.abs() > TWO_PI * (1.0 - 1e-6) {
+                        return None;
+                    }
+                    total += omega / FOUR_PI;
+                }
             }
         }
-        total
+        Some(total)
     }
 
     /// Whether `p` is inside: its winding number is above one half. The same answer as
@@ -306,7 +325,10 @@ impl WindingNumbers {
         if caps.at_most(q) < (k - 0.5).abs() {
             return k > 0.5;
         }
-        k - caps.tree_at(q) > 0.5
+        match caps.tree_at_off_surface(q) {
+            Some(lids) => k - lids > 0.5,
+            None => self.tree_at(q) > 0.5,
+        }
     }
 
     /// A bound on the size of the winding number at `q`: the triangles' total area over 4π
@@ -682,6 +704,32 @@ mod tests {
             assert!(checked > 1000, "{name}: {checked}");
             // Most points are decided by the grid or a segment, not the tree.
             assert!(decided > checked / 2, "{name}: {decided} of {checked}");
+        }
+    }
+
+    #[test]
+    fn a_point_on_a_cap_gets_the_trees_answer() {
+        // A cube without its top (z = 1): the cap is a fan over the hole, and a point in the
+        // hole lies on it, where the caps' number jumps. (The case fuzzing found off by one,
+        // fuzz/regressions/query/winding-off-by-one.bin, is replayed by arbor-fuzz's tests;
+        // this simpler one is right with or without the guard.)
+        let mut tris = cube(Vec3::ZERO, 1.0, false);
+        tris.retain(|t| t.v.iter().any(|v| v.z < 1.0));
+        let mesh = TriangleMesh::new(tris);
+        let bvh = Bvh::build_primitives(&mesh, &BuildOptions::default()).unwrap();
+        let w = WindingNumbers::new(&bvh, &mesh);
+        for p in [
+            Vec3::new(0.3, 0.2, 1.0),
+            Vec3::new(-0.7, 0.05, 1.0),
+            Vec3::new(0.0, 0.0, 1.0),
+        ] {
+            let exact = Brute.winding_number(&mesh, p);
+            assert!(
+                (w.at(p) - exact).abs() < 1e-6,
+                "{p}: {} vs {exact}",
+                w.at(p)
+            );
+            // In the hole's plane the open box subtends a hemisphere: one half, exactly.
         }
     }
 
