@@ -375,20 +375,33 @@ impl WindingNumbers {
         points: &[Vec3],
         options: &BatchOptions,
     ) -> Result<Batched<(f32, Option<PointHit>)>, BatchError> {
-        run_in_space_order(
+        // Two passes, closest points then inside/outside, so that each keeps its own trees
+        // and grid in cache rather than evicting the other's between points.
+        let near = run_in_space_order(
             points,
             options,
             |&p| p,
             |&p, hint: &mut Option<u32>| {
                 let h = tree.closest_point_hinted(mesh, p, f32::INFINITY, *hint);
                 *hint = h.map(|h| h.prim).or(*hint);
-                match h {
-                    Some(c) if self.contains(p) => (-c.distance, h),
-                    Some(c) => (c.distance, h),
-                    None => (f32::NAN, None),
-                }
+                h
             },
-        )
+        )?;
+        let inside = self.contain(points, options)?;
+        let answers = near
+            .answers
+            .into_iter()
+            .zip(inside.answers)
+            .map(|(h, inside)| match h {
+                Some(c) if inside => (-c.distance, h),
+                Some(c) => (c.distance, h),
+                None => (f32::NAN, None),
+            })
+            .collect();
+        Ok(Batched {
+            answers,
+            stats: Default::default(),
+        })
     }
 
     /// Bytes of the tree's moments and its copy of the triangles.
