@@ -141,8 +141,9 @@ where
     in_pool(options, work)
 }
 
-/// The parallel loop of point queries: points are visited along the Morton curve (Z-order),
-/// in chunks that each thread walks in turn, so that neighbouring queries find the tree's
+/// The parallel loop of point queries: points are visited in space order (by cell of a coarse
+/// grid, the cells along the Morton curve; see [`space_order`]), in chunks that each thread
+/// walks in turn, so that neighbouring queries find the tree's
 /// nodes in cache and each can start from what the one before it found (`state`, fresh for
 /// every chunk); answers come back in input order. On the bunny, from 1.2 times its box,
 /// visiting points in this order made closest points 1.45 times and winding numbers 1.7

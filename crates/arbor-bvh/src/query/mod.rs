@@ -14,8 +14,8 @@ mod stats;
 mod winding;
 mod winding_cells;
 
-pub(crate) use batch::run_in_space_order;
 pub use batch::{BatchError, BatchOptions, Batched};
+pub(crate) use nearest::closest_points_by;
 pub use nearest::{ClosestPointTree, ClosestPoints, PointHit};
 pub use stats::TraversalStats;
 pub use winding::{WindingNumbers, DEFAULT_BETA};

@@ -175,6 +175,28 @@ impl Bvh {
     }
 }
 
+/// Closest points of many points by `tree`, in parallel, answers in input order: visited in
+/// space order, each starting from its predecessor's triangle (the answers do not depend on
+/// it). The batch every [`ClosestPointTree`] shares.
+pub(crate) fn closest_points_by<T: ClosestPointTree + ?Sized>(
+    tree: &T,
+    mesh: &TriangleMesh,
+    points: &[Vec3],
+    max_distance: f32,
+    options: &BatchOptions,
+) -> Result<Batched<Option<PointHit>>, BatchError> {
+    run_in_space_order(
+        points,
+        options,
+        |&p| p,
+        |&p, hint: &mut Option<u32>| {
+            let h = tree.closest_point_hinted(mesh, p, max_distance, *hint);
+            *hint = h.map(|h| h.prim).or(*hint);
+            h
+        },
+    )
+}
+
 /// A tree that finds the closest point of the triangle mesh it was built over: the binary
 /// [`Bvh`] and the wide trees of triangle blocks. Signed distances take either.
 pub trait ClosestPointTree: Sync {

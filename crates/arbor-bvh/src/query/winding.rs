@@ -21,7 +21,7 @@ use glam::{DMat3, DVec3, Vec3};
 
 use super::batch::{run_in_space_order, BatchError, BatchOptions, Batched};
 use super::winding_cells::{caps, Cell, Cells};
-use super::{ClosestPointTree, PointHit};
+use super::{closest_points_by, ClosestPointTree, PointHit};
 use crate::{Aabb, Brute, BuildOptions, Bvh, PreparedRay, Ray, Triangle, TriangleMesh};
 
 /// The default accuracy: a subtree is expanded when the point is more than this many times
@@ -377,16 +377,7 @@ impl WindingNumbers {
     ) -> Result<Batched<(f32, Option<PointHit>)>, BatchError> {
         // Two passes, closest points then inside/outside, so that each keeps its own trees
         // and grid in cache rather than evicting the other's between points.
-        let near = run_in_space_order(
-            points,
-            options,
-            |&p| p,
-            |&p, hint: &mut Option<u32>| {
-                let h = tree.closest_point_hinted(mesh, p, f32::INFINITY, *hint);
-                *hint = h.map(|h| h.prim).or(*hint);
-                h
-            },
-        )?;
+        let near = closest_points_by(tree, mesh, points, f32::INFINITY, options)?;
         let inside = self.contain(points, options)?;
         let answers = near
             .answers

@@ -12,8 +12,9 @@
 //! holes). Points in cells the surface touches get the tree's answer
 //! ([`super::WindingNumbers`]); points outside the box get 0 less the caps'.
 //!
-//! On the bunny from 1.2 times its box, 94 % of points fall in clean cells or outside the
-//! box, and `contains` is about 13 times as fast as by the tree alone (1 thread).
+//! On the bunny the surface touches 4.8 % of the grid's 2.1 million cells; from 1.2 times its
+//! box, `contains` took 0.15 us a point against 1.5 us by the tree alone (a Rust loop over
+//! 50,000 random points, 1 thread).
 
 use std::collections::HashMap;
 

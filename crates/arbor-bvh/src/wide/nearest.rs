@@ -2,11 +2,12 @@
 //! tree ([`crate::Bvh::closest_point`]), with the work that decides nothing done in single
 //! precision, four or eight at a time.
 //!
-//! A node's children's box distances are computed together, in `f32` rows the compiler
-//! vectorises, and pushed farthest first, so the nearest is visited next. A leaf's triangles
-//! get a single-precision lower bound on their distance, four lanes at once and without
-//! branches: the distance to the triangle's plane where the point projects inside it, else
-//! the nearest of its three edges. Only triangles whose bound could beat the best so far (with
+//! A node's children's box distances are computed four at a time in SSE registers (the
+//! x86-64 baseline; lane by lane elsewhere) and pushed farthest first, so the nearest is
+//! visited next. A leaf's triangles get single-precision lower bounds on their distance, four
+//! lanes at once and without branches: first their boxes', then, where one could beat the
+//! best, the distance to the triangle's plane where the point projects inside it, else to the
+//! nearest of its three edges. Only triangles whose bound could beat the best so far (with
 //! a margin far above single precision's rounding) get the exact double-precision answer of
 //! [`Triangle::closest_point`], from the caller's own triangles, so the answer is brute
 //! force's exactly: the same triangle (the lower index at equal distances), point and
@@ -22,8 +23,7 @@ use super::node::{EMPTY, LEAF};
 use super::{TriangleBlocks, WideBvh};
 use crate::query::nearest::{limit_of, Best};
 use crate::query::{
-    run_in_space_order, BatchError, BatchOptions, Batched, ClosestPointTree, ClosestPoints,
-    PointHit,
+    closest_points_by, BatchError, BatchOptions, Batched, ClosestPointTree, ClosestPoints, PointHit,
 };
 use crate::TriangleMesh;
 
@@ -144,16 +144,7 @@ impl<const N: usize> WideBvh<N, TriangleBlocks> {
         max_distance: f32,
         options: &BatchOptions,
     ) -> Result<Batched<Option<PointHit>>, BatchError> {
-        run_in_space_order(
-            points,
-            options,
-            |&p| p,
-            |&p, hint: &mut Option<u32>| {
-                let h = self.closest_point_hinted(mesh, p, max_distance, *hint);
-                *hint = h.map(|h| h.prim).or(*hint);
-                h
-            },
-        )
+        closest_points_by(self, mesh, points, max_distance, options)
     }
 }
 
