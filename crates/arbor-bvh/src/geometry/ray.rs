@@ -132,14 +132,27 @@ const HIGH: f32 = (1u128 << 120) as f32;
 impl PreparedRay {
     /// Precompute for `ray`. Returns `None` for a ray that cannot hit anything
     /// (see [`Ray::is_valid`]).
+    #[inline(always)]
     pub fn new(ray: &Ray) -> Option<Self> {
-        if !ray.is_valid() {
+        // `Ray::is_valid` and the range check below on the bits of |component|, in a few
+        // integer operations (this runs once per query): finite when below the bits of inf.
+        let abs_bits = |v: Vec3| [v.x, v.y, v.z].map(|c| c.to_bits() & 0x7fff_ffff);
+        let (ob, bits) = (abs_bits(ray.origin), abs_bits(ray.dir));
+        let largest = ob[0]
+            .max(ob[1])
+            .max(ob[2])
+            .max(bits[0])
+            .max(bits[1])
+            .max(bits[2]);
+        #[allow(clippy::neg_cmp_op_on_partial_ord)] // false for NaN, as wanted
+        let interval = !(ray.tmin <= ray.tmax);
+        if largest >= f32::INFINITY.to_bits() || bits[0] | bits[1] | bits[2] == 0 || interval {
+            debug_assert!(!ray.is_valid());
             return None;
         }
-        // On the bits of |component|, in a few integer operations: the ray needs scaling when
-        // a component is non-zero and below LOW (bits - 1 wraps for a zero), or above HIGH.
-        let d = ray.dir;
-        let bits = [d.x, d.y, d.z].map(|c| c.to_bits() & 0x7fff_ffff);
+        debug_assert!(ray.is_valid());
+        // The ray needs scaling when a component is non-zero and below LOW (bits - 1 wraps
+        // for a zero), or above HIGH.
         let low = bits.map(|b| b.wrapping_sub(1));
         if low[0].min(low[1]).min(low[2]) < LOW.to_bits() - 1
             || bits[0].max(bits[1]).max(bits[2]) > HIGH.to_bits()

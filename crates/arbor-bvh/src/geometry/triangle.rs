@@ -54,11 +54,8 @@ impl Triangle {
     /// beyond single precision, for coordinates near 1e30), where the single-precision signs
     /// mean nothing.
     ///
-    /// The distance of a hit is then computed in double precision. In single precision it
-    /// loses digits on large triangles seen from close by (on the conference room's 1,500-unit
-    /// floor panels, 1 unit away, it was off by 3e-4 relative), more than a box test's rounding:
-    /// a tree could then cull a box whose triangle brute force finds nearer. Only rays that
-    /// pass the edge test pay (no measurable change in Mrays/s on the bunny and conference).
+    /// The distance of a hit is then computed in double precision, from the triangle's plane
+    /// ([`Triangle::hit_distance`]). Only rays that pass the edge test pay.
     ///
     /// Returns `(t, u, v)` with `u`, `v` the barycentric weights of `v1` and `v2`, when the hit
     /// lies within `[tmin, tmax]` of the ray.
@@ -91,7 +88,7 @@ impl Triangle {
         if det == 0.0 || det.is_nan() || self.is_degenerate() {
             return None;
         }
-        let (t, bu, bv) = self.distance_f64(r)?;
+        let (t, bu, bv) = self.hit_distance(r, u, v, w)?;
         if t >= r.ray.tmin && t <= tmax {
             Some((t, bu, bv))
         } else {
@@ -99,48 +96,35 @@ impl Triangle {
         }
     }
 
-    /// The sheared-space distance and barycentrics of a hit, in double precision; `None` when
-    /// the ray does not reach the triangle's box by that distance, so the edge test's verdict
-    /// was rounding noise (below).
+    /// The distance of a hit the edge test passed, where the ray meets the triangle's plane,
+    /// in double precision, and its barycentrics from the edge functions `u`, `v`, `w` (all
+    /// of one sign, their sum `det` not zero); `None` when the ray does not reach the
+    /// triangle's box by that distance, so the edge test's verdict was rounding noise
+    /// (below), or runs in the plane.
+    ///
+    /// In double precision the corners' differences are exact and the normal's products
+    /// nearly so, so the distance is right to about 1e-16 of its size times the secant of the
+    /// angle to the plane, on any triangle: large ones seen from close by (in single
+    /// precision the conference room's 1,500-unit floor panels, 1 unit away, were off by 3e-4
+    /// relative, more than a box test's rounding) and slivers narrower than any precision
+    /// resolves in the ray's view (fuzzing found one 1e-38 wide, whose edge functions are
+    /// rounding noise) alike. The SIMD triangle blocks call this with their lanes' edge
+    /// functions, so their answers are this function's, bit for bit.
     #[inline]
-    pub(crate) fn distance_f64(&self, r: &PreparedRay) -> Option<(f32, f32, f32)> {
-        let o = r.ray.origin.as_dvec3();
-        let (kx, ky, kz) = (r.kx, r.ky, r.kz);
-        let d = r.ray.dir.as_dvec3();
-        let (sx, sy, sz) = (d[kx] / d[kz], d[ky] / d[kz], 1.0 / d[kz]);
-        let [a, b, c] = self.v.map(|p| p.as_dvec3() - o);
-        let ax = a[kx] - sx * a[kz];
-        let ay = a[ky] - sy * a[kz];
-        let bx = b[kx] - sx * b[kz];
-        let by = b[ky] - sy * b[kz];
-        let cx = c[kx] - sx * c[kz];
-        let cy = c[ky] - sy * c[kz];
-        let u = cx * by - cy * bx;
-        let v = ax * cy - ay * cx;
-        let w = bx * ay - by * ax;
-        // The edge test decided the ray passes inside; near an edge these recomputed values
-        // may disagree with it by a rounding, so the weights are clamped to the side of their
-        // sum (the barycentrics lie in [0, 1]). When all three agree, nothing changes.
-        let side = if u + v + w < 0.0 { -1.0 } else { 1.0 };
-        let [u, v, w] = [u, v, w].map(|e| (e * side).max(0.0));
+    pub(crate) fn hit_distance(
+        &self,
+        r: &PreparedRay,
+        u: f32,
+        v: f32,
+        w: f32,
+    ) -> Option<(f32, f32, f32)> {
         let det = u + v + w;
-        let mut t = (u * (sz * a[kz]) + v * (sz * b[kz]) + w * (sz * c[kz])) / det;
-        // A sliver narrower, in the ray's view, than double precision resolves (fuzzing found
-        // one 1e-38 wide) has edge functions that are rounding noise: their weights put the
-        // hit at a corner's depth, off the triangle, where brute force reported it and a
-        // tree, culling by the triangle's box, did not. The distance then comes from the
-        // triangle's plane, whose normal, from the corners' own differences, is accurate.
-        let m = [ax, ay, bx, by, cx, cy]
-            .into_iter()
-            .fold(0.0f64, |m, x| m.max(x.abs()));
-        // (Written so that a NaN det also takes the plane.)
-        if det.is_nan() || det <= 1e-12 * m * m {
-            let [p0, p1, p2] = self.v.map(|p| p.as_dvec3());
-            let n = (p1 - p0).cross(p2 - p0);
-            let plane = n.dot(p0 - o) / n.dot(d);
-            if plane.is_finite() {
-                t = plane;
-            }
+        let [p0, p1, p2] = self.v.map(|p| p.as_dvec3());
+        let o = r.ray.origin.as_dvec3();
+        let n = (p1 - p0).cross(p2 - p0);
+        let t = (n.dot(p0 - o) / n.dot(r.ray.dir.as_dvec3())) as f32;
+        if t.is_nan() {
+            return None;
         }
         // A hit must be one the triangle's own box lets through, by the test a tree culls
         // with: its slab test up to the hit's distance (with the tree's slack). Far from a
@@ -153,14 +137,8 @@ impl Triangle {
         // A true hit passes: the ray reaches the box by then. A ray through a shared edge,
         // hit by the watertight rule a rounding outside one triangle, passes too, since it
         // enters that triangle's box within the slack.
-        let t32 = t as f32;
-        self.bounds().intersect(r, cull_limit(t32))?;
-        Some(if det > 0.0 {
-            (t32, (v / det) as f32, (w / det) as f32)
-        } else {
-            // No weight survived the clamp (a sliver's noise): the centroid, not NaN.
-            (t32, 1.0 / 3.0, 1.0 / 3.0)
-        })
+        self.bounds().intersect(r, cull_limit(t))?;
+        Some((t, v / det, w / det))
     }
 
     /// [`Triangle::intersect`] as a [`Hit`] update for primitive `prim` (of the ray's

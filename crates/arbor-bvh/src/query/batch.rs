@@ -71,12 +71,38 @@ where
     P: Primitives + Sync + ?Sized,
     Q: Query<P> + ?Sized,
 {
+    if !options.count {
+        return run_runs(rays, options, None, |r, out| {
+            query.closest_hits_into(prims, r, out)
+        });
+    }
     run(rays, options, |ray, stats| {
         let r = PreparedRay::new(ray)?;
         let mut hit = r.no_hit();
         query
             .closest_hit_from(prims, &r, &mut hit, stats)
             .then(|| r.to_ray_units(hit))
+    })
+}
+
+/// The uncounted ray batches: the answers made in place, each task's run of rays handed to
+/// the structure at once ([`Query::closest_hits_into`]).
+fn run_runs<T: Clone + Send>(
+    rays: &[Ray],
+    options: &BatchOptions,
+    fill: T,
+    each: impl Fn(&[Ray], &mut [T]) + Sync,
+) -> Result<Batched<T>, BatchError> {
+    in_pool(options, || {
+        let chunk = (rays.len() / (8 * rayon::current_num_threads())).clamp(1, MAX_CHUNK);
+        let mut answers = vec![fill; rays.len()];
+        rays.par_chunks(chunk)
+            .zip(answers.par_chunks_mut(chunk))
+            .for_each(|(r, out)| each(r, out));
+        Batched {
+            answers,
+            stats: TraversalStats::default(),
+        }
     })
 }
 
@@ -91,6 +117,11 @@ where
     P: Primitives + Sync + ?Sized,
     Q: Query<P> + ?Sized,
 {
+    if !options.count {
+        return run_runs(rays, options, false, |r, out| {
+            query.any_hits_into(prims, r, out)
+        });
+    }
     run(rays, options, |ray, stats| {
         PreparedRay::new(ray).is_some_and(|r| query.any_hit_from(prims, &r, &mut r.no_hit(), stats))
     })

@@ -81,6 +81,23 @@ pub trait Query<P: Primitives + ?Sized>: Send + Sync {
             .is_some_and(|r| self.any_hit_from(prims, &r, &mut r.no_hit(), Some(stats)))
     }
 
+    /// Closest hits of a run of rays on this thread, one per ray into `out` (as long as
+    /// `rays`). The batch queries hand each task's rays to this; a structure may override it
+    /// to do per run what it would otherwise do per ray (the wide trees choose their ISA once
+    /// and run the whole run inside its code).
+    fn closest_hits_into(&self, prims: &P, rays: &[Ray], out: &mut [Option<Hit>]) {
+        for (ray, o) in rays.iter().zip(out) {
+            *o = self.closest_hit(prims, ray);
+        }
+    }
+
+    /// [`Query::closest_hits_into`] for any hits (shadow rays).
+    fn any_hits_into(&self, prims: &P, rays: &[Ray], out: &mut [bool]) {
+        for (ray, o) in rays.iter().zip(out) {
+            *o = self.any_hit(prims, ray);
+        }
+    }
+
     /// Closest hits of many rays, in parallel over chunks of the slice with rayon, answers in
     /// input order. Each structure gets its own compiled copy, so the rays of a batch call
     /// its traversal directly; a wrapper ([`crate::Accel`], `Box`, `&`) passes the whole batch
@@ -135,6 +152,14 @@ macro_rules! forward_query {
             stats: Option<&mut TraversalStats>,
         ) -> bool {
             $inner.any_hit_from(prims, ray, hit, stats)
+        }
+
+        fn closest_hits_into(&$this, prims: &P, rays: &[Ray], out: &mut [Option<Hit>]) {
+            $inner.closest_hits_into(prims, rays, out)
+        }
+
+        fn any_hits_into(&$this, prims: &P, rays: &[Ray], out: &mut [bool]) {
+            $inner.any_hits_into(prims, rays, out)
         }
 
         fn closest_hits(

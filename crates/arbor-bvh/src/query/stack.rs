@@ -35,6 +35,30 @@ impl<T: Copy, const CAP: usize> Stack<T, CAP> {
     }
 }
 
+impl<T: Copy, const CAP: usize> Stack<T, CAP> {
+    /// Sort the top `k` entries (`k <= len`) so that the one of least `key` is on top and
+    /// the greatest deepest (insertion sort: `k` is a node's hit children, at most 8). Entries
+    /// of equal keys pop in the order they were pushed.
+    #[inline(always)]
+    pub fn sort_top_by_descending(&mut self, k: usize, key: impl Fn(&T) -> f32) {
+        debug_assert!(k <= self.len);
+        let base = self.len - k;
+        // SAFETY: the slots `base..len` were written by `push`.
+        let top = unsafe {
+            &mut *(&mut self.entries[base..self.len] as *mut [MaybeUninit<T>] as *mut [T])
+        };
+        for i in 1..top.len() {
+            let e = top[i];
+            let mut j = i;
+            while j > 0 && key(&top[j - 1]) <= key(&e) {
+                top[j] = top[j - 1];
+                j -= 1;
+            }
+            top[j] = e;
+        }
+    }
+}
+
 impl<T: Copy, const CAP: usize> Default for Stack<T, CAP> {
     #[inline(always)]
     fn default() -> Self {
@@ -57,6 +81,21 @@ mod tests {
             assert_eq!(s.pop(), Some((i, i as f32)));
         }
         assert_eq!(s.pop(), None);
+    }
+
+    #[test]
+    fn sorting_the_top_puts_the_least_on_top_and_leaves_the_rest() {
+        let mut s: Stack<(u32, f32), 8> = Stack::new();
+        for (i, t) in [9.0, 3.0, 1.0, 2.0, 1.0].into_iter().enumerate() {
+            s.push((i as u32, t));
+        }
+        s.sort_top_by_descending(4, |e| e.1);
+        let popped: Vec<_> = std::iter::from_fn(|| s.pop()).collect();
+        assert_eq!(
+            popped,
+            vec![(2, 1.0), (4, 1.0), (3, 2.0), (1, 3.0), (0, 9.0)],
+            "ascending from the top, equal keys in the order pushed"
+        );
     }
 
     #[test]

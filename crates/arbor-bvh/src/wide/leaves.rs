@@ -6,8 +6,9 @@
 //! 2013) on all four in SIMD lanes: the same operations in the same order as the scalar
 //! [`Triangle::intersect`], so each lane decides hit or miss exactly as the scalar test would.
 //! A lane the scalar test would redo in double precision (an edge function of zero, or a
-//! sum of them that is not finite) falls back to the scalar test; a lane that passes gets its distance from the scalar test's
-//! double-precision code. So the answers are bit for bit those of brute force.
+//! sum of them that is not finite) falls back to the scalar test; a lane that passes gets its
+//! distance from the scalar test's double-precision code, given the lane's edge functions.
+//! So the answers are bit for bit those of brute force.
 
 // `Leaves` is public (it bounds `WideBvh`), its lanes are not: only this module implements it.
 #![allow(private_bounds)]
@@ -173,6 +174,7 @@ impl Leaves for TriangleBlocks {
         let (sx, sy) = (L::splat(r.sx), L::splat(r.sy));
         let zero = L::splat(0.0);
         let mut found = false;
+        let (mut eu, mut ev, mut ew) = ([0f32; 4], [0f32; 4], [0f32; 4]);
         let blocks = count.div_ceil(4) as usize;
         for (b, block) in self.blocks[first as usize..first as usize + blocks]
             .iter()
@@ -205,10 +207,18 @@ impl Leaves for TriangleBlocks {
             let positive = zero.lt_mask(u) | zero.lt_mask(v) | zero.lt_mask(w);
             let mut pass = valid & !(on_edge | overflow) & !(negative & positive);
             let mut exact = valid & (on_edge | overflow);
+            if pass != 0 {
+                u.store(&mut eu);
+                v.store(&mut ev);
+                w.store(&mut ew);
+            }
             while pass != 0 {
                 let lane = pass.trailing_zeros() as usize;
                 pass &= pass - 1;
-                let Some((t, bu, bv)) = block.triangle(lane).distance_f64(r) else {
+                let Some((t, bu, bv)) = block
+                    .triangle(lane)
+                    .hit_distance(r, eu[lane], ev[lane], ew[lane])
+                else {
                     continue;
                 };
                 let id = block.id[lane];
@@ -242,10 +252,25 @@ impl Leaves for TriangleBlocks {
 
     #[inline(always)]
     fn prefetch(&self, first: u32, count: u32) {
-        let first = first as usize;
-        if let Some(blocks) = self.blocks.get(first..first + count.div_ceil(4) as usize) {
-            super::traverse::prefetch(blocks);
+        // The lines of the leaf's one or two blocks (a leaf holds at most `MERGE_BELOW`
+        // triangles), no bounds check: a prefetch never faults, and the address is only
+        // computed (wrapping), never read.
+        #[cfg(target_arch = "x86_64")]
+        {
+            use std::arch::x86_64::{_mm_prefetch, _MM_HINT_T0};
+            let p = self.blocks.as_ptr().wrapping_add(first as usize) as *const i8;
+            let bytes = count.div_ceil(4) as usize * std::mem::size_of::<TriangleBlock>();
+            let mut line = 0;
+            while line < bytes {
+                // SAFETY: prefetching any address is safe; this one is not dereferenced.
+                unsafe { _mm_prefetch::<_MM_HINT_T0>(p.wrapping_add(line)) };
+                line += 64;
+            }
+            // The last line, when the blocks end past a line boundary.
+            unsafe { _mm_prefetch::<_MM_HINT_T0>(p.wrapping_add(bytes - 1)) };
         }
+        #[cfg(not(target_arch = "x86_64"))]
+        let _ = (first, count);
     }
 
     fn ids(&self, first: u32, count: u32) -> Vec<u32> {

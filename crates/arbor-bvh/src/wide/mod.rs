@@ -33,16 +33,20 @@ pub enum Isa {
     Sse,
     /// AVX2, 8 lanes (BVH8).
     Avx2,
+    /// AVX-512 (F and VL), 8 lanes (BVH8): the AVX2 code with 32 vector registers instead
+    /// of 16, so the ray's lanes stay in registers across the whole traversal.
+    Avx512,
 }
 
 impl Isa {
-    pub const ALL: [Isa; 3] = [Isa::Scalar, Isa::Sse, Isa::Avx2];
+    pub const ALL: [Isa; 4] = [Isa::Scalar, Isa::Sse, Isa::Avx2, Isa::Avx512];
 
     pub fn name(self) -> &'static str {
         match self {
             Isa::Scalar => "scalar",
             Isa::Sse => "sse",
             Isa::Avx2 => "avx2",
+            Isa::Avx512 => "avx512",
         }
     }
 
@@ -54,23 +58,29 @@ impl Isa {
             Isa::Sse => std::arch::is_x86_feature_detected!("sse4.1"),
             #[cfg(target_arch = "x86_64")]
             Isa::Avx2 => std::arch::is_x86_feature_detected!("avx2"),
+            #[cfg(target_arch = "x86_64")]
+            Isa::Avx512 => {
+                std::arch::is_x86_feature_detected!("avx2")
+                    && std::arch::is_x86_feature_detected!("avx512f")
+                    && std::arch::is_x86_feature_detected!("avx512vl")
+            }
             #[cfg(not(target_arch = "x86_64"))]
             _ => false,
         }
     }
 
     /// The lanes a node of `width` children is tested with on this ISA: SSE tests 4 at a
-    /// time, AVX2 8. A width with no such path (8 wide on SSE, 4 wide on AVX2) uses the
-    /// ISA below it that fits, so every width runs everywhere.
+    /// time, AVX2 and AVX-512 8. A width with no such path (8 wide on SSE, 4 wide on AVX2 or
+    /// AVX-512) uses the ISA below it that fits, so every width runs everywhere.
     pub fn for_width(self, width: usize) -> Isa {
         match (self, width) {
-            (Isa::Avx2, 4) => Isa::Sse,
+            (Isa::Avx2 | Isa::Avx512, 4) => Isa::Sse,
             (Isa::Sse, 8) => Isa::Scalar,
             (isa, _) => isa,
         }
     }
 
-    /// The ISA to run: `ARBOR_ISA` (`scalar`, `sse`, `avx2`) if set, else the best this
+    /// The ISA to run: `ARBOR_ISA` (`scalar`, `sse`, `avx2`, `avx512`) if set, else the best this
     /// machine has. A forced ISA the machine lacks, or an unknown name, is an error.
     pub fn from_env() -> Result<Isa, String> {
         match std::env::var("ARBOR_ISA") {
@@ -326,6 +336,47 @@ impl<const N: usize, V: Leaves> WideBvh<N, V> {
     }
 }
 
+impl<const N: usize, V: Leaves> WideBvh<N, V> {
+    /// [`WideBvh::run`] for a run of rays, answers into `out` (closest hits, or with `ANY`
+    /// whether any: `Answer` is `Option<Hit>` or `bool`).
+    #[inline(always)]
+    fn run_many<L: lanes::Lanes<N>, T: lanes::Lanes<4>, const ANY: bool, A>(
+        &self,
+        rays: &[crate::Ray],
+        out: &mut [A],
+        answer: impl Fn(&PreparedRay, Option<Hit>) -> A,
+        none: A,
+    ) where
+        A: Copy,
+    {
+        for (ray, o) in rays.iter().zip(out) {
+            *o = match PreparedRay::new(ray) {
+                Some(r) => {
+                    let mut hit = r.no_hit();
+                    let found = traverse::<N, L, T, V, ANY, false>(
+                        &self.nodes,
+                        &self.leaves,
+                        &r,
+                        &mut hit,
+                        &mut TraversalStats::default(),
+                    );
+                    answer(&r, found.then_some(hit))
+                }
+                None => none,
+            };
+        }
+    }
+}
+
+/// The answers of a run: the closest hit in the units of the ray given, or whether any.
+fn closest_answer(r: &PreparedRay, hit: Option<Hit>) -> Option<Hit> {
+    hit.map(|h| r.to_ray_units(h))
+}
+
+fn any_answer(_: &PreparedRay, hit: Option<Hit>) -> bool {
+    hit.is_some()
+}
+
 /// The SIMD entry points: one function per (width, ISA), compiled with that ISA enabled, so
 /// the generic traversal inlined into it uses the ISA's instructions.
 #[cfg(target_arch = "x86_64")]
@@ -356,9 +407,72 @@ mod simd {
     ) -> bool {
         t.run::<Avx2, Sse, ANY>(ray, hit, stats)
     }
+
+    /// Runs of rays, as above: (ISA, width) -> function, for closest and any hits.
+    macro_rules! many {
+        ($name:ident, $feature:literal, $n:literal, $l:ty, $t:ty) => {
+            /// # Safety
+            /// The machine must have the ISA of the target features ([`Isa::available`]).
+            #[target_feature(enable = $feature)]
+            pub(super) unsafe fn $name<V: Leaves>(
+                t: &WideBvh<$n, V>,
+                rays: &[crate::Ray],
+                closest: Option<&mut [Option<Hit>]>,
+                any: Option<&mut [bool]>,
+            ) {
+                if let Some(out) = closest {
+                    t.run_many::<$l, $t, false, _>(rays, out, closest_answer, None);
+                }
+                if let Some(out) = any {
+                    t.run_many::<$l, $t, true, _>(rays, out, any_answer, false);
+                }
+            }
+        };
+    }
+    many!(sse_many, "sse4.1", 4, Sse, Sse);
+    many!(avx2_many, "avx2", 8, Avx2, Sse);
+    many!(avx512_many, "avx2,avx512f,avx512vl", 8, Avx2, Sse);
+
+    /// # Safety
+    /// The machine must have AVX2, AVX-512F and AVX-512VL ([`Isa::available`]).
+    #[target_feature(enable = "avx2,avx512f,avx512vl")]
+    pub(super) unsafe fn avx512<V: Leaves, const ANY: bool>(
+        t: &WideBvh<8, V>,
+        ray: &PreparedRay,
+        hit: &mut Hit,
+        stats: Option<&mut TraversalStats>,
+    ) -> bool {
+        t.run::<Avx2, Sse, ANY>(ray, hit, stats)
+    }
 }
 
 impl<V: Leaves> WideBvh<4, V> {
+    fn many(
+        &self,
+        rays: &[crate::Ray],
+        closest: Option<&mut [Option<Hit>]>,
+        any: Option<&mut [bool]>,
+    ) {
+        match self.isa {
+            // SAFETY: as in `query`.
+            #[cfg(target_arch = "x86_64")]
+            Isa::Sse => unsafe { simd::sse_many(self, rays, closest, any) },
+            _ => {
+                if let Some(out) = closest {
+                    self.run_many::<Scalar<4>, Scalar<4>, false, _>(
+                        rays,
+                        out,
+                        closest_answer,
+                        None,
+                    );
+                }
+                if let Some(out) = any {
+                    self.run_many::<Scalar<4>, Scalar<4>, true, _>(rays, out, any_answer, false);
+                }
+            }
+        }
+    }
+
     #[inline]
     fn query<const ANY: bool>(
         &self,
@@ -377,6 +491,34 @@ impl<V: Leaves> WideBvh<4, V> {
 }
 
 impl<V: Leaves> WideBvh<8, V> {
+    fn many(
+        &self,
+        rays: &[crate::Ray],
+        closest: Option<&mut [Option<Hit>]>,
+        any: Option<&mut [bool]>,
+    ) {
+        match self.isa {
+            // SAFETY: as in `query`.
+            #[cfg(target_arch = "x86_64")]
+            Isa::Avx2 => unsafe { simd::avx2_many(self, rays, closest, any) },
+            #[cfg(target_arch = "x86_64")]
+            Isa::Avx512 => unsafe { simd::avx512_many(self, rays, closest, any) },
+            _ => {
+                if let Some(out) = closest {
+                    self.run_many::<Scalar<8>, Scalar<4>, false, _>(
+                        rays,
+                        out,
+                        closest_answer,
+                        None,
+                    );
+                }
+                if let Some(out) = any {
+                    self.run_many::<Scalar<8>, Scalar<4>, true, _>(rays, out, any_answer, false);
+                }
+            }
+        }
+    }
+
     #[inline]
     fn query<const ANY: bool>(
         &self,
@@ -388,6 +530,9 @@ impl<V: Leaves> WideBvh<8, V> {
             // SAFETY: as for SSE above, with AVX2.
             #[cfg(target_arch = "x86_64")]
             Isa::Avx2 => unsafe { simd::avx2::<V, ANY>(self, ray, hit, stats) },
+            // SAFETY: as for SSE above, with AVX2, AVX-512F and AVX-512VL.
+            #[cfg(target_arch = "x86_64")]
+            Isa::Avx512 => unsafe { simd::avx512::<V, ANY>(self, ray, hit, stats) },
             _ => self.run::<Scalar<8>, Scalar<4>, ANY>(ray, hit, stats),
         }
     }
@@ -415,6 +560,14 @@ macro_rules! wide_query {
                 stats: Option<&mut TraversalStats>,
             ) -> bool {
                 self.query::<true>(ray, hit, stats)
+            }
+
+            fn closest_hits_into(&self, _prims: &Q, rays: &[crate::Ray], out: &mut [Option<Hit>]) {
+                self.many(rays, Some(out), None)
+            }
+
+            fn any_hits_into(&self, _prims: &Q, rays: &[crate::Ray], out: &mut [bool]) {
+                self.many(rays, None, Some(out))
             }
         }
     };

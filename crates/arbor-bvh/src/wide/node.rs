@@ -51,6 +51,17 @@ impl<const N: usize> WideNode<N> {
         )
     }
 
+    /// The six planes of every child's box as one array: `min` x, y, z, then `max` x, y, z.
+    /// A ray picks its near and far planes once ([`super::traverse`]), so a node test reads
+    /// them by index with no choice per node.
+    #[inline(always)]
+    pub(crate) fn planes(&self) -> &[[f32; N]; 6] {
+        // SAFETY: `repr(C)`: `min` and `max`, each three `[f32; N]`, come first and next to
+        // each other (no padding between arrays of `f32`), so the first `6 N` floats of the
+        // node are these six rows in this order.
+        unsafe { &*(self as *const Self as *const [[f32; N]; 6]) }
+    }
+
     /// The slots in use.
     pub fn slots(&self) -> impl Iterator<Item = usize> + '_ {
         (0..N).filter(|&i| self.child[i] != EMPTY)

@@ -1,7 +1,7 @@
 //! Closest-hit and any-hit traversal of an N-wide tree, generic over the lanes that test a
 //! node's N child boxes at once ([`super::lanes`]). Hit children are visited nearest first:
-//! their entry distances are sorted (at most N, by insertion), the nearest is visited next and
-//! the others pushed farthest first. A popped entry farther than the closest hit (with the
+//! of two, the nearer is visited next and the farther pushed; of more, all are pushed and
+//! sorted on the stack by entry distance (insertion: at most N), and the nearest popped. A popped entry farther than the closest hit (with the
 //! binary traversal's slack) is skipped; any-hit returns at the first primitive hit.
 
 use super::lanes::Lanes;
@@ -31,8 +31,11 @@ pub(crate) const STACK: usize = 7 * MAX_DEPTH + 1;
 pub(crate) struct RayLanes<L> {
     org: [L; 3],
     inv: [L; 3],
-    /// Per axis, whether the near plane is the box's max (a negative direction).
-    negative: [bool; 3],
+    /// Per axis, the row of [`WideNode::planes`] the ray enters a box by (its min for a
+    /// positive direction, its max for a negative one) and the row it leaves by: chosen once
+    /// here, so a node test reads six rows with no choice per node.
+    near: [usize; 3],
+    far: [usize; 3],
     tmin: L,
 }
 
@@ -44,10 +47,19 @@ impl<L> RayLanes<L> {
     {
         let o = r.ray.origin;
         let inv = r.inv_dir;
+        // The sign bit: set for a negative direction, -0 included (whose reciprocal is -inf),
+        // as `inv < 0` (`inv` is never NaN).
+        let negative = |x: f32| (x.to_bits() >> 31) as usize;
+        let (nx, ny, nz) = (
+            3 * negative(inv.x),
+            3 * negative(inv.y),
+            3 * negative(inv.z),
+        );
         RayLanes {
             org: [L::splat(o.x), L::splat(o.y), L::splat(o.z)],
             inv: [L::splat(inv.x), L::splat(inv.y), L::splat(inv.z)],
-            negative: [inv.x < 0.0, inv.y < 0.0, inv.z < 0.0],
+            near: [nx, 1 + ny, 2 + nz],
+            far: [3 - nx, 4 - ny, 5 - nz],
             tmin: L::splat(r.ray.tmin),
         }
     }
@@ -62,11 +74,14 @@ fn test_children<const N: usize, L: Lanes<N>>(
     limit: f32,
     tnear: &mut [f32; N],
 ) -> u32 {
+    let planes = node.planes();
     let slab = |axis: usize| {
-        let (near, far) = if r.negative[axis] {
-            (&node.max[axis], &node.min[axis])
-        } else {
-            (&node.min[axis], &node.max[axis])
+        // SAFETY: `near` and `far` hold rows 0 to 5 (`RayLanes::new`).
+        let (near, far) = unsafe {
+            (
+                planes.get_unchecked(r.near[axis]),
+                planes.get_unchecked(r.far[axis]),
+            )
         };
         (
             L::load(near).sub(r.org[axis]).mul(r.inv[axis]),
@@ -168,36 +183,31 @@ pub(crate) fn traverse<
                     next = entry(first);
                     continue;
                 }
-                if ANY {
-                    // Any hit needs no order: push the others as they come.
-                    while mask != 0 {
-                        let i = mask.trailing_zeros() as usize;
-                        mask &= mask - 1;
-                        stack.push(entry(i));
-                    }
-                    next = entry(first);
+                let second = mask.trailing_zeros() as usize;
+                mask &= mask - 1;
+                if mask == 0 && !ANY {
+                    // Two: the nearer next, the farther pushed.
+                    let (a, b) = (entry(first), entry(second));
+                    let (near, far) = if b.t < a.t { (b, a) } else { (a, b) };
+                    stack.push(far);
+                    next = near;
                     continue;
                 }
-                // The hit children sorted by entry distance (insertion: at most N), the
-                // nearest visited next, the others pushed farthest first.
-                let mut hits = [entry(first); N];
-                let mut k = 1;
+                // More (or any hit, which needs no order): pushed as they come, then (for the
+                // closest hit) the pushed ones sorted on the stack itself, nearest on top.
+                stack.push(entry(first));
+                stack.push(entry(second));
+                let mut k = 2;
                 while mask != 0 {
                     let i = mask.trailing_zeros() as usize;
                     mask &= mask - 1;
-                    let e = entry(i);
-                    let mut j = k;
-                    while j > 0 && hits[j - 1].t > e.t {
-                        hits[j] = hits[j - 1];
-                        j -= 1;
-                    }
-                    hits[j] = e;
+                    stack.push(entry(i));
                     k += 1;
                 }
-                for e in hits[1..k].iter().rev() {
-                    stack.push(*e);
+                if !ANY {
+                    stack.sort_top_by_descending(k, |e| e.t);
                 }
-                next = hits[0];
+                next = stack.pop().expect("just pushed");
                 continue;
             }
         }
