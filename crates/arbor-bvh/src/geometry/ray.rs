@@ -168,21 +168,19 @@ impl PreparedRay {
     fn prepare(ray: &Ray, t_unit: f32) -> Self {
         let d = ray.dir;
         let a = d.abs();
-        // The axes as constants per case, so the components below are read without a
-        // bounds check or a match on the index (this function runs once per query).
-        let (kx, ky, kz, dx, dy, dz) = if a.x >= a.y && a.x >= a.z {
-            (1, 2, 0, d.y, d.z, d.x)
-        } else if a.y >= a.z {
-            (2, 0, 1, d.z, d.x, d.y)
-        } else {
-            (0, 1, 2, d.x, d.y, d.z)
-        };
-        // Keep the winding of the projected triangle when the dominant component is negative.
-        let (kx, ky, dx, dy) = if dz < 0.0 {
-            (ky, kx, dy, dx)
-        } else {
-            (kx, ky, dx, dy)
-        };
+        // The axes by index arithmetic, not branches: which component dominates, and its
+        // sign, are coin tosses from one incoherent ray to the next (callgrind's branch model
+        // counted a misprediction a ray here).
+        let x_dominates = a.x >= a.y && a.x >= a.z;
+        let kz = (!x_dominates) as usize * (1 + (a.y < a.z) as usize);
+        let (kx, ky) = ([1, 2, 0][kz], [2, 0, 1][kz]);
+        let d3 = d.to_array();
+        let dz = d3[kz];
+        // Keep the winding of the projected triangle when the dominant component is negative:
+        // swap kx and ky.
+        let swap = ((dz < 0.0) as usize).wrapping_neg() & (kx ^ ky);
+        let (kx, ky) = (kx ^ swap, ky ^ swap);
+        let (dx, dy) = (d3[kx], d3[ky]);
         Self {
             ray: *ray,
             inv_dir: Vec3::ONE / d,

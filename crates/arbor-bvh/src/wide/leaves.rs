@@ -36,6 +36,17 @@ pub trait Leaves: Send + Sync {
     /// Hint that a leaf's primitives will be tested soon.
     fn prefetch(&self, _first: u32, _count: u32) {}
 
+    /// Hint that a stack entry's target will be visited: a node (`count == 0`, `node` its
+    /// index in `nodes`) or this leaf set's `count` primitives from slot `node & !LEAF`.
+    #[inline(always)]
+    fn prefetch_entry<const N: usize>(&self, nodes: &[super::WideNode<N>], node: u32, count: u32) {
+        if count == 0 {
+            super::traverse::prefetch_lines(nodes.as_ptr().wrapping_add(node as usize), 256);
+        } else {
+            self.prefetch(node & !super::node::LEAF, count);
+        }
+    }
+
     /// The caller's indices of a leaf's primitives (for validation).
     fn ids(&self, first: u32, count: u32) -> Vec<u32>;
 }
@@ -271,6 +282,22 @@ impl Leaves for TriangleBlocks {
         }
         #[cfg(not(target_arch = "x86_64"))]
         let _ = (first, count);
+    }
+
+    /// Branch-free: whether a pushed child is a node or a leaf is a coin toss, so the
+    /// address is a select and four lines are asked for either way (a node's four, or a
+    /// leaf's first 256 bytes: one block and most of a second).
+    #[inline(always)]
+    fn prefetch_entry<const N: usize>(&self, nodes: &[super::WideNode<N>], node: u32, count: u32) {
+        let at_node = nodes.as_ptr().wrapping_add(node as usize) as *const u8;
+        let at_leaf = self
+            .blocks
+            .as_ptr()
+            .wrapping_add((node & !super::node::LEAF) as usize) as *const u8;
+        super::traverse::prefetch_lines(
+            std::hint::select_unpredictable(count == 0, at_node, at_leaf),
+            256,
+        );
     }
 
     fn ids(&self, first: u32, count: u32) -> Vec<u32> {

@@ -9,7 +9,6 @@ use super::leaves::Leaves;
 use super::node::{WideNode, LEAF};
 use crate::bvh::traverse::cull_limit;
 use crate::bvh::MAX_DEPTH;
-use crate::geometry::FAR_SCALE;
 use crate::query::stack::Stack;
 use crate::{Hit, PreparedRay, TraversalStats};
 
@@ -31,6 +30,8 @@ pub(crate) const STACK: usize = 7 * MAX_DEPTH + 1;
 pub(crate) struct RayLanes<L> {
     org: [L; 3],
     inv: [L; 3],
+    /// `inv` widened by [`FAR_INV_SCALE`], for the far planes.
+    inv_far: [L; 3],
     /// Per axis, the row of [`WideNode::planes`] the ray enters a box by (its min for a
     /// positive direction, its max for a negative one) and the row it leaves by: chosen once
     /// here, so a node test reads six rows with no choice per node.
@@ -58,6 +59,7 @@ impl<L> RayLanes<L> {
         RayLanes {
             org: [L::splat(o.x), L::splat(o.y), L::splat(o.z)],
             inv: [L::splat(inv.x), L::splat(inv.y), L::splat(inv.z)],
+            inv_far: [inv.x, inv.y, inv.z].map(|i| L::splat(i * FAR_INV_SCALE)),
             near: [nx, 1 + ny, 2 + nz],
             far: [3 - nx, 4 - ny, 5 - nz],
             tmin: L::splat(r.ray.tmin),
@@ -65,8 +67,23 @@ impl<L> RayLanes<L> {
     }
 }
 
-/// The slab test of [`crate::Aabb::intersect`] on all N children: the mask of children the
-/// segment `[tmin, limit]` enters, and their entry distances.
+/// `1 + 2 gamma(5)` (`gamma(n) = n u / (1 - n u)`, `u = 2^-24`): the far planes' distances
+/// are computed with the reciprocal direction times this, so they come out no nearer than
+/// the exact ones times `1 + 2 gamma(3)` (Ize 2013, "Robust BVH Ray Traversal", the slack
+/// [`crate::Aabb::intersect`] multiplies its far distance by): the scaling's own rounding and
+/// the product's take two more `u`. Folded into the reciprocal, it costs a node nothing.
+const FAR_INV_SCALE: f32 =
+    1.0 + 2.0 * (5.0 * f32::EPSILON * 0.5) / (1.0 - 5.0 * f32::EPSILON * 0.5);
+
+/// The slab test of [`crate::Aabb::intersect`] on all N children, conservative as it is: the
+/// mask of children the segment `[tmin, limit]` enters, and their entry distances.
+///
+/// The distances of the three axes are combined as two pairs, not a chain of three (the node
+/// test is the traversal's critical path: a chain of `max` is 4 cycles a step), and the far
+/// slack rides on the reciprocal, not on a multiply after the `min`. A NaN distance (a ray
+/// with a zero direction component starting on a box's plane) is ignored, as in the scalar
+/// test, or, where it comes second in a pair, takes its partner with it: the box is then
+/// tested with fewer planes, which can only let more through.
 #[inline(always)]
 fn test_children<const N: usize, L: Lanes<N>>(
     node: &WideNode<N>,
@@ -85,34 +102,48 @@ fn test_children<const N: usize, L: Lanes<N>>(
         };
         (
             L::load(near).sub(r.org[axis]).mul(r.inv[axis]),
-            L::load(far).sub(r.org[axis]).mul(r.inv[axis]),
+            L::load(far).sub(r.org[axis]).mul(r.inv_far[axis]),
         )
     };
     let (nx, fx) = slab(0);
     let (ny, fy) = slab(1);
     let (nz, fz) = slab(2);
-    let near = r.tmin.max_nan(nx).max_nan(ny).max_nan(nz);
-    let far = L::splat(f32::INFINITY)
-        .min_nan(fx)
-        .min_nan(fy)
-        .min_nan(fz)
-        .mul(L::splat(FAR_SCALE));
+    // `tmin` and `limit` are never NaN, so each result is a number.
+    let near = r.tmin.max_nan(nx).max_nan(nz.max_nan(ny));
+    let far = L::splat(limit).min_nan(fx).min_nan(fz.min_nan(fy));
     near.store(tnear);
-    near.le_mask(L::splat(limit).min_nan(far))
+    near.le_mask(far)
 }
 
-/// Hint that `node` will be read soon (all its cache lines); a no-op off x86-64.
+/// Hint that the `bytes` from `p` (a multiple of 64, at most a few lines) will be read soon;
+/// `p` may point anywhere (it is not dereferenced).
 #[inline(always)]
-pub(crate) fn prefetch<T: ?Sized>(node: &T) {
+pub(crate) fn prefetch_lines<T>(p: *const T, bytes: usize) {
     #[cfg(target_arch = "x86_64")]
     {
         use std::arch::x86_64::{_mm_prefetch, _MM_HINT_T0};
-        let p = node as *const T as *const u8 as *const i8;
-        for line in 0..std::mem::size_of_val(node).div_ceil(64) {
-            // SAFETY: a prefetch never faults, and the addresses lie within `node`.
-            unsafe { _mm_prefetch::<_MM_HINT_T0>(p.add(64 * line)) };
+        let p = p as *const i8;
+        for line in 0..bytes / 64 {
+            // SAFETY: a prefetch never faults; the address is not dereferenced.
+            unsafe { _mm_prefetch::<_MM_HINT_T0>(p.wrapping_add(64 * line)) };
         }
     }
+    #[cfg(not(target_arch = "x86_64"))]
+    let _ = (p, bytes);
+}
+
+/// Hint that the cache line `offset` bytes into `value` will be read soon.
+#[inline(always)]
+pub(crate) fn prefetch_line<T>(value: &T, offset: usize) {
+    #[cfg(target_arch = "x86_64")]
+    {
+        use std::arch::x86_64::{_mm_prefetch, _MM_HINT_T0};
+        let p = (value as *const T as *const i8).wrapping_add(offset);
+        // SAFETY: a prefetch never faults; the address is not dereferenced.
+        unsafe { _mm_prefetch::<_MM_HINT_T0>(p) };
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    let _ = (value, offset);
 }
 
 /// The traversal both queries share; returns whether `hit` was updated.
@@ -156,24 +187,24 @@ pub(crate) fn traverse<
             if STATS {
                 stats.box_tests += node.slots().count() as u64;
             }
+            // The line of the children's references, asked for with the box planes' three:
+            // it is read only after the box test, and would otherwise be a second miss in turn.
+            prefetch_line(node, 192);
             let mut mask = test_children(node, &lanes, cull_limit(hit.t), &mut tnear);
-            // Ask for the hit children's nodes and triangles now: the tree is larger than the
-            // L2 cache on the larger scenes, and a node is four cache lines. Measured on the
-            // bunny, 1 thread, bvh8: +17 % incoherent, +13 % shadow, -3 % primary rays.
-            let mut ahead = mask;
-            while ahead != 0 {
-                let i = ahead.trailing_zeros() as usize;
-                ahead &= ahead - 1;
-                if node.count[i] == 0 {
-                    prefetch(&nodes[node.child[i] as usize]);
-                } else {
-                    leaves.prefetch(node.child[i] & !LEAF, node.count[i]);
-                }
-            }
             let entry = |i: usize| Entry {
                 node: node.child[i],
                 count: node.count[i],
                 t: tnear[i],
+            };
+            // What goes on the stack is asked for as it is pushed: the tree is larger than the
+            // L2 cache on the larger scenes, and a node is four cache lines. (The child
+            // visited next is read at once, all its lines together.) Measured on the bunny, 1
+            // thread, bvh8 (prefetching every hit child, in a loop of its own: +17 %
+            // incoherent, +13 % shadow, -3 % primary rays; that loop's exit was a third of all
+            // branch mispredictions under callgrind).
+            let push = |stack: &mut Stack<Entry, STACK>, e: Entry| {
+                leaves.prefetch_entry(nodes, e.node, e.count);
+                stack.push(e);
             };
             if mask != 0 {
                 let first = mask.trailing_zeros() as usize;
@@ -187,21 +218,23 @@ pub(crate) fn traverse<
                 mask &= mask - 1;
                 if mask == 0 && !ANY {
                     // Two: the nearer next, the farther pushed.
-                    let (a, b) = (entry(first), entry(second));
-                    let (near, far) = if b.t < a.t { (b, a) } else { (a, b) };
-                    stack.push(far);
+                    // (Which is nearer is a coin toss: indices, not a branch.)
+                    let pair = [entry(first), entry(second)];
+                    let swap = (pair[1].t < pair[0].t) as usize;
+                    let (near, far) = (pair[swap], pair[1 - swap]);
+                    push(&mut stack, far);
                     next = near;
                     continue;
                 }
                 // More (or any hit, which needs no order): pushed as they come, then (for the
                 // closest hit) the pushed ones sorted on the stack itself, nearest on top.
-                stack.push(entry(first));
-                stack.push(entry(second));
+                push(&mut stack, entry(first));
+                push(&mut stack, entry(second));
                 let mut k = 2;
                 while mask != 0 {
                     let i = mask.trailing_zeros() as usize;
                     mask &= mask - 1;
-                    stack.push(entry(i));
+                    push(&mut stack, entry(i));
                     k += 1;
                 }
                 if !ANY {

@@ -22,7 +22,7 @@ pub struct Args {
     /// Tree widths for each builder, comma-separated: 2 (binary), 4, 8.
     #[arg(long, default_value = "2,4,8")]
     pub widths: String,
-    /// ISAs of the wide trees' node tests, comma-separated: `best`, `scalar`, `sse`, `avx2`
+    /// ISAs of the wide trees' node tests, comma-separated: `best`, `scalar`, `sse`, `avx2`, `avx512`
     /// (each lowered to one that fits the width and the machine; a row per distinct one).
     #[arg(long, default_value = "best,scalar")]
     pub isas: String,

@@ -14,7 +14,7 @@ use arbor_render::{Scene, SceneGeometry};
 pub struct BuildArgs {
     /// Acceleration: `bvh` (the fastest tree, today `bvh8`), `bvh2` (the binary tree),
     /// `bvh4` or `bvh8` (collapsed to 4 or 8 children a node, SIMD node tests; `ARBOR_ISA`
-    /// forces scalar, sse or avx2), or `brute` (every primitive for every ray).
+    /// forces scalar, sse, avx2 or avx512), or `brute` (every primitive for every ray).
     #[arg(long, default_value = "bvh")]
     pub accel: AccelKind,
     /// The BVH builder (`sah` traces fastest; `midpoint` is the reference tracer's method).

@@ -63,7 +63,7 @@ struct Report {
     prim_tests_per_ray: f64,
     /// Children per node of the tree traced: 2, 4 or 8 (0 for brute force).
     width: usize,
-    /// The instruction set the node tests ran on: `scalar`, `sse` or `avx2`.
+    /// The instruction set the node tests ran on: `scalar`, `sse`, `avx2` or `avx512`.
     isa: String,
 }
 
