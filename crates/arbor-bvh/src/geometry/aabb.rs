@@ -126,15 +126,13 @@ impl Aabb {
         let inv = ray.inv_dir;
         // Near and far planes by the direction's sign rather than by comparing the two slab
         // distances, so an empty box (min > max) stays empty.
-        // (The sign is a coin toss from ray to ray: the planes are picked by a bit mask, not
-        // a branch.)
         let slab = |lo: f32, hi: f32, o: f32, inv: f32| {
             let (t0, t1) = ((lo - o) * inv, (hi - o) * inv);
-            let swap = ((inv < 0.0) as u32).wrapping_neg() & (t0.to_bits() ^ t1.to_bits());
-            (
-                f32::from_bits(t0.to_bits() ^ swap),
-                f32::from_bits(t1.to_bits() ^ swap),
-            )
+            if inv < 0.0 {
+                (t1, t0)
+            } else {
+                (t0, t1)
+            }
         };
         let (nx, fx) = slab(self.min.x, self.max.x, o.x, inv.x);
         let (ny, fy) = slab(self.min.y, self.max.y, o.y, inv.y);

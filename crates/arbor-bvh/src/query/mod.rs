@@ -84,7 +84,9 @@ pub trait Query<P: Primitives + ?Sized>: Send + Sync {
     /// Closest hits of a run of rays on this thread, one per ray into `out` (as long as
     /// `rays`). The batch queries hand each task's rays to this; a structure may override it
     /// to do per run what it would otherwise do per ray (the wide trees choose their ISA once
-    /// and run the whole run inside its code).
+    /// and run the whole run inside its code). Out of line (a call a run costs nothing), so a
+    /// profiler can single out the queries (`scripts/instructions-per-ray`).
+    #[inline(never)]
     fn closest_hits_into(&self, prims: &P, rays: &[Ray], out: &mut [Option<Hit>]) {
         for (ray, o) in rays.iter().zip(out) {
             *o = self.closest_hit(prims, ray);
@@ -92,6 +94,7 @@ pub trait Query<P: Primitives + ?Sized>: Send + Sync {
     }
 
     /// [`Query::closest_hits_into`] for any hits (shadow rays).
+    #[inline(never)]
     fn any_hits_into(&self, prims: &P, rays: &[Ray], out: &mut [bool]) {
         for (ray, o) in rays.iter().zip(out) {
             *o = self.any_hit(prims, ray);

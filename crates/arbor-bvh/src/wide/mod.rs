@@ -562,10 +562,12 @@ macro_rules! wide_query {
                 self.query::<true>(ray, hit, stats)
             }
 
+            #[inline(never)]
             fn closest_hits_into(&self, _prims: &Q, rays: &[crate::Ray], out: &mut [Option<Hit>]) {
                 self.many(rays, Some(out), None)
             }
 
+            #[inline(never)]
             fn any_hits_into(&self, _prims: &Q, rays: &[crate::Ray], out: &mut [bool]) {
                 self.many(rays, None, Some(out))
             }
