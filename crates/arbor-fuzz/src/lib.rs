@@ -215,7 +215,7 @@ pub fn builders(data: &[u8]) {
 pub fn query(data: &[u8]) {
     let mut b = Bytes::new(data);
     let kind = BuilderKind::ALL[b.u8() as usize % BuilderKind::ALL.len()];
-    let grid = b.u8() % 4 != 0;
+    let grid = !b.u8().is_multiple_of(4);
     let count = b.u8() as usize % 48;
     let coord = |b: &mut Bytes| if grid { b.grid_vec3() } else { b.vec3() };
     let triangles: Vec<Triangle> = (0..count)
@@ -224,7 +224,7 @@ pub fn query(data: &[u8]) {
     let mut rays = Vec::new();
     while !b.is_empty() && rays.len() < 32 {
         let (o, d) = (coord(&mut b), coord(&mut b));
-        let tmax = if b.u8() % 2 == 0 {
+        let tmax = if b.u8().is_multiple_of(2) {
             f32::INFINITY
         } else {
             b.f32().abs()
