@@ -1,10 +1,12 @@
 //! The few vector operations a wide node's box test needs, over N lanes: the scalar
-//! reference (plain arrays, which tests compare against), SSE (4 lanes) and AVX2 (8 lanes).
+//! reference (plain arrays, which tests compare against), SSE (4 lanes) and AVX2 (8 lanes,
+//! also used by the AVX-512 entry points).
 //!
-//! Every operation rounds exactly as the scalar slab test ([`crate::Aabb::intersect`]) does:
-//! a multiply and a subtract, never fused, and `max`/`min` with the scalar test's NaN rule
-//! (`x > acc ? x : acc`), which is what `maxps(x, acc)` / `minps(x, acc)` compute. So every
-//! path visits the same children, and the answers stay exactly those of brute force.
+//! Every operation rounds the same on every path: a multiply and a subtract, never fused,
+//! and `max`/`min` with the scalar slab test's NaN rule (`x > acc ? x : acc`), which is what
+//! `maxps(x, acc)` / `minps(x, acc)` compute. So every path visits the same children; the
+//! node test built from them is conservative ([`super::traverse`]), so the answers stay
+//! exactly those of brute force.
 
 /// N lanes of `f32`, and a mask of the lanes where a comparison held.
 pub(crate) trait Lanes<const N: usize>: Copy {

@@ -1,7 +1,8 @@
 //! Wide trees: 4 or 8 children a node, made by collapsing any builder's binary tree, their
 //! child boxes tested together in SIMD lanes chosen at run time ([`Isa`]), over a leaf-ordered
 //! copy of the primitives. Answers are exactly those of the binary tree and brute force: the
-//! box test rounds as the scalar one does, and the primitives are tested by the same code.
+//! box test is conservative as the scalar one is (it never culls a box that holds a hit), and
+//! the primitives are tested by the same code.
 
 mod collapse;
 mod lanes;
