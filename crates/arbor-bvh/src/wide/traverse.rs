@@ -256,3 +256,95 @@ pub(crate) fn traverse<
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::wide::lanes::Scalar;
+    use crate::{Aabb, Ray, SplitMix64, Vec3};
+
+    /// A coordinate from a small set, so that origins often lie on box planes and direction
+    /// components are often zero (the cases whose slab distances are NaN or infinite).
+    fn coordinate(rng: &mut SplitMix64) -> f32 {
+        match rng.next_u64() % 6 {
+            0 => 0.0,
+            1 => 1.0,
+            2 => -1.0,
+            3 => (rng.next_f32() - 0.5) * 1e6,
+            _ => (rng.next_f32() - 0.5) * 4.0,
+        }
+    }
+
+    #[test]
+    fn the_node_test_lets_through_every_box_the_scalar_test_does() {
+        // The wide test combines the axes in pairs and widens the far distances through the
+        // reciprocal; it must stay at least as permissive as `Aabb::intersect`, or a tree
+        // could cull a box whose primitive brute force finds.
+        let mut rng = SplitMix64::new(8);
+        let mut passed = 0;
+        for _ in 0..100_000 {
+            let v =
+                |rng: &mut SplitMix64| Vec3::new(coordinate(rng), coordinate(rng), coordinate(rng));
+            let mut node = WideNode::<8>::empty();
+            let mut boxes = Vec::new();
+            let mut empty = Vec::new();
+            for slot in 0..8 {
+                if rng.next_u64().is_multiple_of(8) {
+                    empty.push(slot);
+                    continue;
+                }
+                let (a, b) = (v(&mut rng), v(&mut rng));
+                let b = Aabb::new(a.min(b), a.max(b));
+                node.set_bounds(slot, b);
+                boxes.push((slot, b));
+            }
+            // Half the rays aim at a corner of one of the boxes: they graze it, entering by
+            // one plane about when they leave by another, where only the slack keeps the box.
+            let o = v(&mut rng);
+            let d = match boxes.get(rng.next_u64() as usize % 16) {
+                Some((_, b)) => {
+                    let k = rng.next_u64();
+                    let pick = |bit: u64, lo: f32, hi: f32| if k >> bit & 1 == 0 { lo } else { hi };
+                    let corner = Vec3::new(
+                        pick(0, b.min.x, b.max.x),
+                        pick(1, b.min.y, b.max.y),
+                        pick(2, b.min.z, b.max.z),
+                    );
+                    corner - o
+                }
+                None => v(&mut rng),
+            };
+            let Some(r) = PreparedRay::new(&Ray::new(o, d)) else {
+                continue;
+            };
+            let limit = match rng.next_u64() % 3 {
+                0 => f32::INFINITY,
+                _ => rng.next_f32() * 10.0,
+            };
+            let lanes = RayLanes::<Scalar<8>>::new::<8>(&r);
+            let mut tnear = [0f32; 8];
+            let mask = test_children(&node, &lanes, limit, &mut tnear);
+            for (slot, b) in boxes {
+                if b.intersect(&r, limit).is_some() {
+                    passed += 1;
+                    assert!(
+                        mask & (1 << slot) != 0,
+                        "ray {o} + t {d}, box {b:?}, limit {limit}: the scalar test lets it \
+                         through, the node test does not"
+                    );
+                }
+            }
+            for slot in empty {
+                assert_eq!(
+                    mask & (1 << slot),
+                    0,
+                    "ray {o} + t {d}: an empty slot passed"
+                );
+            }
+        }
+        assert!(
+            passed > 10_000,
+            "the test should see many boxes hit: {passed}"
+        );
+    }
+}
