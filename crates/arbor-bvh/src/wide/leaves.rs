@@ -33,17 +33,13 @@ pub trait Leaves: Send + Sync {
     /// Bytes of the leaves' primitives.
     fn bytes(&self) -> usize;
 
-    /// Hint that a leaf's primitives will be tested soon.
-    fn prefetch(&self, _first: u32, _count: u32) {}
-
     /// Hint that a stack entry's target will be visited: a node (`count == 0`, `node` its
-    /// index in `nodes`) or this leaf set's `count` primitives from slot `node & !LEAF`.
+    /// index in `nodes`) or this leaf set's `count` primitives from slot `node & !LEAF`. By
+    /// default only nodes are asked for.
     #[inline(always)]
     fn prefetch_entry<const N: usize>(&self, nodes: &[super::WideNode<N>], node: u32, count: u32) {
         if count == 0 {
             super::traverse::prefetch_lines(nodes.as_ptr().wrapping_add(node as usize), 256);
-        } else {
-            self.prefetch(node & !super::node::LEAF, count);
         }
     }
 
@@ -259,29 +255,6 @@ impl Leaves for TriangleBlocks {
 
     fn bytes(&self) -> usize {
         std::mem::size_of_val(&self.blocks[..])
-    }
-
-    #[inline(always)]
-    fn prefetch(&self, first: u32, count: u32) {
-        // The lines of the leaf's one or two blocks (a leaf holds at most `MERGE_BELOW`
-        // triangles), no bounds check: a prefetch never faults, and the address is only
-        // computed (wrapping), never read.
-        #[cfg(target_arch = "x86_64")]
-        {
-            use std::arch::x86_64::{_mm_prefetch, _MM_HINT_T0};
-            let p = self.blocks.as_ptr().wrapping_add(first as usize) as *const i8;
-            let bytes = count.div_ceil(4) as usize * std::mem::size_of::<TriangleBlock>();
-            let mut line = 0;
-            while line < bytes {
-                // SAFETY: prefetching any address is safe; this one is not dereferenced.
-                unsafe { _mm_prefetch::<_MM_HINT_T0>(p.wrapping_add(line)) };
-                line += 64;
-            }
-            // The last line, when the blocks end past a line boundary.
-            unsafe { _mm_prefetch::<_MM_HINT_T0>(p.wrapping_add(bytes - 1)) };
-        }
-        #[cfg(not(target_arch = "x86_64"))]
-        let _ = (first, count);
     }
 
     /// Branch-free: whether a pushed child is a node or a leaf is a coin toss, so the

@@ -369,6 +369,25 @@ impl<const N: usize, V: Leaves> WideBvh<N, V> {
     }
 }
 
+impl<const N: usize, V: Leaves> WideBvh<N, V> {
+    /// A run of rays on the chosen lanes, answers into `closest` (closest hits) and `any`
+    /// (whether any), each where given.
+    #[inline(always)]
+    fn answer_run<L: lanes::Lanes<N>, T: lanes::Lanes<4>>(
+        &self,
+        rays: &[crate::Ray],
+        closest: Option<&mut [Option<Hit>]>,
+        any: Option<&mut [bool]>,
+    ) {
+        if let Some(out) = closest {
+            self.run_many::<L, T, false, _>(rays, out, closest_answer, None);
+        }
+        if let Some(out) = any {
+            self.run_many::<L, T, true, _>(rays, out, any_answer, false);
+        }
+    }
+}
+
 /// The answers of a run: the closest hit in the units of the ray given, or whether any.
 fn closest_answer(r: &PreparedRay, hit: Option<Hit>) -> Option<Hit> {
     hit.map(|h| r.to_ray_units(h))
@@ -421,12 +440,7 @@ mod simd {
                 closest: Option<&mut [Option<Hit>]>,
                 any: Option<&mut [bool]>,
             ) {
-                if let Some(out) = closest {
-                    t.run_many::<$l, $t, false, _>(rays, out, closest_answer, None);
-                }
-                if let Some(out) = any {
-                    t.run_many::<$l, $t, true, _>(rays, out, any_answer, false);
-                }
+                t.answer_run::<$l, $t>(rays, closest, any)
             }
         };
     }
@@ -458,19 +472,7 @@ impl<V: Leaves> WideBvh<4, V> {
             // SAFETY: as in `query`.
             #[cfg(target_arch = "x86_64")]
             Isa::Sse => unsafe { simd::sse_many(self, rays, closest, any) },
-            _ => {
-                if let Some(out) = closest {
-                    self.run_many::<Scalar<4>, Scalar<4>, false, _>(
-                        rays,
-                        out,
-                        closest_answer,
-                        None,
-                    );
-                }
-                if let Some(out) = any {
-                    self.run_many::<Scalar<4>, Scalar<4>, true, _>(rays, out, any_answer, false);
-                }
-            }
+            _ => self.answer_run::<Scalar<4>, Scalar<4>>(rays, closest, any),
         }
     }
 
@@ -504,19 +506,7 @@ impl<V: Leaves> WideBvh<8, V> {
             Isa::Avx2 => unsafe { simd::avx2_many(self, rays, closest, any) },
             #[cfg(target_arch = "x86_64")]
             Isa::Avx512 => unsafe { simd::avx512_many(self, rays, closest, any) },
-            _ => {
-                if let Some(out) = closest {
-                    self.run_many::<Scalar<8>, Scalar<4>, false, _>(
-                        rays,
-                        out,
-                        closest_answer,
-                        None,
-                    );
-                }
-                if let Some(out) = any {
-                    self.run_many::<Scalar<8>, Scalar<4>, true, _>(rays, out, any_answer, false);
-                }
-            }
+            _ => self.answer_run::<Scalar<8>, Scalar<4>>(rays, closest, any),
         }
     }
 

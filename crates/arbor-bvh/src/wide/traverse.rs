@@ -132,20 +132,6 @@ pub(crate) fn prefetch_lines<T>(p: *const T, bytes: usize) {
     let _ = (p, bytes);
 }
 
-/// Hint that the cache line `offset` bytes into `value` will be read soon.
-#[inline(always)]
-pub(crate) fn prefetch_line<T>(value: &T, offset: usize) {
-    #[cfg(target_arch = "x86_64")]
-    {
-        use std::arch::x86_64::{_mm_prefetch, _MM_HINT_T0};
-        let p = (value as *const T as *const i8).wrapping_add(offset);
-        // SAFETY: a prefetch never faults; the address is not dereferenced.
-        unsafe { _mm_prefetch::<_MM_HINT_T0>(p) };
-    }
-    #[cfg(not(target_arch = "x86_64"))]
-    let _ = (value, offset);
-}
-
 /// The traversal both queries share; returns whether `hit` was updated.
 #[inline(always)]
 pub(crate) fn traverse<
@@ -189,7 +175,10 @@ pub(crate) fn traverse<
             }
             // The line of the children's references, asked for with the box planes' three:
             // it is read only after the box test, and would otherwise be a second miss in turn.
-            prefetch_line(node, 192);
+            prefetch_lines(
+                (node as *const WideNode<N> as *const u8).wrapping_add(192),
+                64,
+            );
             let mut mask = test_children(node, &lanes, cull_limit(hit.t), &mut tnear);
             let entry = |i: usize| Entry {
                 node: node.child[i],
