@@ -1,14 +1,34 @@
 //! Collapsing a binary tree into an N-wide one, so every builder feeds the wide trees.
 //!
-//! Greedy by surface area (the baseline of Ylitie, Karras and Laine 2017, "Efficient
-//! Incoherent Ray Traversal on GPUs Through Compressed Wide BVHs"): a wide node starts with
-//! the two children of a binary node, and while it has room, the inner child with the
-//! largest surface area is opened, its two children taking its place. Opening the largest
-//! child first removes the box a ray most often enters, so it saves the most box tests per
-//! level. Leaves stay as the builder made them (their sizes were chosen by its SAH).
+//! By the SAH, optimally: the dynamic programme of Ylitie, Karras and Laine 2017
+//! ("Efficient Incoherent Ray Traversal on GPUs Through Compressed Wide BVHs", section 3.1).
+//! For each binary node `n` and `i` from 1 to N, `C(n, i)` is the least cost of covering `n`'s
+//! subtree with at most `i` roots (a forest the wide parent holds as `i` children):
+//!
+//! - `C(n, 1)`: `n` as one child, a leaf (when its primitives are contiguous and few enough:
+//!   [`CollapseCosts::merge`]) or a wide node whose N children cover its two halves;
+//! - `C(n, i)`, `i > 1`: that, or `i` roots shared between the two halves, `k` and `i - k`.
+//!
+//! Every term is a cost times a surface area, so the sum over the tree is its expected cost
+//! for a ray through the root. The leaves' cost is what the caller's leaves cost to test (a
+//! triangle block tests four at once), so the collapse also chooses the leaf sizes. A greedy
+//! collapse (open the child of largest area while a node has room, the paper's baseline) is
+//! kept for tests: the optimal one must never cost more.
 
 use super::node::{WideNode, LEAF};
 use crate::{Aabb, Bvh};
+
+/// What the collapse charges, relative to one wide node's box test.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct CollapseCosts {
+    /// Testing the children's boxes of one wide node.
+    pub node: f64,
+    /// Testing a leaf of `count` primitives: `leaf(count)`.
+    pub leaf: fn(u32) -> f64,
+    /// The largest leaf made by merging a binary subtree (its primitives contiguous); the
+    /// builder's own leaves stay whole whatever their size.
+    pub merge: u32,
+}
 
 /// The slots a binary subtree's primitives occupy, when they are contiguous (top-down
 /// builders lay every subtree out so): `(first, count)` per node, `None` otherwise.
@@ -31,11 +51,12 @@ fn subtree_ranges(bvh: &Bvh) -> Vec<Option<(u32, u32)>> {
     range
 }
 
-/// The nodes of the wide tree; leaves keep the binary tree's primitive slots. A binary
-/// subtree of at most `merge` primitives in contiguous slots becomes one leaf: its
-/// primitives are then tested together (four to a SIMD block), which costs less than the
-/// box tests that would separate them.
-pub(crate) fn collapse<const N: usize>(bvh: &Bvh, merge: u32) -> Vec<WideNode<N>> {
+/// The greedy collapse (the baseline of Ylitie et al.): a wide node starts with the two
+/// children of a binary node, and while it has room, the inner child with the largest
+/// surface area is opened. A binary subtree of at most `merge` primitives in contiguous slots
+/// becomes one leaf.
+#[cfg(test)]
+pub(crate) fn collapse_greedy<const N: usize>(bvh: &Bvh, merge: u32) -> Vec<WideNode<N>> {
     let range = subtree_ranges(bvh);
     let leaf_of = |i: usize| -> Option<(u32, u32)> {
         let n = &bvh.nodes[i];
@@ -91,6 +112,148 @@ pub(crate) fn collapse<const N: usize>(bvh: &Bvh, merge: u32) -> Vec<WideNode<N>
     nodes
 }
 
+/// The widest node the collapse makes (the DP's tables are this wide).
+const MAX_WIDTH: usize = 8;
+
+/// The DP's answer for one binary node.
+#[derive(Clone, Copy)]
+struct Choice {
+    /// `C(n, i)` at `[i]`, `i` from 1 to N (`[0]` unused).
+    cost: [f64; MAX_WIDTH + 1],
+    /// At `[i]`: 0 if the best cover by at most `i` roots is `n` itself, else the roots `k`
+    /// the first child's subtree takes (the second takes `i - k`).
+    split: [u8; MAX_WIDTH + 1],
+    /// As one child, `n` is a leaf (else a wide node).
+    leaf: bool,
+    /// As a wide node, the roots its first child's subtree takes of the N.
+    inner_split: u8,
+}
+
+/// The nodes of the wide tree, collapsed by the SAH with `costs`; leaves keep the binary
+/// tree's primitive slots.
+pub(crate) fn collapse<const N: usize>(bvh: &Bvh, costs: CollapseCosts) -> Vec<WideNode<N>> {
+    const { assert!(N >= 2 && N <= MAX_WIDTH) };
+    let mut nodes = Vec::new();
+    if bvh.nodes.is_empty() {
+        return nodes;
+    }
+    let range = subtree_ranges(bvh);
+    // A binary node as a leaf: its own slots if it is one, else its contiguous slots if few.
+    let leaf_of = |i: usize| -> Option<(u32, u32)> {
+        let n = &bvh.nodes[i];
+        if n.is_leaf() {
+            return Some((n.first, n.count));
+        }
+        range[i].filter(|&(_, count)| count <= costs.merge)
+    };
+    let plan = plan::<N>(bvh, &costs, &leaf_of);
+    let root = &plan[0];
+    if root.leaf {
+        // A tree of one leaf: a wide root with that leaf as its only child.
+        let (first, count) = leaf_of(0).expect("a leaf choice has its slots");
+        let mut n = WideNode::empty();
+        n.set_bounds(0, bvh.nodes[0].bounds());
+        n.child[0] = LEAF | first;
+        n.count[0] = count;
+        nodes.push(n);
+        return nodes;
+    }
+    nodes.push(WideNode::empty());
+    // (binary inner node, wide node it becomes); children are laid out after parents.
+    let mut todo = vec![(0usize, 0usize)];
+    let mut kids = Vec::with_capacity(N);
+    while let Some((b, w)) = todo.pop() {
+        kids.clear();
+        let (first, k) = (bvh.nodes[b].first as usize, plan[b].inner_split as usize);
+        roots(&plan, bvh, first, k, &mut kids);
+        roots(&plan, bvh, first + 1, N - k, &mut kids);
+        for (slot, &c) in kids.iter().enumerate() {
+            nodes[w].set_bounds(slot, bvh.nodes[c].bounds());
+            if plan[c].leaf {
+                let (first, count) = leaf_of(c).expect("a leaf choice has its slots");
+                nodes[w].child[slot] = LEAF | first;
+                nodes[w].count[slot] = count;
+            } else {
+                nodes.push(WideNode::empty());
+                let at = nodes.len() - 1;
+                nodes[w].child[slot] = at as u32;
+                todo.push((c, at));
+            }
+        }
+    }
+    nodes
+}
+
+/// The binary nodes that cover `n`'s subtree as at most `i` roots, as the plan chose them.
+fn roots(plan: &[Choice], bvh: &Bvh, n: usize, i: usize, out: &mut Vec<usize>) {
+    match plan[n].split[i] as usize {
+        0 => out.push(n),
+        k => {
+            let first = bvh.nodes[n].first as usize;
+            roots(plan, bvh, first, k, out);
+            roots(plan, bvh, first + 1, i - k, out);
+        }
+    }
+}
+
+/// The DP over the binary tree, children before parents (they are stored after them).
+fn plan<const N: usize>(
+    bvh: &Bvh,
+    costs: &CollapseCosts,
+    leaf_of: &dyn Fn(usize) -> Option<(u32, u32)>,
+) -> Vec<Choice> {
+    let none = Choice {
+        cost: [f64::INFINITY; MAX_WIDTH + 1],
+        split: [0; MAX_WIDTH + 1],
+        leaf: false,
+        inner_split: 0,
+    };
+    let mut plan = vec![none; bvh.nodes.len()];
+    for n in (0..bvh.nodes.len()).rev() {
+        let node = &bvh.nodes[n];
+        let area = node.bounds().area() as f64;
+        let as_leaf = leaf_of(n).map_or(f64::INFINITY, |(_, count)| area * (costs.leaf)(count));
+        let mut c = none;
+        if node.is_leaf() {
+            c.leaf = true;
+            c.cost[1..=N].fill(as_leaf);
+            plan[n] = c;
+            continue;
+        }
+        let (a, b) = (&plan[node.first as usize], &plan[node.first as usize + 1]);
+        // The best share of `i` roots between the two halves: (cost, roots of the first).
+        // (Costs may all be infinite, for boxes whose area overflows: then the first share
+        // stands, and every choice is still a valid tree.)
+        let share = |i: usize| {
+            (2..i).map(|k| (a.cost[k] + b.cost[i - k], k as u8)).fold(
+                (a.cost[1] + b.cost[i - 1], 1),
+                |best, x| {
+                    if x.0 < best.0 {
+                        x
+                    } else {
+                        best
+                    }
+                },
+            )
+        };
+        let (children, inner_split) = share(N);
+        let as_node = area * costs.node + children;
+        c.leaf = as_leaf <= as_node && leaf_of(n).is_some();
+        c.inner_split = inner_split;
+        c.cost[1] = as_leaf.min(as_node);
+        for i in 2..=N {
+            let (shared, k) = share(i);
+            (c.cost[i], c.split[i]) = if shared < c.cost[1] {
+                (shared, k)
+            } else {
+                (c.cost[1], 0)
+            };
+        }
+        plan[n] = c;
+    }
+    plan
+}
+
 /// The SAH cost of a wide tree, as [`Bvh::sah_cost`] defines it for a binary one: per node,
 /// `Ct` times the node's area; per leaf, `Ci` times its count and area; over the root's area.
 /// A wide node costs one traversal step however many children it has.
@@ -119,4 +282,142 @@ pub(crate) fn sah_cost<const N: usize>(nodes: &[WideNode<N>], costs: crate::SahC
         }
     }
     sum / root_area
+}
+
+/// The cost the collapse minimises, of a finished wide tree: per node, `costs.node` times its
+/// area; per leaf, its area times `costs.leaf(count)`; over the root's area.
+#[cfg(test)]
+pub(crate) fn collapse_cost<const N: usize>(nodes: &[WideNode<N>], costs: &CollapseCosts) -> f64 {
+    let Some(root) = nodes.first() else {
+        return 0.0;
+    };
+    let root_area = root
+        .slots()
+        .fold(Aabb::EMPTY, |b, s| b.union(root.bounds(s)))
+        .area() as f64;
+    let mut sum = 0.0;
+    for (i, n) in nodes.iter().enumerate() {
+        if i == 0 && !(n.slots().count() == 1 && n.is_leaf_slot(0)) {
+            sum += costs.node * root_area;
+        }
+        for s in n.slots() {
+            let a = n.bounds(s).area() as f64;
+            if n.is_leaf_slot(s) {
+                sum += a * (costs.leaf)(n.count[s]);
+            } else {
+                sum += costs.node * a;
+            }
+        }
+    }
+    sum / root_area
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::{BuildOptions, BuilderKind, SplitMix64, Triangle, TriangleMesh, Vec3};
+
+    /// Clusters of small triangles, so that trees have both deep and shallow parts.
+    fn soup(seed: u64, n: usize) -> TriangleMesh {
+        let mut rng = SplitMix64::new(seed);
+        let mut v = |scale: f32| Vec3::new(rng.next_f32(), rng.next_f32(), rng.next_f32()) * scale;
+        let centres: Vec<Vec3> = (0..8).map(|_| v(100.0)).collect();
+        TriangleMesh::new(
+            (0..n)
+                .map(|i| {
+                    let c = centres[i % centres.len()] + v(10.0);
+                    Triangle::new(c, c + v(1.0), c + v(1.0))
+                })
+                .collect(),
+        )
+    }
+
+    const TRIANGLES: CollapseCosts = CollapseCosts {
+        node: 1.0,
+        leaf: |count| 0.3 * count.div_ceil(4) as f64,
+        merge: 16,
+    };
+    const ONE_BY_ONE: CollapseCosts = CollapseCosts {
+        node: 1.0,
+        leaf: |count| count as f64,
+        merge: 1,
+    };
+
+    fn check<const N: usize>(bvh: &Bvh, costs: &CollapseCosts) {
+        let optimal = collapse::<N>(bvh, *costs);
+        let optimal_cost = collapse_cost(&optimal, costs);
+        // The tree made is the tree planned: its cost is the DP's for the root.
+        let planned = plan::<N>(bvh, costs, &|i| {
+            let n = &bvh.nodes[i];
+            if n.is_leaf() {
+                return Some((n.first, n.count));
+            }
+            subtree_ranges(bvh)[i].filter(|&(_, c)| c <= costs.merge)
+        })[0]
+            .cost[1]
+            / bvh.nodes[0].bounds().area() as f64;
+        assert!(
+            (optimal_cost - planned).abs() <= 1e-9 * planned,
+            "made {optimal_cost}, planned {planned}"
+        );
+        // No worse than the greedy collapse, at any merge it could use.
+        for merge in [1, costs.merge] {
+            let greedy = collapse_cost(&collapse_greedy::<N>(bvh, merge), costs);
+            assert!(
+                optimal_cost <= greedy * (1.0 + 1e-9),
+                "{N} wide, merge {merge}: optimal {optimal_cost} > greedy {greedy}"
+            );
+        }
+        // Every slot of every node holds something, except a lone leaf root's.
+        for n in &optimal {
+            if optimal.len() > 1 {
+                assert!(n.slots().count() >= 2, "a wide node with one child");
+            }
+            assert!(n.slots().count() <= N);
+        }
+    }
+
+    #[test]
+    fn the_optimal_collapse_is_the_plan_and_never_costs_more_than_the_greedy_one() {
+        for (seed, n) in [(1, 1), (2, 2), (3, 9), (4, 100), (5, 3000)] {
+            let mesh = soup(seed, n);
+            for &b in BuilderKind::ALL {
+                let bvh = Bvh::build_primitives(&mesh, &BuildOptions::new(b)).unwrap();
+                for costs in [TRIANGLES, ONE_BY_ONE] {
+                    check::<4>(&bvh, &costs);
+                    check::<8>(&bvh, &costs);
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn the_collapse_merges_subtrees_into_leaves_only_when_it_pays() {
+        // With blocks almost free, every subtree that may merge does: a tree of 16 triangles
+        // in contiguous slots is one leaf. With blocks dear, the builder's leaves stay apart.
+        let mesh = soup(7, 16);
+        let bvh = Bvh::build_primitives(&mesh, &BuildOptions::new(BuilderKind::Sah)).unwrap();
+        assert!(bvh.nodes.len() > 1, "the test needs an inner node");
+        let cheap = CollapseCosts {
+            leaf: |count| 1e-6 * count.div_ceil(4) as f64,
+            ..TRIANGLES
+        };
+        let tree = collapse::<8>(&bvh, cheap);
+        assert_eq!(tree.len(), 1);
+        assert_eq!(tree[0].slots().count(), 1);
+        assert_eq!(tree[0].count[0], 16);
+        let dear = CollapseCosts {
+            leaf: |count| 1e6 * count as f64,
+            ..TRIANGLES
+        };
+        let tree = collapse::<8>(&bvh, dear);
+        let leaves: usize = tree
+            .iter()
+            .map(|n| n.slots().filter(|&s| n.is_leaf_slot(s)).count())
+            .sum();
+        let binary_leaves = (0..bvh.nodes.len())
+            .filter(|&i| bvh.nodes[i].is_leaf())
+            .count();
+        assert_eq!(leaves, binary_leaves);
+    }
 }

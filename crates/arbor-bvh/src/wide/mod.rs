@@ -162,23 +162,37 @@ impl<const N: usize, P: Permute + Send + Sync> WideBvh<N, Indexed<P>> {
             prims: LeafOrdered::from_parts(copy, ids),
         };
         // Primitives of any kind are tested one at a time: merging saves nothing.
-        Self::with_leaves(collapse::collapse::<N>(bvh, 1), leaves, isa)
+        Self::with_leaves(collapse::collapse::<N>(bvh, PRIMITIVE_COSTS), leaves, isa)
     }
 }
 
-/// Subtrees of at most this many triangles (two blocks) become one leaf of a triangle-block
-/// tree: one SIMD block tests four triangles for about the cost of one, so the box tests that
-/// would separate them cost more than they save. Measured on the bunny and Sibenik, 1
-/// thread, bvh8: merging up to 4 gave +12 % / +28 % / +30 % on primary / incoherent / shadow
-/// rays over no merging, and 8 a further +2 % / +1 % / +4 % (+18 % on Sibenik's shadow rays),
-/// at 64 bytes per triangle instead of 136.
-const MERGE_BELOW: u32 = 8;
+/// Primitives of any kind, tested one at a time: the SAH's costs of 1 a node and 1 a
+/// primitive, and only the builder's leaves (merging saves nothing).
+const PRIMITIVE_COSTS: collapse::CollapseCosts = collapse::CollapseCosts {
+    node: 1.0,
+    leaf: |count| count as f64,
+    merge: 1,
+};
+
+/// Triangle blocks: a leaf costs per block of four, one block 0.3 of a node's box test, and
+/// subtrees of up to 16 triangles (four blocks) may become one leaf. One block of four costs
+/// about as much as one triangle (its lanes run together), so leaves are filled where that
+/// saves boxes. Chosen by a sweep (bunny, Sibenik, conference; bvh8, 1 thread, best of 3 to
+/// 4 interleaved runs): block costs 0.1 to 1 and merges of 8 to 16 all traced faster than
+/// the greedy collapse, by 3 to 18 %, within this machine's noise of each other; 0.3 with 16
+/// also cut bytes a triangle from 61.5 to 64.0 (greedy) to 53.2 to 55.8 on the shared
+/// scenes, as it makes fewer, fuller leaves.
+const BLOCK_COSTS: collapse::CollapseCosts = collapse::CollapseCosts {
+    node: 1.0,
+    leaf: |count| 0.3 * count.div_ceil(4) as f64,
+    merge: 16,
+};
 
 impl<const N: usize> WideBvh<N, TriangleBlocks> {
     /// Collapse `bvh` (built over `triangles`) into N-wide nodes whose leaves hold the
     /// triangles in blocks of four, tested in SIMD lanes on `isa`.
     pub fn over_triangles(bvh: &Bvh, triangles: &[Triangle], isa: Isa) -> Self {
-        let mut nodes = collapse::collapse::<N>(bvh, MERGE_BELOW);
+        let mut nodes = collapse::collapse::<N>(bvh, BLOCK_COSTS);
         let mut blocks = TriangleBlocks::default();
         for node in &mut nodes {
             for s in 0..N {
