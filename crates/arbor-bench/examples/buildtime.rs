@@ -1,5 +1,9 @@
 //! Median build time of each builder over a scene: `cargo run --release --example buildtime -- SCENE [RUNS]`.
-use arbor_bvh::{BuildInput, BuildOptions, Builder, BuilderKind, Bvh, SahCosts};
+//! With `WIDE=1`, also the median time of the 8-wide collapse with its triangle blocks, and
+//! of the build's input (boxes and centroids), which a traced tree pays as well.
+use arbor_bvh::{
+    BuildInput, BuildOptions, Builder, BuilderKind, Bvh, Isa, SahCosts, TriangleBlocks, WideBvh,
+};
 fn main() {
     let args: Vec<String> = std::env::args().collect();
     let scene = arbor_render::Scene::load(&args[1]).expect("scene");
@@ -36,5 +40,32 @@ fn main() {
             times[0],
             bvh.sah_cost(SahCosts::default())
         );
+        if std::env::var("WIDE").is_ok() {
+            let median = |f: &dyn Fn()| {
+                let mut t: Vec<f64> = (0..runs)
+                    .map(|_| {
+                        let start = std::time::Instant::now();
+                        f();
+                        start.elapsed().as_secs_f64() * 1e3
+                    })
+                    .collect();
+                t.sort_by(f64::total_cmp);
+                t[runs / 2]
+            };
+            let input_ms = median(&|| {
+                BuildInput::from_primitives(&scene.geometry).expect("input");
+            });
+            let wide_ms = median(&|| {
+                WideBvh::<8, TriangleBlocks>::over_triangles(
+                    &bvh,
+                    &scene.geometry.triangles,
+                    Isa::best(),
+                );
+            });
+            println!(
+                "{:10} input {input_ms:.2} ms, bvh8 collapse and blocks {wide_ms:.2} ms",
+                ""
+            );
+        }
     }
 }

@@ -124,42 +124,64 @@ pub struct TriangleBlocks {
 }
 
 impl TriangleBlocks {
-    /// Add a leaf of these triangles (with their indices in the caller's set); returns the
-    /// index of its first block.
-    pub(crate) fn push_leaf(
-        &mut self,
-        tris: impl ExactSizeIterator<Item = (u32, Triangle)>,
-    ) -> u32 {
-        let first = self.blocks.len() as u32;
-        let mut block = None;
-        for (k, (id, t)) in tris.enumerate() {
-            let lane = k % 4;
-            let b = block.get_or_insert(TriangleBlock {
-                v: [[[0.0; 4]; 3]; 3],
-                id: [u32::MAX; 4],
-            });
-            // A degenerate triangle is never hit (as in the scalar test, which checks at a
-            // hit): its lane holds NaN, which no lane test passes, so the check costs the
-            // SIMD test nothing.
-            let corners = if t.is_degenerate() {
-                [glam::Vec3::NAN; 3]
-            } else {
-                t.v
-            };
-            for (c, p) in corners.iter().enumerate() {
-                for axis in 0..3 {
-                    b.v[c][axis][lane] = p[axis];
+    /// The blocks of these leaves, each a run of slots into `order` (the triangles' indices
+    /// in `triangles`), filled in parallel; with each leaf's first block.
+    pub(crate) fn from_leaves(
+        leaves: &[std::ops::Range<usize>],
+        order: &[u32],
+        triangles: &[Triangle],
+    ) -> (Self, Vec<u32>) {
+        use rayon::prelude::*;
+        let mut first = Vec::with_capacity(leaves.len());
+        let mut total = 0usize;
+        for leaf in leaves {
+            first.push(total as u32);
+            total += leaf.len().div_ceil(4);
+        }
+        let mut blocks = vec![TriangleBlock::EMPTY; total];
+        // Each leaf's own blocks, as disjoint slices of `blocks`, so leaves fill in parallel.
+        let mut rest = &mut blocks[..];
+        let mut mine = Vec::with_capacity(leaves.len());
+        for leaf in leaves {
+            let (own, tail) = std::mem::take(&mut rest).split_at_mut(leaf.len().div_ceil(4));
+            mine.push(own);
+            rest = tail;
+        }
+        mine.into_par_iter()
+            .zip(leaves.par_iter())
+            .with_min_len(256)
+            .for_each(|(own, leaf)| {
+                for (k, &id) in order[leaf.clone()].iter().enumerate() {
+                    own[k / 4].set(k % 4, id, &triangles[id as usize]);
                 }
-            }
-            b.id[lane] = id;
-            if lane == 3 {
-                self.blocks.push(block.take().expect("filled"));
+            });
+        (Self { blocks }, first)
+    }
+}
+
+impl TriangleBlock {
+    /// A block with no triangles (the lanes a leaf does not fill are masked off by its
+    /// count, and hold no caller's index).
+    const EMPTY: TriangleBlock = TriangleBlock {
+        v: [[[0.0; 4]; 3]; 3],
+        id: [u32::MAX; 4],
+    };
+
+    /// Put triangle `id` in `lane`. A degenerate triangle is never hit (as in the scalar
+    /// test, which checks at a hit): its lane holds NaN, which no lane test passes, so the
+    /// check costs the SIMD test nothing.
+    fn set(&mut self, lane: usize, id: u32, t: &Triangle) {
+        let corners = if t.is_degenerate() {
+            [glam::Vec3::NAN; 3]
+        } else {
+            t.v
+        };
+        for (c, p) in corners.iter().enumerate() {
+            for axis in 0..3 {
+                self.v[c][axis][lane] = p[axis];
             }
         }
-        if let Some(b) = block {
-            self.blocks.push(b);
-        }
-        first
+        self.id[lane] = id;
     }
 }
 

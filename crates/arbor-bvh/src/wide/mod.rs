@@ -193,14 +193,21 @@ impl<const N: usize> WideBvh<N, TriangleBlocks> {
     /// triangles in blocks of four, tested in SIMD lanes on `isa`.
     pub fn over_triangles(bvh: &Bvh, triangles: &[Triangle], isa: Isa) -> Self {
         let mut nodes = collapse::collapse::<N>(bvh, BLOCK_COSTS);
-        let mut blocks = TriangleBlocks::default();
-        for node in &mut nodes {
+        let mut leaves = Vec::new();
+        for node in &nodes {
             for s in 0..N {
                 if node.is_leaf_slot(s) {
                     let first = (node.child[s] & !LEAF) as usize;
-                    let slots = &bvh.order[first..first + node.count[s] as usize];
-                    let at = blocks.push_leaf(slots.iter().map(|&p| (p, triangles[p as usize])));
-                    node.child[s] = LEAF | at;
+                    leaves.push(first..first + node.count[s] as usize);
+                }
+            }
+        }
+        let (blocks, first) = TriangleBlocks::from_leaves(&leaves, &bvh.order, triangles);
+        let mut first = first.into_iter();
+        for node in &mut nodes {
+            for s in 0..N {
+                if node.is_leaf_slot(s) {
+                    node.child[s] = LEAF | first.next().expect("one first block a leaf");
                 }
             }
         }
