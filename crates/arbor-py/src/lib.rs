@@ -10,13 +10,15 @@
 //! tree and grid for inside/outside and signed distance.
 
 use arbor_bvh::{
-    BatchError, BatchOptions, Batched, BuildOptions, BuilderKind, Bvh, Hit, Isa, PointHit, Query,
-    Ray, Triangle, TriangleBlocks, TriangleMesh, Vec3, WideBvh, WindingNumbers,
+    BatchError, BatchOptions, Batched, BuildOptions, BuilderKind, Bvh, Isa, PointHit, Query, Ray,
+    Triangle, TriangleBlocks, TriangleMesh, Vec3, WideBvh, WindingNumbers,
 };
 use numpy::ndarray::Array2;
 use numpy::{IntoPyArray, PyArray1, PyArray2, PyReadonlyArray2};
 use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
+use rayon::prelude::*;
+use std::borrow::Cow;
 use std::sync::OnceLock;
 
 /// A triangle mesh with its trees, ready for queries.
@@ -51,30 +53,73 @@ fn points(a: &PyReadonlyArray2<'_, f32>, what: &str) -> PyResult<Vec<Vec3>> {
         .collect())
 }
 
+/// Rows of `(n, 3)` floats, flat.
+type Flat<'a> = Cow<'a, [f32]>;
+
+/// The rows of `origins` and `directions` as flat `[x, y, z, ...]` floats (borrowed when the
+/// arrays are contiguous, as the Python wrapper makes them), checked to pair up.
+fn ray_arrays<'a>(
+    origins: &'a PyReadonlyArray2<'_, f32>,
+    directions: &'a PyReadonlyArray2<'_, f32>,
+    tmin: f32,
+    tmax: f32,
+) -> PyResult<(Flat<'a>, Flat<'a>)> {
+    let flat = |a: &'a PyReadonlyArray2<'_, f32>, what: &str| -> PyResult<Flat<'a>> {
+        match a.as_slice() {
+            Ok(s) if a.as_array().ncols() == 3 => Ok(Cow::Borrowed(s)),
+            _ => Ok(Cow::Owned(
+                points(a, what)?.iter().flat_map(|p| p.to_array()).collect(),
+            )),
+        }
+    };
+    let (o, d) = (flat(origins, "origins")?, flat(directions, "directions")?);
+    if o.len() != d.len() {
+        return Err(PyValueError::new_err(format!(
+            "{} origins but {} directions",
+            o.len() / 3,
+            d.len() / 3
+        )));
+    }
+    if tmin.is_nan() || tmax.is_nan() {
+        return Err(PyValueError::new_err("tmin and tmax must not be NaN"));
+    }
+    Ok((o, d))
+}
+
+/// Rays from flat origins and directions, made in parallel on the current pool.
+fn rays_of(o: &[f32], d: &[f32], tmin: f32, tmax: f32) -> Vec<Ray> {
+    o.par_chunks_exact(3)
+        .zip(d.par_chunks_exact(3))
+        .map(|(o, d)| Ray::segment(Vec3::from_slice(o), Vec3::from_slice(d), tmin, tmax))
+        .collect()
+}
+
+/// [`ray_arrays`] as rays, for the queries that are not timed against peers.
 fn rays(
     origins: &PyReadonlyArray2<'_, f32>,
     directions: &PyReadonlyArray2<'_, f32>,
     tmin: f32,
     tmax: f32,
 ) -> PyResult<Vec<Ray>> {
-    let (o, d) = (
-        points(origins, "origins")?,
-        points(directions, "directions")?,
-    );
-    if o.len() != d.len() {
-        return Err(PyValueError::new_err(format!(
-            "{} origins but {} directions",
-            o.len(),
-            d.len()
-        )));
-    }
-    if tmin.is_nan() || tmax.is_nan() {
-        return Err(PyValueError::new_err("tmin and tmax must not be NaN"));
-    }
-    Ok(o.into_iter()
-        .zip(d)
-        .map(|(o, d)| Ray::segment(o, d, tmin, tmax))
-        .collect())
+    let (o, d) = ray_arrays(origins, directions, tmin, tmax)?;
+    Ok(rays_of(&o, &d, tmin, tmax))
+}
+
+/// Run `work` with the GIL released, on the pool `opts` asks for, so that making the rays,
+/// the batch and unpacking its answers all run on the caller's threads; a batch inside runs
+/// on that pool (`current`).
+fn on_pool<T: Send>(
+    py: Python<'_>,
+    opts: &BatchOptions,
+    work: impl Send + FnOnce(&BatchOptions) -> Result<T, BatchError>,
+) -> PyResult<T> {
+    let current = BatchOptions {
+        threads: None,
+        ..*opts
+    };
+    py.allow_threads(|| opts.install(|| work(&current)))
+        .and_then(|r| r)
+        .map_err(|e| PyRuntimeError::new_err(e.to_string()))
 }
 
 fn options(threads: Option<usize>) -> PyResult<BatchOptions> {
@@ -210,27 +255,26 @@ impl Mesh {
         Bound<'py, PyArray1<i64>>,
         Bound<'py, PyArray2<f32>>,
     )> {
-        let rays = rays(&origins, &directions, tmin, tmax)?;
+        let (o, d) = ray_arrays(&origins, &directions, tmin, tmax)?;
         let opts = options(threads)?;
-        let answers = released(py, || self.wide.closest_hits(&self.mesh, &rays, &opts))?;
-        let n = answers.len();
-        let (mut t, mut prim, mut uv) = (
-            Vec::with_capacity(n),
-            Vec::with_capacity(n),
-            Vec::with_capacity(2 * n),
-        );
-        for a in &answers {
-            let h = a.unwrap_or(Hit {
-                t: f32::INFINITY,
-                prim: u32::MAX,
-                instance: Hit::NO_INSTANCE,
-                u: 0.0,
-                v: 0.0,
-            });
-            t.push(h.t);
-            prim.push(if a.is_some() { h.prim as i64 } else { -1 });
-            uv.extend([h.u, h.v]);
-        }
+        let (t, prim, uv) = on_pool(py, &opts, |current| {
+            let rays = rays_of(&o, &d, tmin, tmax);
+            let answers = self.wide.closest_hits(&self.mesh, &rays, current)?.answers;
+            let n = answers.len();
+            let (mut t, mut prim, mut uv) = (vec![0f32; n], vec![0i64; n], vec![0f32; 2 * n]);
+            t.par_iter_mut()
+                .zip(prim.par_iter_mut())
+                .zip(uv.par_chunks_exact_mut(2))
+                .zip(answers.par_iter())
+                .for_each(|(((t, prim), uv), a)| match a {
+                    Some(h) => {
+                        (*t, *prim) = (h.t, h.prim as i64);
+                        uv.copy_from_slice(&[h.u, h.v]);
+                    }
+                    None => (*t, *prim) = (f32::INFINITY, -1),
+                });
+            Ok((t, prim, uv))
+        })?;
         Ok((t.into_pyarray(py), prim.into_pyarray(py), matrix(py, 2, uv)))
     }
 
@@ -245,9 +289,12 @@ impl Mesh {
         tmax: f32,
         threads: Option<usize>,
     ) -> PyResult<Bound<'py, PyArray1<bool>>> {
-        let rays = rays(&origins, &directions, tmin, tmax)?;
+        let (o, d) = ray_arrays(&origins, &directions, tmin, tmax)?;
         let opts = options(threads)?;
-        let answers = released(py, || self.wide.any_hits(&self.mesh, &rays, &opts))?;
+        let answers = on_pool(py, &opts, |current| {
+            let rays = rays_of(&o, &d, tmin, tmax);
+            Ok(self.wide.any_hits(&self.mesh, &rays, current)?.answers)
+        })?;
         Ok(answers.into_pyarray(py))
     }
 

@@ -34,6 +34,14 @@ impl BatchOptions {
             ..self
         }
     }
+
+    /// Run `work` on the pool these options ask for (the current one for `threads: None`),
+    /// so that a caller's own parallel work around a batch (making its rays, unpacking its
+    /// answers) runs on the same threads as the batch. A batch inside `work` with
+    /// `threads: None` then runs on that pool.
+    pub fn install<T: Send>(&self, work: impl FnOnce() -> T + Send) -> Result<T, BatchError> {
+        in_pool(self, work)
+    }
 }
 
 /// Why a batch could not run.
