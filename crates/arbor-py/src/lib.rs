@@ -94,6 +94,29 @@ fn rays_of(o: &[f32], d: &[f32], tmin: f32, tmax: f32) -> Vec<Ray> {
         .collect()
 }
 
+/// Rays a task traces at once: the batch queries' run (`MAX_CHUNK` in arbor-bvh), small
+/// enough that its rays and answers stay in the L1 and L2 caches.
+const RUN: usize = 1024;
+
+/// Flat origins and directions in runs of [`RUN`] rays, in parallel. Each run's rays are
+/// made, traced and unpacked by one task, straight into the output arrays, so a query holds
+/// no array of all its rays or all its answers: for a million rays that was 56 MB of fresh
+/// memory, whose page faults did not scale across threads.
+fn runs<'a>(
+    o: &'a [f32],
+    d: &'a [f32],
+) -> impl IndexedParallelIterator<Item = (&'a [f32], &'a [f32])> {
+    o.par_chunks(3 * RUN).zip(d.par_chunks(3 * RUN))
+}
+
+/// One run's rays.
+fn rays_of_run((o, d): (&[f32], &[f32]), tmin: f32, tmax: f32) -> Vec<Ray> {
+    o.chunks_exact(3)
+        .zip(d.chunks_exact(3))
+        .map(|(o, d)| Ray::segment(Vec3::from_slice(o), Vec3::from_slice(d), tmin, tmax))
+        .collect()
+}
+
 /// [`ray_arrays`] as rays, for the queries that are not timed against peers.
 fn rays(
     origins: &PyReadonlyArray2<'_, f32>,
@@ -257,21 +280,29 @@ impl Mesh {
     )> {
         let (o, d) = ray_arrays(&origins, &directions, tmin, tmax)?;
         let opts = options(threads)?;
-        let (t, prim, uv) = on_pool(py, &opts, |current| {
-            let rays = rays_of(&o, &d, tmin, tmax);
-            let answers = self.wide.closest_hits(&self.mesh, &rays, current)?.answers;
-            let n = answers.len();
+        let (t, prim, uv) = on_pool(py, &opts, |_| {
+            let n = o.len() / 3;
             let (mut t, mut prim, mut uv) = (vec![0f32; n], vec![0i64; n], vec![0f32; 2 * n]);
-            t.par_iter_mut()
-                .zip(prim.par_iter_mut())
-                .zip(uv.par_chunks_exact_mut(2))
-                .zip(answers.par_iter())
-                .for_each(|(((t, prim), uv), a)| match a {
-                    Some(h) => {
-                        (*t, *prim) = (h.t, h.prim as i64);
-                        uv.copy_from_slice(&[h.u, h.v]);
+            runs(&o, &d)
+                .zip(t.par_chunks_mut(RUN))
+                .zip(prim.par_chunks_mut(RUN))
+                .zip(uv.par_chunks_mut(2 * RUN))
+                .for_each(|(((rays, t), prim), uv)| {
+                    let rays = rays_of_run(rays, tmin, tmax);
+                    let mut hits = [None; RUN];
+                    let hits = &mut hits[..rays.len()];
+                    self.wide.closest_hits_into(&self.mesh, &rays, hits);
+                    for (((h, t), prim), uv) in
+                        hits.iter().zip(t).zip(prim).zip(uv.chunks_exact_mut(2))
+                    {
+                        match h {
+                            Some(h) => {
+                                (*t, *prim) = (h.t, h.prim as i64);
+                                uv.copy_from_slice(&[h.u, h.v]);
+                            }
+                            None => (*t, *prim) = (f32::INFINITY, -1),
+                        }
                     }
-                    None => (*t, *prim) = (f32::INFINITY, -1),
                 });
             Ok((t, prim, uv))
         })?;
@@ -291,9 +322,15 @@ impl Mesh {
     ) -> PyResult<Bound<'py, PyArray1<bool>>> {
         let (o, d) = ray_arrays(&origins, &directions, tmin, tmax)?;
         let opts = options(threads)?;
-        let answers = on_pool(py, &opts, |current| {
-            let rays = rays_of(&o, &d, tmin, tmax);
-            Ok(self.wide.any_hits(&self.mesh, &rays, current)?.answers)
+        let answers = on_pool(py, &opts, |_| {
+            let mut hit = vec![false; o.len() / 3];
+            runs(&o, &d)
+                .zip(hit.par_chunks_mut(RUN))
+                .for_each(|(rays, hit)| {
+                    let rays = rays_of_run(rays, tmin, tmax);
+                    self.wide.any_hits_into(&self.mesh, &rays, hit);
+                });
+            Ok(hit)
         })?;
         Ok(answers.into_pyarray(py))
     }
