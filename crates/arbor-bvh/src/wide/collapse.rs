@@ -51,40 +51,72 @@ fn subtree_ranges(bvh: &Bvh) -> Vec<Option<(u32, u32)>> {
     range
 }
 
+/// Which binary nodes may be one wide leaf, and its slots: a builder's leaf always, an inner
+/// node when its subtree's primitives are contiguous and at most `merge`.
+fn leaf_slots(bvh: &Bvh, merge: u32) -> impl Fn(usize) -> Option<(u32, u32)> + '_ {
+    let range = subtree_ranges(bvh);
+    move |i| {
+        let n = &bvh.nodes[i];
+        if n.is_leaf() {
+            return Some((n.first, n.count));
+        }
+        range[i].filter(|&(_, count)| count <= merge)
+    }
+}
+
+/// Lay the wide tree out: a root made from the binary root, then, depth first, each wide
+/// node made from binary node `b` with the children `kids(b, out)` gives it. A child is a
+/// leaf of `leaf(c)`'s slots, or (`None`) a wide node in turn; a root that is a leaf becomes a
+/// wide root with that leaf as its only child. Children are laid out after their parents.
+fn lay_out<const N: usize>(
+    bvh: &Bvh,
+    leaf: impl Fn(usize) -> Option<(u32, u32)>,
+    mut kids: impl FnMut(usize, &mut Vec<usize>),
+) -> Vec<WideNode<N>> {
+    let mut nodes = vec![WideNode::empty()];
+    let mut todo = Vec::new();
+    match leaf(0) {
+        Some((first, count)) => {
+            nodes[0].set_bounds(0, bvh.nodes[0].bounds());
+            nodes[0].child[0] = LEAF | first;
+            nodes[0].count[0] = count;
+        }
+        None => todo.push((0usize, 0usize)),
+    }
+    let mut children = Vec::with_capacity(N);
+    while let Some((b, w)) = todo.pop() {
+        children.clear();
+        kids(b, &mut children);
+        for (slot, &c) in children.iter().enumerate() {
+            nodes[w].set_bounds(slot, bvh.nodes[c].bounds());
+            if let Some((first, count)) = leaf(c) {
+                nodes[w].child[slot] = LEAF | first;
+                nodes[w].count[slot] = count;
+            } else {
+                nodes.push(WideNode::empty());
+                let at = nodes.len() - 1;
+                nodes[w].child[slot] = at as u32;
+                todo.push((c, at));
+            }
+        }
+    }
+    nodes
+}
+
 /// The greedy collapse (the baseline of Ylitie et al.): a wide node starts with the two
 /// children of a binary node, and while it has room, the inner child with the largest
 /// surface area is opened. A binary subtree of at most `merge` primitives in contiguous slots
 /// becomes one leaf.
 #[cfg(test)]
 pub(crate) fn collapse_greedy<const N: usize>(bvh: &Bvh, merge: u32) -> Vec<WideNode<N>> {
-    let range = subtree_ranges(bvh);
-    let leaf_of = |i: usize| -> Option<(u32, u32)> {
-        let n = &bvh.nodes[i];
-        if n.is_leaf() {
-            return Some((n.first, n.count));
-        }
-        range[i].filter(|&(_, count)| count <= merge)
-    };
-    let mut nodes = Vec::new();
-    let Some(root) = bvh.nodes.first() else {
-        return nodes;
-    };
-    if let Some((first, count)) = leaf_of(0) {
-        // A tree of one leaf: a wide root with that leaf as its only child.
-        let mut n = WideNode::empty();
-        n.set_bounds(0, root.bounds());
-        n.child[0] = LEAF | first;
-        n.count[0] = count;
-        nodes.push(n);
-        return nodes;
+    if bvh.nodes.is_empty() {
+        return Vec::new();
     }
-    nodes.push(WideNode::empty());
-    // (binary inner node, wide node it becomes); children are laid out after parents.
-    let mut todo = vec![(0usize, 0usize)];
-    while let Some((b, w)) = todo.pop() {
-        let mut kids = vec![bvh.nodes[b].first as usize, bvh.nodes[b].first as usize + 1];
+    let leaf_of = leaf_slots(bvh, merge);
+    let area = |i: usize| bvh.nodes[i].bounds().area();
+    lay_out(bvh, &leaf_of, |b, kids| {
+        kids.extend([bvh.nodes[b].first as usize, bvh.nodes[b].first as usize + 1]);
         while kids.len() < N {
-            let area = |i: usize| bvh.nodes[i].bounds().area();
             let Some(open) = (0..kids.len())
                 .filter(|&k| leaf_of(kids[k]).is_none())
                 .max_by(|&x, &y| area(kids[x]).total_cmp(&area(kids[y])).then(y.cmp(&x)))
@@ -95,21 +127,7 @@ pub(crate) fn collapse_greedy<const N: usize>(bvh: &Bvh, merge: u32) -> Vec<Wide
             kids[open] = c;
             kids.insert(open + 1, c + 1);
         }
-        for (slot, &k) in kids.iter().enumerate() {
-            let node = &bvh.nodes[k];
-            nodes[w].set_bounds(slot, node.bounds());
-            if let Some((first, count)) = leaf_of(k) {
-                nodes[w].child[slot] = LEAF | first;
-                nodes[w].count[slot] = count;
-            } else {
-                nodes.push(WideNode::empty());
-                let at = nodes.len() - 1;
-                nodes[w].child[slot] = at as u32;
-                todo.push((k, at));
-            }
-        }
-    }
-    nodes
+    })
 }
 
 /// The widest node the collapse makes (the DP's tables are this wide).
@@ -133,55 +151,18 @@ struct Choice {
 /// tree's primitive slots.
 pub(crate) fn collapse<const N: usize>(bvh: &Bvh, costs: CollapseCosts) -> Vec<WideNode<N>> {
     const { assert!(N >= 2 && N <= MAX_WIDTH) };
-    let mut nodes = Vec::new();
     if bvh.nodes.is_empty() {
-        return nodes;
+        return Vec::new();
     }
-    let range = subtree_ranges(bvh);
-    // A binary node as a leaf: its own slots if it is one, else its contiguous slots if few.
-    let leaf_of = |i: usize| -> Option<(u32, u32)> {
-        let n = &bvh.nodes[i];
-        if n.is_leaf() {
-            return Some((n.first, n.count));
-        }
-        range[i].filter(|&(_, count)| count <= costs.merge)
-    };
+    let leaf_of = leaf_slots(bvh, costs.merge);
     let plan = plan::<N>(bvh, &costs, &leaf_of);
-    let root = &plan[0];
-    if root.leaf {
-        // A tree of one leaf: a wide root with that leaf as its only child.
-        let (first, count) = leaf_of(0).expect("a leaf choice has its slots");
-        let mut n = WideNode::empty();
-        n.set_bounds(0, bvh.nodes[0].bounds());
-        n.child[0] = LEAF | first;
-        n.count[0] = count;
-        nodes.push(n);
-        return nodes;
-    }
-    nodes.push(WideNode::empty());
-    // (binary inner node, wide node it becomes); children are laid out after parents.
-    let mut todo = vec![(0usize, 0usize)];
-    let mut kids = Vec::with_capacity(N);
-    while let Some((b, w)) = todo.pop() {
-        kids.clear();
+    // A node the plan makes a leaf may be one (`leaf_of` is then `Some`).
+    let leaf = |c: usize| if plan[c].leaf { leaf_of(c) } else { None };
+    lay_out(bvh, leaf, |b, kids| {
         let (first, k) = (bvh.nodes[b].first as usize, plan[b].inner_split as usize);
-        roots(&plan, bvh, first, k, &mut kids);
-        roots(&plan, bvh, first + 1, N - k, &mut kids);
-        for (slot, &c) in kids.iter().enumerate() {
-            nodes[w].set_bounds(slot, bvh.nodes[c].bounds());
-            if plan[c].leaf {
-                let (first, count) = leaf_of(c).expect("a leaf choice has its slots");
-                nodes[w].child[slot] = LEAF | first;
-                nodes[w].count[slot] = count;
-            } else {
-                nodes.push(WideNode::empty());
-                let at = nodes.len() - 1;
-                nodes[w].child[slot] = at as u32;
-                todo.push((c, at));
-            }
-        }
-    }
-    nodes
+        roots(&plan, bvh, first, k, kids);
+        roots(&plan, bvh, first + 1, N - k, kids);
+    })
 }
 
 /// The binary nodes that cover `n`'s subtree as at most `i` roots, as the plan chose them.
@@ -212,7 +193,8 @@ fn plan<const N: usize>(
     for n in (0..bvh.nodes.len()).rev() {
         let node = &bvh.nodes[n];
         let area = node.bounds().area() as f64;
-        let as_leaf = leaf_of(n).map_or(f64::INFINITY, |(_, count)| area * (costs.leaf)(count));
+        let slots = leaf_of(n);
+        let as_leaf = slots.map_or(f64::INFINITY, |(_, count)| area * (costs.leaf)(count));
         let mut c = none;
         if node.is_leaf() {
             c.leaf = true;
@@ -224,25 +206,19 @@ fn plan<const N: usize>(
         // The best share of `i` roots between the two halves: (cost, roots of the first).
         // (Costs may all be infinite, for boxes whose area overflows: then the first share
         // stands, and every choice is still a valid tree.)
-        let share = |i: usize| {
-            (2..i).map(|k| (a.cost[k] + b.cost[i - k], k as u8)).fold(
+        let mut share = [(f64::INFINITY, 0u8); MAX_WIDTH + 1];
+        for (i, best) in share.iter_mut().enumerate().take(N + 1).skip(2) {
+            *best = (2..i).map(|k| (a.cost[k] + b.cost[i - k], k as u8)).fold(
                 (a.cost[1] + b.cost[i - 1], 1),
-                |best, x| {
-                    if x.0 < best.0 {
-                        x
-                    } else {
-                        best
-                    }
-                },
-            )
-        };
-        let (children, inner_split) = share(N);
+                |best, x| if x.0 < best.0 { x } else { best },
+            );
+        }
+        let (children, inner_split) = share[N];
         let as_node = area * costs.node + children;
-        c.leaf = as_leaf <= as_node && leaf_of(n).is_some();
+        c.leaf = slots.is_some() && as_leaf <= as_node;
         c.inner_split = inner_split;
         c.cost[1] = as_leaf.min(as_node);
-        for i in 2..=N {
-            let (shared, k) = share(i);
+        for (i, &(shared, k)) in share.iter().enumerate().take(N + 1).skip(2) {
             (c.cost[i], c.split[i]) = if shared < c.cost[1] {
                 (shared, k)
             } else {
@@ -347,14 +323,7 @@ mod tests {
         let optimal = collapse::<N>(bvh, *costs);
         let optimal_cost = collapse_cost(&optimal, costs);
         // The tree made is the tree planned: its cost is the DP's for the root.
-        let planned = plan::<N>(bvh, costs, &|i| {
-            let n = &bvh.nodes[i];
-            if n.is_leaf() {
-                return Some((n.first, n.count));
-            }
-            subtree_ranges(bvh)[i].filter(|&(_, c)| c <= costs.merge)
-        })[0]
-            .cost[1]
+        let planned = plan::<N>(bvh, costs, &leaf_slots(bvh, costs.merge))[0].cost[1]
             / bvh.nodes[0].bounds().area() as f64;
         assert!(
             (optimal_cost - planned).abs() <= 1e-9 * planned,
