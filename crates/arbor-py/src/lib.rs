@@ -86,14 +86,6 @@ fn ray_arrays<'a>(
     Ok((o, d))
 }
 
-/// Rays from flat origins and directions, made in parallel on the current pool.
-fn rays_of(o: &[f32], d: &[f32], tmin: f32, tmax: f32) -> Vec<Ray> {
-    o.par_chunks_exact(3)
-        .zip(d.par_chunks_exact(3))
-        .map(|(o, d)| Ray::segment(Vec3::from_slice(o), Vec3::from_slice(d), tmin, tmax))
-        .collect()
-}
-
 /// Rays a task traces at once: the batch queries' run (`MAX_CHUNK` in arbor-bvh), small
 /// enough that its rays and answers stay in the L1 and L2 caches.
 const RUN: usize = 1024;
@@ -109,8 +101,8 @@ fn runs<'a>(
     o.par_chunks(3 * RUN).zip(d.par_chunks(3 * RUN))
 }
 
-/// One run's rays.
-fn rays_of_run((o, d): (&[f32], &[f32]), tmin: f32, tmax: f32) -> Vec<Ray> {
+/// The rays of flat origins and directions (one run's, or all of them).
+fn rays_of((o, d): (&[f32], &[f32]), tmin: f32, tmax: f32) -> Vec<Ray> {
     o.chunks_exact(3)
         .zip(d.chunks_exact(3))
         .map(|(o, d)| Ray::segment(Vec3::from_slice(o), Vec3::from_slice(d), tmin, tmax))
@@ -125,23 +117,17 @@ fn rays(
     tmax: f32,
 ) -> PyResult<Vec<Ray>> {
     let (o, d) = ray_arrays(origins, directions, tmin, tmax)?;
-    Ok(rays_of(&o, &d, tmin, tmax))
+    Ok(rays_of((&o, &d), tmin, tmax))
 }
 
 /// Run `work` with the GIL released, on the pool `opts` asks for, so that making the rays,
-/// the batch and unpacking its answers all run on the caller's threads; a batch inside runs
-/// on that pool (`current`).
+/// tracing them and unpacking the answers all run on the threads the caller asked for.
 fn on_pool<T: Send>(
     py: Python<'_>,
     opts: &BatchOptions,
-    work: impl Send + FnOnce(&BatchOptions) -> Result<T, BatchError>,
+    work: impl Send + FnOnce() -> T,
 ) -> PyResult<T> {
-    let current = BatchOptions {
-        threads: None,
-        ..*opts
-    };
-    py.allow_threads(|| opts.install(|| work(&current)))
-        .and_then(|r| r)
+    py.allow_threads(|| opts.install(work))
         .map_err(|e| PyRuntimeError::new_err(e.to_string()))
 }
 
@@ -280,7 +266,7 @@ impl Mesh {
     )> {
         let (o, d) = ray_arrays(&origins, &directions, tmin, tmax)?;
         let opts = options(threads)?;
-        let (t, prim, uv) = on_pool(py, &opts, |_| {
+        let (t, prim, uv) = on_pool(py, &opts, || {
             let n = o.len() / 3;
             let (mut t, mut prim, mut uv) = (vec![0f32; n], vec![0i64; n], vec![0f32; 2 * n]);
             runs(&o, &d)
@@ -288,7 +274,7 @@ impl Mesh {
                 .zip(prim.par_chunks_mut(RUN))
                 .zip(uv.par_chunks_mut(2 * RUN))
                 .for_each(|(((rays, t), prim), uv)| {
-                    let rays = rays_of_run(rays, tmin, tmax);
+                    let rays = rays_of(rays, tmin, tmax);
                     let mut hits = [None; RUN];
                     let hits = &mut hits[..rays.len()];
                     self.wide.closest_hits_into(&self.mesh, &rays, hits);
@@ -304,7 +290,7 @@ impl Mesh {
                         }
                     }
                 });
-            Ok((t, prim, uv))
+            (t, prim, uv)
         })?;
         Ok((t.into_pyarray(py), prim.into_pyarray(py), matrix(py, 2, uv)))
     }
@@ -322,15 +308,15 @@ impl Mesh {
     ) -> PyResult<Bound<'py, PyArray1<bool>>> {
         let (o, d) = ray_arrays(&origins, &directions, tmin, tmax)?;
         let opts = options(threads)?;
-        let answers = on_pool(py, &opts, |_| {
+        let answers = on_pool(py, &opts, || {
             let mut hit = vec![false; o.len() / 3];
             runs(&o, &d)
                 .zip(hit.par_chunks_mut(RUN))
                 .for_each(|(rays, hit)| {
-                    let rays = rays_of_run(rays, tmin, tmax);
+                    let rays = rays_of(rays, tmin, tmax);
                     self.wide.any_hits_into(&self.mesh, &rays, hit);
                 });
-            Ok(hit)
+            hit
         })?;
         Ok(answers.into_pyarray(py))
     }
