@@ -36,7 +36,7 @@ impl<P: Primitives + ?Sized> Query<P> for Brute {
         let mut found = false;
         for i in 0..prims.len() as u32 {
             tested += 1;
-            if prims.intersect(i, ray, hit) {
+            if prims.test::<true>(i, ray, hit) {
                 found = true;
                 break;
             }

@@ -78,6 +78,11 @@ impl<P: Primitives> Primitives for LeafOrdered<P> {
     fn intersect_as(&self, i: u32, _id: u32, ray: &PreparedRay, hit: &mut Hit) -> bool {
         self.prims.intersect_as_listed(i, &self.ids, ray, hit)
     }
+
+    #[inline(always)]
+    fn occlude_as(&self, i: u32, _id: u32, ray: &PreparedRay, hit: &mut Hit) -> bool {
+        self.prims.occlude_as_listed(i, &self.ids, ray, hit)
+    }
 }
 
 /// A tree with its primitives copied into leaf order: a structure of its own, which answers

@@ -18,6 +18,8 @@
 //! - [`Layout`]: whether a tree reads the caller's primitives or a leaf-ordered copy.
 //! - [`WideBvh`]: 4- or 8-wide trees collapsed from any binary tree, their child boxes
 //!   tested in SIMD on the [`Isa`] chosen at run time (`ARBOR_ISA` forces one).
+//! - [`Instances`]: copies of whole trees ([`BottomLevel`]s) placed by transforms, a primitive
+//!   set whose tree is the top level of a two-level structure.
 //! - [`Accel`]: any structure behind one type, chosen at run time by [`AccelKind`].
 //! - [`SplitMix64`]: the seeded random stream of the benchmark's rays, the procedural scenes
 //!   and the renderer's samples.
@@ -28,6 +30,7 @@ mod builders;
 mod bvh;
 mod dynamic;
 mod geometry;
+mod instances;
 mod layout;
 mod named;
 mod primitives;
@@ -43,6 +46,7 @@ pub use builders::{
 pub use bvh::{Bvh, BvhStats, Node, Nodes, SahCosts, ValidationError, MAX_DEPTH};
 pub use dynamic::DynamicBvh;
 pub use geometry::{Aabb, ClosestPoint, Hit, PreparedRay, Ray, Sphere, Triangle};
+pub use instances::{BottomLevel, Instance, InstanceError, Instances};
 pub use layout::{Layout, LeafOrdered, OrderedBvh};
 pub use primitives::{triangle_bounds, Permute, Primitives, TriangleMesh};
 pub use query::{

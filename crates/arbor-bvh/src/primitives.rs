@@ -44,6 +44,31 @@ pub trait Primitives: Sync {
     fn intersect(&self, i: u32, ray: &PreparedRay, hit: &mut Hit) -> bool {
         self.intersect_as(i, i, ray, hit)
     }
+
+    /// Whether primitive `i` blocks the ray before `hit.t`, for any-hit queries: like
+    /// [`Primitives::intersect_as`], but a composite primitive (an instance of a whole tree)
+    /// may stop at the first thing it finds rather than look for the nearest.
+    #[inline(always)]
+    fn occlude_as(&self, i: u32, id: u32, ray: &PreparedRay, hit: &mut Hit) -> bool {
+        self.intersect_as(i, id, ray, hit)
+    }
+
+    /// [`Primitives::occlude_as`] primitive `i` as `ids[i]`.
+    #[inline(always)]
+    fn occlude_as_listed(&self, i: u32, ids: &[u32], ray: &PreparedRay, hit: &mut Hit) -> bool {
+        self.intersect_as_listed(i, ids, ray, hit)
+    }
+
+    /// The test a traversal runs on primitive `i`: [`Primitives::occlude_as`] for an any-hit
+    /// query (`ANY`), [`Primitives::intersect_as`] for a closest-hit one.
+    #[inline(always)]
+    fn test<const ANY: bool>(&self, i: u32, ray: &PreparedRay, hit: &mut Hit) -> bool {
+        if ANY {
+            self.occlude_as(i, i, ray, hit)
+        } else {
+            self.intersect_as(i, i, ray, hit)
+        }
+    }
 }
 
 /// A primitive set that can copy itself into another order, for the leaf-ordered layout.

@@ -209,7 +209,7 @@ fn traverse<T: BinaryTree, P: Primitives + ?Sized, const ANY: bool, const STATS:
                     if STATS {
                         stats.prim_tests += 1;
                     }
-                    if prims.intersect(p, r, hit) {
+                    if prims.test::<ANY>(p, r, hit) {
                         found = true;
                         if ANY {
                             return true;
@@ -222,7 +222,7 @@ fn traverse<T: BinaryTree, P: Primitives + ?Sized, const ANY: bool, const STATS:
                     if STATS {
                         stats.prim_tests += 1;
                     }
-                    if prims.intersect(p, r, hit) {
+                    if prims.test::<ANY>(p, r, hit) {
                         found = true;
                         if ANY {
                             return true;

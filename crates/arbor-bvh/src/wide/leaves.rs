@@ -71,7 +71,7 @@ impl<P: crate::Permute + Send + Sync> Leaves for Indexed<P> {
             if STATS {
                 stats.prim_tests += 1;
             }
-            if self.prims.intersect(p, r, hit) {
+            if self.prims.test::<ANY>(p, r, hit) {
                 found = true;
                 if ANY {
                     return true;
