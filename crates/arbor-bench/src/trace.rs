@@ -4,7 +4,7 @@ use std::io::Write;
 use std::path::Path;
 use std::time::Instant;
 
-use arbor_bvh::{BatchOptions, Primitives, Query, Ray, TraversalStats};
+use arbor_bvh::{BatchOptions, Hit, Primitives, Query, Ray, TraversalStats};
 
 /// The answer to one ray: `t` (+inf on a miss; 1.0 for an occluded shadow ray) and the
 /// primitive's index (`u32::MAX` on a miss and for every shadow ray).
@@ -57,6 +57,20 @@ pub fn trace<P: Primitives + Sync + ?Sized>(
     shadow: bool,
     count: bool,
 ) -> Traced {
+    trace_indexed(accel, prims, rays, shadow, count, &|h| h.prim)
+}
+
+/// [`trace`], each hit's answer naming the primitive `index` gives for it: for a scene of
+/// instances, its triangle's index in the scene written out flat, so that the answers
+/// compare with those of the flat scene.
+pub fn trace_indexed<P: Primitives + Sync + ?Sized>(
+    accel: &dyn Query<P>,
+    prims: &P,
+    rays: &[Ray],
+    shadow: bool,
+    count: bool,
+    index: &dyn Fn(&Hit) -> u32,
+) -> Traced {
     let options = BatchOptions {
         threads: None,
         count,
@@ -81,7 +95,7 @@ pub fn trace<P: Primitives + Sync + ?Sized>(
             .expect(ON_CURRENT_POOL);
         let seconds = start.elapsed().as_secs_f64();
         Traced {
-            answers: b.answers.into_iter().map(closest).collect(),
+            answers: b.answers.into_iter().map(|h| closest(h, index)).collect(),
             seconds,
             stats: b.stats,
         }
@@ -99,10 +113,10 @@ fn occluded(hit: bool) -> Answer {
     }
 }
 
-fn closest(h: Option<arbor_bvh::Hit>) -> Answer {
+fn closest(h: Option<Hit>, index: &dyn Fn(&Hit) -> u32) -> Answer {
     h.map_or(Answer::MISS, |h| Answer {
         t: h.t,
-        prim: h.prim,
+        prim: index(&h),
     })
 }
 

@@ -43,6 +43,8 @@ pub enum BuildError {
     TooMany(usize),
     #[error("{0}")]
     Isa(String),
+    #[error(transparent)]
+    Instances(#[from] crate::InstanceError),
 }
 
 impl BuildInput {

@@ -1,5 +1,5 @@
 use anyhow::Result;
-use arbor_bvh::{Bvh, SahCosts};
+use arbor_bvh::{Bvh, Primitives, SahCosts};
 
 use super::{build_accel, load_scene, BuildArgs};
 
@@ -15,9 +15,9 @@ pub struct Args {
 }
 
 pub fn run(a: Args) -> Result<()> {
-    let scene = load_scene(&a.scene)?;
+    let mut scene = load_scene(&a.scene)?;
     let pool = a.build.pool()?;
-    let (accel, build_ms) = pool.install(|| build_accel(&scene, &a.build))?;
+    let (accel, build_ms) = pool.install(|| build_accel(&mut scene, &a.build))?;
     let g = &scene.geometry;
     let b = g.scene_bounds();
     let costs = SahCosts::default();
@@ -43,6 +43,23 @@ pub fn run(a: Args) -> Result<()> {
             "layout": accel.layout().to_string(),
             "build_ms": build_ms,
         });
+        if !g.instances.is_empty() {
+            let m = v.as_object_mut().expect("object");
+            m.insert("instances".into(), g.instances.len().into());
+            m.insert(
+                "instanced_meshes".into(),
+                g.instances.bottom_levels().len().into(),
+            );
+            m.insert(
+                "triangles_seen".into(),
+                (g.triangles.len() + g.instances.primitives_seen()).into(),
+            );
+            m.insert("bottom_bytes".into(), g.instances.bottom_bytes().into());
+            m.insert(
+                "all_bytes".into(),
+                (accel.bytes() + g.instances.bottom_bytes()).into(),
+            );
+        }
         if let Some(s) = &stats {
             let m = v.as_object_mut().expect("object");
             m.insert("builder".into(), a.build.builder.to_string().into());
@@ -79,6 +96,23 @@ pub fn run(a: Args) -> Result<()> {
         g.degenerate_triangles(),
         g.spheres.len()
     );
+    if !g.instances.is_empty() {
+        println!(
+            "instances  {} of {} mesh(es): {} triangles seen, {} stored; mesh trees {} bytes, \
+             all trees {} bytes",
+            g.instances.len(),
+            g.instances.bottom_levels().len(),
+            g.triangles.len() + g.instances.primitives_seen(),
+            g.triangles.len()
+                + g.instances
+                    .bottom_levels()
+                    .iter()
+                    .map(|l| l.prims.len())
+                    .sum::<usize>(),
+            g.instances.bottom_bytes(),
+            accel.bytes() + g.instances.bottom_bytes()
+        );
+    }
     println!(
         "bounds     {:?} .. {:?}",
         b.min.to_array(),
@@ -101,7 +135,7 @@ pub fn run(a: Args) -> Result<()> {
         println!(
             "bytes      {} ({:.1} per primitive), nodes and the leaf-ordered copy",
             accel.bytes(),
-            accel.bytes() as f64 / arbor_bvh::Primitives::len(g).max(1) as f64
+            accel.bytes() as f64 / Primitives::len(g).max(1) as f64
         );
     } else if let Some(s) = stats {
         println!("builder    {} ({:.1} ms)", a.build.builder, build_ms);
@@ -129,7 +163,7 @@ pub fn run(a: Args) -> Result<()> {
         println!(
             "bytes      {} ({:.1} per primitive); {} with the {} layout's copy",
             s.bytes,
-            s.bytes as f64 / arbor_bvh::Primitives::len(g).max(1) as f64,
+            s.bytes as f64 / Primitives::len(g).max(1) as f64,
             accel.bytes(),
             accel.layout()
         );

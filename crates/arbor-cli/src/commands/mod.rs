@@ -39,6 +39,10 @@ pub struct BuildArgs {
     /// copy counts in build time and bytes), `indexed` reads the scene's own.
     #[arg(long, default_value = "ordered")]
     pub layout: Layout,
+    /// Write a scene's instances out as triangles and build one flat tree over them (the
+    /// reference an instanced scene's answers and speed are compared with).
+    #[arg(long)]
+    pub flatten: bool,
 }
 
 impl BuildArgs {
@@ -92,9 +96,23 @@ pub fn load_scene(spec: &str) -> Result<Scene> {
 }
 
 /// Build the acceleration in its layout, timed (the leaf-order copy included), in
-/// milliseconds.
-pub fn build_accel(scene: &Scene, args: &BuildArgs) -> Result<(Accel<SceneGeometry>, f64)> {
+/// milliseconds. A scene with instanced meshes first gets their trees rebuilt with the same
+/// accelerator and builder (they were built with the defaults when it loaded); the time is
+/// that of both levels.
+pub fn build_accel(scene: &mut Scene, args: &BuildArgs) -> Result<(Accel<SceneGeometry>, f64)> {
+    if args.flatten {
+        *scene = scene.flattened();
+    }
     let start = std::time::Instant::now();
+    scene
+        .geometry
+        .rebuild_bottom_levels(args.accel, &args.options())
+        .with_context(|| {
+            format!(
+                "cannot build the instanced meshes' trees of `{}`",
+                scene.name
+            )
+        })?;
     let accel = Accel::build_with_layout(args.accel, &scene.geometry, &args.options(), args.layout)
         .with_context(|| {
             format!(

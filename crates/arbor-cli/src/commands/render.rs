@@ -85,7 +85,7 @@ pub fn run(a: Args) -> Result<()> {
     opt.check().map_err(anyhow::Error::msg)?;
     Format::of(&a.output).map_err(|e| anyhow::anyhow!("-o {e}"))?;
     let encoding = a.encoding.unwrap_or(scene.settings.encoding);
-    let (accel, build_ms) = pool.install(|| build_accel(&scene, &a.build))?;
+    let (accel, build_ms) = pool.install(|| build_accel(&mut scene, &a.build))?;
     let start = std::time::Instant::now();
     let image = pool.install(|| render(&scene, &accel, &opt));
     let secs = start.elapsed().as_secs_f64();

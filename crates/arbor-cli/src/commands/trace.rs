@@ -5,7 +5,7 @@ use arbor_bvh::{Primitives, SahCosts};
 use serde::Serialize;
 
 use super::{build_accel, load_scene, BuildArgs};
-use arbor_bench::trace::{strided, trace, write_answers};
+use arbor_bench::trace::{strided, trace, trace_indexed, write_answers};
 use arbor_bench::workloads::{generate, ray_hash, Frame, Workload};
 
 #[derive(clap::Args)]
@@ -69,7 +69,7 @@ struct Report {
 
 pub fn run(a: Args) -> Result<()> {
     anyhow::ensure!(a.runs >= 1, "--runs must be at least 1");
-    let scene = load_scene(&a.scene)?;
+    let mut scene = load_scene(&a.scene)?;
     let pool = a.build.pool()?;
     let frame = Frame::of(&scene.geometry);
     let all = generate(a.workload, &frame);
@@ -79,14 +79,16 @@ pub fn run(a: Args) -> Result<()> {
         Some(n) => strided(&all, n),
         None => (all, 1),
     };
+    let (accel, build_ms) = pool.install(|| build_accel(&mut scene, &a.build))?;
     let g = &scene.geometry;
-    let (accel, build_ms) = pool.install(|| build_accel(&scene, &a.build))?;
+    let index = g.flat_index();
     let shadow = a.workload.is_shadow();
     // One warm-up, then the timed runs; the counted pass is separate and untimed.
-    let mut traced = pool.install(|| trace(&accel, g, &rays, shadow, false));
+    let run = || trace_indexed(&accel, g, &rays, shadow, false, &index);
+    let mut traced = pool.install(run);
     let mut times = Vec::with_capacity(a.runs);
     for _ in 0..a.runs {
-        traced = pool.install(|| trace(&accel, g, &rays, shadow, false));
+        traced = pool.install(run);
         times.push(traced.seconds * 1e3);
     }
     times.sort_by(f64::total_cmp);

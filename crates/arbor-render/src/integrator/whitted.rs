@@ -2,7 +2,7 @@
 //! disk lights with shadow rays, shaded by the Phong model, mirror reflection, and Fresnel-weighted reflection and refraction
 //! for glass, recursively up to a depth limit.
 
-use arbor_bvh::{Hit, Query, Ray, SplitMix64, Vec3};
+use arbor_bvh::{Hit, Query, Ray, SplitMix64, Triangle, Vec3};
 
 use super::{offset_ray_origin, Integrator};
 use crate::{Material, Scene, SceneGeometry};
@@ -81,16 +81,31 @@ impl Whitted<'_> {
     fn surface(&self, ray: &Ray, hit: &Hit) -> Surface<'_> {
         let g = &self.scene.geometry;
         let i = hit.prim as usize;
-        let (p, outward) = match g.triangles.get(i) {
-            Some(t) => {
-                let [a, b, c] = t.v;
-                let p = a * (1.0 - hit.u - hit.v) + b * hit.u + c * hit.v;
-                (p, t.normal().normalize())
-            }
-            None => {
-                let sph = &g.spheres[i - g.triangles.len()];
-                let n = (ray.at(hit.t) - sph.center).normalize();
-                (sph.center + n * sph.radius, n)
+        let on_triangle = |t: &Triangle| {
+            let [a, b, c] = t.v;
+            a * (1.0 - hit.u - hit.v) + b * hit.u + c * hit.v
+        };
+        let (p, outward, material) = if let Some(inst) = g.instances.instance(hit.instance) {
+            // A triangle of an instanced mesh: found in the mesh's own space, shaded in the
+            // scene's.
+            let t = &g.instances.bottom_levels()[inst.object as usize]
+                .prims
+                .triangles[i];
+            let m = self.scene.instance_materials[inst.object as usize][i];
+            (
+                inst.point(on_triangle(t)),
+                inst.normal(t.normal()).normalize(),
+                m,
+            )
+        } else {
+            let m = self.scene.material_of[i];
+            match g.triangles.get(i) {
+                Some(t) => (on_triangle(t), t.normal().normalize(), m),
+                None => {
+                    let sph = &g.spheres[i - g.triangles.len()];
+                    let n = (ray.at(hit.t) - sph.center).normalize();
+                    (sph.center + n * sph.radius, n, m)
+                }
             }
         };
         let front = outward.dot(ray.dir) < 0.0;
@@ -98,7 +113,7 @@ impl Whitted<'_> {
             p,
             n: if front { outward } else { -outward },
             front,
-            material: &self.scene.materials[self.scene.material_of[i] as usize],
+            material: &self.scene.materials[material as usize],
         }
     }
 

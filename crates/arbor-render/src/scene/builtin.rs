@@ -21,6 +21,10 @@ const SEED: u64 = 0xA5B0_5EED;
 /// this runs on; far more fails in the allocator with an abort, not an error.
 const MAX_BUILTIN_PRIMITIVES: usize = 50_000_000;
 
+/// The most copies `instances:N` may place: 144 bytes an instance and its share of the top
+/// level, so 10 million take under 3 GB.
+const MAX_INSTANCES: usize = 10_000_000;
+
 fn max_builtin_primitives() -> usize {
     std::env::var("ARBOR_MAX_PRIMITIVES")
         .ok()
@@ -39,6 +43,26 @@ pub(crate) fn load(spec: &str) -> Result<Option<Scene>, SceneError> {
     let Some((kind, n)) = spec.split_once(':') else {
         return Ok(None);
     };
+    if kind == "instances" {
+        let (count, file) = match n.split_once(':') {
+            Some((count, file)) => (count, Some(file)),
+            None => (n, None),
+        };
+        let n: usize = count.parse().map_err(|_| SceneError::BadBuiltin {
+            spec: spec.to_string(),
+            message: format!("`{count}` is not a count of instances"),
+        })?;
+        if n == 0 {
+            return Err(SceneError::Empty(spec.to_string()));
+        }
+        if n > MAX_INSTANCES {
+            return Err(SceneError::BadBuiltin {
+                spec: spec.to_string(),
+                message: format!("{n} instances; the most is {MAX_INSTANCES}"),
+            });
+        }
+        return super::instanced::scattered(spec, n, file).map(Some);
+    }
     if kind != "soup" && kind != "spheres" {
         return Ok(None);
     }
@@ -88,10 +112,7 @@ pub fn soup(n: usize) -> SceneGeometry {
             Triangle::new(c, c + a, c + b)
         })
         .collect();
-    SceneGeometry {
-        triangles,
-        spheres: Vec::new(),
-    }
+    SceneGeometry::new(triangles, Vec::new())
 }
 
 /// `n` random spheres in the unit cube.
@@ -104,8 +125,5 @@ pub fn spheres(n: usize) -> SceneGeometry {
             Sphere::new(c, size * (0.25 + r.next_f32()))
         })
         .collect();
-    SceneGeometry {
-        triangles: Vec::new(),
-        spheres,
-    }
+    SceneGeometry::new(Vec::new(), spheres)
 }

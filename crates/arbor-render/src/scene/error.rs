@@ -20,7 +20,7 @@ pub enum SceneError {
     Invalid { path: PathBuf, message: String },
     #[error("scene `{0}` has no geometry: nothing to build or render")]
     Empty(String),
-    #[error("unknown scene `{0}`: give an .obj file, a .toml scene file, or a built-in (default, seed, soup:N, spheres:N)")]
+    #[error("unknown scene `{0}`: give an .obj file, a .toml scene file, or a built-in (default, seed, soup:N, spheres:N, instances:N[:FILE.obj])")]
     Unknown(String),
     #[error("built-in scene `{spec}`: {message}")]
     BadBuiltin { spec: String, message: String },

@@ -408,6 +408,7 @@ impl Builder<'_> {
             geometry: self.geometry,
             meshes: self.meshes,
             material_of,
+            instance_materials: Vec::new(),
             materials: self.materials,
             lights,
             headlight: None,

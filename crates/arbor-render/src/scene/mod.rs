@@ -3,18 +3,20 @@
 mod builtin;
 mod error;
 mod file;
+mod instanced;
 mod obj;
 mod shapes;
 
 use std::path::Path;
 
 use arbor_bvh::{
-    Aabb, Bvh, Hit, OrderedBvh, Permute, PreparedRay, Primitives, Sphere, Structure, Triangle,
-    TriangleMesh, Vec3,
+    Aabb, Bvh, Hit, Instances, OrderedBvh, Permute, PreparedRay, Primitives, Sphere, Structure,
+    Triangle, TriangleMesh, Vec3,
 };
 use glam::{Mat3, Quat};
 
 pub use error::SceneError;
+pub use instanced::{instances_of, InstancedMesh};
 pub use obj::{load_obj, ObjMesh};
 pub use shapes::{torus, uv_sphere};
 
@@ -48,8 +50,9 @@ impl Default for RenderSettings {
     }
 }
 
-/// Everything to render: geometry (triangles, then spheres, in one index space), a material
-/// per primitive, lights and a camera.
+/// Everything to render: geometry (triangles, then spheres, then instances, in one index
+/// space), a material per triangle and sphere and per triangle of each instanced mesh, lights
+/// and a camera.
 #[derive(Clone, Debug)]
 pub struct Scene {
     pub name: String,
@@ -58,6 +61,9 @@ pub struct Scene {
     pub meshes: Vec<Mesh>,
     /// The index into [`Scene::materials`] of each primitive (triangles first, then spheres).
     pub material_of: Vec<u32>,
+    /// The index into [`Scene::materials`] of each triangle of each instanced mesh (by the
+    /// index of its bottom level in [`SceneGeometry::instances`]).
+    pub instance_materials: Vec<Vec<u32>>,
     /// The materials, by index; index 0 is the default.
     pub materials: Vec<Material>,
     pub lights: Vec<Light>,
@@ -115,21 +121,39 @@ impl Transform {
     }
 }
 
-/// The primitives of a scene: triangles first (in file order for an OBJ), then spheres.
+/// The primitives of a scene: triangles first (in file order for an OBJ), then spheres, then
+/// instances of meshes with trees of their own (a hit on one reports the instance and the
+/// mesh's triangle).
 #[derive(Clone, Debug, Default)]
 pub struct SceneGeometry {
     pub triangles: Vec<Triangle>,
     pub spheres: Vec<Sphere>,
+    pub instances: Instances<TriangleMesh>,
 }
 
 impl SceneGeometry {
+    /// Loose triangles and spheres, no instances.
+    pub fn new(triangles: Vec<Triangle>, spheres: Vec<Sphere>) -> Self {
+        Self {
+            triangles,
+            spheres,
+            instances: Instances::default(),
+        }
+    }
+
     /// The box around every primitive.
     pub fn scene_bounds(&self) -> Aabb {
         let t = self
             .triangles
             .iter()
             .fold(Aabb::EMPTY, |b, t| b.union(t.bounds()));
-        self.spheres.iter().fold(t, |b, s| b.union(s.bounds()))
+        let s = self.spheres.iter().fold(t, |b, s| b.union(s.bounds()));
+        (0..self.instances.len()).fold(s, |b, i| b.union(self.instances.bounds(i)))
+    }
+
+    /// Index of the first instance among the primitives.
+    fn first_instance(&self) -> usize {
+        self.triangles.len() + self.spheres.len()
     }
 
     /// Number of zero-area triangles (kept as given, never hit).
@@ -140,41 +164,68 @@ impl SceneGeometry {
 
 impl Primitives for SceneGeometry {
     fn len(&self) -> usize {
-        self.triangles.len() + self.spheres.len()
+        self.first_instance() + self.instances.len()
     }
 
     fn bounds(&self, i: usize) -> Aabb {
         match self.triangles.get(i) {
             Some(t) => arbor_bvh::triangle_bounds(t),
-            None => self.spheres[i - self.triangles.len()].bounds(),
+            None if i < self.first_instance() => self.spheres[i - self.triangles.len()].bounds(),
+            None => self.instances.bounds(i - self.first_instance()),
         }
     }
 
     fn centroid(&self, i: usize) -> Vec3 {
         match self.triangles.get(i) {
             Some(t) => t.centroid(),
-            None => self.spheres[i - self.triangles.len()].center,
+            None if i < self.first_instance() => self.spheres[i - self.triangles.len()].center,
+            None => self.instances.centroid(i - self.first_instance()),
         }
     }
 
     #[inline(always)]
     fn intersect_as(&self, i: u32, id: u32, ray: &PreparedRay, hit: &mut Hit) -> bool {
-        match self.triangles.get(i as usize) {
+        let i = i as usize;
+        match self.triangles.get(i) {
             Some(t) => t.intersect_hit(ray, id, hit),
-            None => self.spheres[i as usize - self.triangles.len()].intersect_hit(ray, id, hit),
+            None if i < self.first_instance() => {
+                self.spheres[i - self.triangles.len()].intersect_hit(ray, id, hit)
+            }
+            None => {
+                let k = (i - self.first_instance()) as u32;
+                self.instances.intersect_as(k, k, ray, hit)
+            }
         }
+    }
+
+    #[inline(always)]
+    fn occlude_as(&self, i: u32, id: u32, ray: &PreparedRay, hit: &mut Hit) -> bool {
+        match (i as usize).checked_sub(self.first_instance()) {
+            Some(k) => self.instances.occlude_as(k as u32, k as u32, ray, hit),
+            None => self.intersect_as(i, id, ray, hit),
+        }
+    }
+
+    #[inline(always)]
+    fn occlude_as_listed(&self, i: u32, ids: &[u32], ray: &PreparedRay, hit: &mut Hit) -> bool {
+        self.occlude_as(i, ids[i as usize], ray, hit)
     }
 }
 
 impl Permute for SceneGeometry {
-    /// Triangles stay before spheres: each kind is copied in the order given.
+    /// Triangles stay before spheres, and spheres before instances: each kind is copied in
+    /// the order given.
     fn permuted(&self, order: &[u32]) -> (Self, Vec<u32>) {
         let n = self.triangles.len() as u32;
+        let first_instance = self.first_instance() as u32;
         let mut out = SceneGeometry {
             triangles: Vec::with_capacity(self.triangles.len()),
             spheres: Vec::with_capacity(self.spheres.len()),
+            instances: Instances::default(),
         };
         let tris = order.iter().filter(|&&i| i < n).count() as u32;
+        let flat = order.iter().filter(|&&i| i < first_instance).count() as u32;
+        let mut instance_order = Vec::with_capacity(self.instances.len());
         let position = order
             .iter()
             .map(|&i| match self.triangles.get(i as usize) {
@@ -182,27 +233,34 @@ impl Permute for SceneGeometry {
                     out.triangles.push(*t);
                     out.triangles.len() as u32 - 1
                 }
-                None => {
+                None if i < first_instance => {
                     out.spheres.push(self.spheres[(i - n) as usize]);
                     tris + out.spheres.len() as u32 - 1
                 }
+                None => {
+                    instance_order.push(i - first_instance);
+                    flat + instance_order.len() as u32 - 1
+                }
             })
             .collect();
+        out.instances = self.instances.permuted(&instance_order).0;
         (out, position)
     }
 
     fn bytes(&self) -> usize {
-        std::mem::size_of_val(&self.triangles[..]) + std::mem::size_of_val(&self.spheres[..])
+        std::mem::size_of_val(&self.triangles[..])
+            + std::mem::size_of_val(&self.spheres[..])
+            + self.instances.bytes()
     }
 
     fn as_triangles(&self) -> Option<&[Triangle]> {
-        self.spheres.is_empty().then_some(&self.triangles[..])
+        (self.spheres.is_empty() && self.instances.is_empty()).then_some(&self.triangles[..])
     }
 
     /// A scene of triangles only copies them as a plain [`TriangleMesh`], whose test does not
     /// first ask whether each primitive is a triangle or a sphere.
     fn leaf_ordered(&self, bvh: Bvh) -> Box<dyn Structure<Self>> {
-        if !self.spheres.is_empty() {
+        if !self.spheres.is_empty() || !self.instances.is_empty() {
             return Box::new(OrderedBvh::new(bvh, self));
         }
         let mesh = TriangleMesh {
@@ -235,6 +293,8 @@ impl Scene {
                 .filter(|&i| casts(n + i))
                 .map(|i| self.geometry.spheres[i])
                 .collect(),
+            // Instanced meshes always cast shadows (their bottom levels are shared whole).
+            instances: self.geometry.instances.clone(),
         })
     }
 
@@ -307,10 +367,7 @@ impl Scene {
             transform: Transform::IDENTITY,
             triangles: 0..mesh.triangles.len(),
         }];
-        let geometry = SceneGeometry {
-            triangles: mesh.triangles,
-            spheres: Vec::new(),
-        };
+        let geometry = SceneGeometry::new(mesh.triangles, Vec::new());
         let name = path
             .file_stem()
             .map_or_else(|| "obj".to_string(), |s| s.to_string_lossy().into_owned());
@@ -348,6 +405,7 @@ impl Scene {
             geometry,
             meshes: Vec::new(),
             material_of,
+            instance_materials: Vec::new(),
             materials,
             lights,
             headlight: Some(0),
