@@ -21,6 +21,8 @@
 //! - [`Instances`]: copies of whole trees ([`BottomLevel`]s) placed by transforms, a primitive
 //!   set whose tree is the top level of a two-level structure.
 //! - [`Accel`]: any structure behind one type, chosen at run time by [`AccelKind`].
+//! - [`Updater`]: a tree kept fit for moving primitives by an [`UpdateStrategy`] (refit,
+//!   refit and reinsertion, rebuild, or a policy that rebuilds when refitting has decayed it).
 //! - [`SplitMix64`]: the seeded random stream of the benchmark's rays, the procedural scenes
 //!   and the renderer's samples.
 
@@ -36,12 +38,14 @@ mod named;
 mod primitives;
 mod query;
 mod rng;
+mod update;
 mod wide;
 
 pub use accel::{Accel, AccelKind, Structure};
 pub use brute::Brute;
 pub use builders::{
-    optimize, BuildError, BuildInput, BuildOptions, Builder, BuilderKind, Optimized, MAX_BINS,
+    optimize, optimize_rounds, BuildError, BuildInput, BuildOptions, Builder, BuilderKind,
+    Optimized, MAX_BINS,
 };
 pub use bvh::{Bvh, BvhStats, Node, Nodes, SahCosts, ValidationError, MAX_DEPTH};
 pub use dynamic::DynamicBvh;
@@ -54,6 +58,7 @@ pub use query::{
     TraversalStats, WindingNumbers, DEFAULT_BETA,
 };
 pub use rng::SplitMix64;
+pub use update::{UpdateReport, UpdateStrategy, Updater};
 pub use wide::{Indexed, Isa, Leaves, TriangleBlocks, WideBvh, WideNode, WideValidationError};
 
 /// Re-exported so users name the same vector type as the library.

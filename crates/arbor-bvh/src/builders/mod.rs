@@ -14,7 +14,7 @@ mod sah;
 mod sweep;
 mod topdown;
 
-pub use optimize::{optimize, Optimized};
+pub use optimize::{optimize, optimize_rounds, Optimized};
 pub use sah::MAX_BINS;
 
 use glam::Vec3;

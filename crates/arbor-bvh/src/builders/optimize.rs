@@ -28,6 +28,12 @@ pub struct Optimized {
 /// the tree worse (each choice is greedy); the best tree seen is the one returned, so the
 /// cost never rises.
 pub fn optimize(bvh: &Bvh, costs: SahCosts) -> Optimized {
+    optimize_rounds(bvh, costs, MAX_ROUNDS)
+}
+
+/// [`optimize`] for at most `rounds` rounds (each revisits one percent of the inner nodes):
+/// the cheap repair a refitted tree gets between frames.
+pub fn optimize_rounds(bvh: &Bvh, costs: SahCosts, rounds: usize) -> Optimized {
     let mut arena = Arena::from_bvh(bvh);
     let before = arena.sah_cost(costs);
     if arena.root == NONE || arena.nodes.len() < 7 {
@@ -43,7 +49,7 @@ pub fn optimize(bvh: &Bvh, costs: SahCosts) -> Optimized {
     // Each round revisits one percent of the inner nodes, the largest first.
     let inner = arena.nodes.iter().filter(|n| !n.is_leaf()).count();
     let batch = (inner / 100).max(1);
-    for _ in 0..MAX_ROUNDS {
+    for _ in 0..rounds {
         let mut candidates: Vec<u32> = (0..arena.nodes.len() as u32)
             .filter(|&i| {
                 let n = &arena.nodes[i as usize];

@@ -1,0 +1,228 @@
+//! Keeping a tree fit for geometry that moves: a strategy per frame ([`UpdateStrategy`]),
+//! applied by an [`Updater`] that reports what each frame cost and how good the tree is.
+//!
+//! Refitting keeps the topology and only regrows the boxes, so it is the cheapest update, but
+//! the tree was built for where the primitives were: as they move apart, boxes overlap and
+//! grow, and the SAH cost rises (Wald, Boulos and Shirley 2007, "Ray Tracing Deformable
+//! Scenes Using Dynamic Bounding Volume Hierarchies", rebuild when it has grown too much).
+//! A few rounds of reinsertion (Bittner et al. 2013) repair the worst nodes; a rebuild starts
+//! afresh. [`UpdateStrategy::Auto`] refits until the cost has grown past a set factor of the
+//! freshly built tree's, then rebuilds, and says so in the frame's [`UpdateReport`].
+
+use std::time::Instant;
+
+use crate::{optimize_rounds, BuildError, BuildOptions, BuilderKind, Bvh, Primitives, SahCosts};
+
+/// What to do to the tree when its primitives have moved.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum UpdateStrategy {
+    /// Regrow the boxes bottom-up; never change the topology.
+    Refit,
+    /// Refit, then this many rounds of the reinsertion optimiser.
+    RefitOptimize { rounds: usize },
+    /// Build a new tree with this builder every frame.
+    Rebuild(BuilderKind),
+    /// Refit while the SAH cost stays within `growth` times that of the tree last built (by
+    /// `builder`), and rebuild with `builder` when it grows past it.
+    Auto { growth: f64, builder: BuilderKind },
+}
+
+impl UpdateStrategy {
+    /// The default policy: rebuild with binned SAH when refitting has made the tree 1.3 times
+    /// as costly as a fresh one.
+    pub const DEFAULT: UpdateStrategy = UpdateStrategy::Auto {
+        growth: 1.3,
+        builder: BuilderKind::Sah,
+    };
+
+    /// A short name for tables and charts: `refit`, `refit+opt2`, `rebuild-lbvh`, `auto-1.3`.
+    pub fn name(&self) -> String {
+        match self {
+            UpdateStrategy::Refit => "refit".into(),
+            UpdateStrategy::RefitOptimize { rounds } => format!("refit+opt{rounds}"),
+            UpdateStrategy::Rebuild(b) => format!("rebuild-{}", b.name()),
+            UpdateStrategy::Auto { growth, builder } => format!("auto-{growth}-{}", builder.name()),
+        }
+    }
+}
+
+/// What one frame's update did.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct UpdateReport {
+    /// Whether the tree was built anew this frame.
+    pub rebuilt: bool,
+    /// Milliseconds the update took.
+    pub ms: f64,
+    /// SAH cost of the tree after the update.
+    pub sah_cost: f64,
+    /// SAH cost the tree had when it was last built.
+    pub built_cost: f64,
+}
+
+/// A binary tree kept up to date by a strategy.
+#[derive(Clone, Debug)]
+pub struct Updater {
+    strategy: UpdateStrategy,
+    options: BuildOptions,
+    costs: SahCosts,
+    bvh: Bvh,
+    built_cost: f64,
+}
+
+impl Updater {
+    /// Build the first tree over `prims` (with the strategy's builder, else `options`').
+    pub fn new<P: Primitives + ?Sized>(
+        prims: &P,
+        strategy: UpdateStrategy,
+        options: &BuildOptions,
+    ) -> Result<Self, BuildError> {
+        let options = match strategy {
+            UpdateStrategy::Rebuild(b) | UpdateStrategy::Auto { builder: b, .. } => {
+                BuildOptions::new(b)
+            }
+            _ => options.clone(),
+        };
+        let bvh = Bvh::build_primitives(prims, &options)?;
+        let costs = options.costs;
+        Ok(Self {
+            strategy,
+            built_cost: bvh.sah_cost(costs),
+            options,
+            costs,
+            bvh,
+        })
+    }
+
+    /// The tree as it stands.
+    pub fn bvh(&self) -> &Bvh {
+        &self.bvh
+    }
+
+    pub fn strategy(&self) -> UpdateStrategy {
+        self.strategy
+    }
+
+    /// Bring the tree up to date with `prims` (the same primitives, moved), timed.
+    pub fn update<P: Primitives + ?Sized>(
+        &mut self,
+        prims: &P,
+    ) -> Result<UpdateReport, BuildError> {
+        let start = Instant::now();
+        let mut rebuilt = false;
+        match self.strategy {
+            UpdateStrategy::Refit => self.bvh.refit_primitives(prims),
+            UpdateStrategy::RefitOptimize { rounds } => {
+                self.bvh.refit_primitives(prims);
+                self.bvh = optimize_rounds(&self.bvh, self.costs, rounds).bvh;
+            }
+            UpdateStrategy::Rebuild(_) => {
+                self.rebuild(prims)?;
+                rebuilt = true;
+            }
+            UpdateStrategy::Auto { growth, .. } => {
+                self.bvh.refit_primitives(prims);
+                if self.bvh.sah_cost(self.costs) > growth * self.built_cost {
+                    self.rebuild(prims)?;
+                    rebuilt = true;
+                }
+            }
+        }
+        let ms = start.elapsed().as_secs_f64() * 1e3;
+        Ok(UpdateReport {
+            rebuilt,
+            ms,
+            sah_cost: self.bvh.sah_cost(self.costs),
+            built_cost: self.built_cost,
+        })
+    }
+
+    fn rebuild<P: Primitives + ?Sized>(&mut self, prims: &P) -> Result<(), BuildError> {
+        self.bvh = Bvh::build_primitives(prims, &self.options)?;
+        self.built_cost = self.bvh.sah_cost(self.costs);
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::{Aabb, Brute, Query, Ray, SplitMix64, Triangle, TriangleMesh, Vec3};
+
+    /// Triangles scattered in a unit cube that drift apart, each along its own direction.
+    fn drifted(base: &[Triangle], velocity: &[Vec3], time: f32) -> TriangleMesh {
+        TriangleMesh::new(
+            base.iter()
+                .zip(velocity)
+                .map(|(t, v)| Triangle {
+                    v: t.v.map(|p| p + *v * time),
+                })
+                .collect(),
+        )
+    }
+
+    #[test]
+    fn every_strategy_keeps_a_valid_tree_that_answers_like_brute_force() {
+        let mut r = SplitMix64::new(3);
+        let mut p = || Vec3::new(r.next_f32(), r.next_f32(), r.next_f32());
+        let base: Vec<Triangle> = (0..800)
+            .map(|_| {
+                let c = p();
+                Triangle::new(c, c + (p() - 0.5) * 0.1, c + (p() - 0.5) * 0.1)
+            })
+            .collect();
+        let velocity: Vec<Vec3> = (0..base.len()).map(|_| (p() - 0.5) * 2.0).collect();
+        let rays: Vec<Ray> = (0..300)
+            .map(|_| Ray::new(p() * 4.0 - 6.0, p() - 0.2))
+            .collect();
+        for strategy in [
+            UpdateStrategy::Refit,
+            UpdateStrategy::RefitOptimize { rounds: 2 },
+            UpdateStrategy::Rebuild(BuilderKind::Lbvh),
+            UpdateStrategy::Auto {
+                growth: 1.2,
+                builder: BuilderKind::Sah,
+            },
+        ] {
+            let mut u = Updater::new(
+                &drifted(&base, &velocity, 0.0),
+                strategy,
+                &BuildOptions::default(),
+            )
+            .unwrap();
+            let mut rebuilt = 0;
+            let mut refit_costs = Vec::new();
+            for frame in 1..=10 {
+                let mesh = drifted(&base, &velocity, frame as f32 * 0.2);
+                let report = u.update(&mesh).unwrap();
+                rebuilt += report.rebuilt as usize;
+                refit_costs.push(report.sah_cost);
+                let boxes: Vec<Aabb> = (0..mesh.len()).map(|i| mesh.bounds(i)).collect();
+                u.bvh().validate(&boxes).unwrap();
+                for ray in &rays {
+                    assert_eq!(
+                        u.bvh().closest_hit(&mesh, ray),
+                        Brute.closest_hit(&mesh, ray)
+                    );
+                }
+                if let UpdateStrategy::Auto { growth, .. } = strategy {
+                    assert!(report.sah_cost <= growth * report.built_cost + 1e-9);
+                }
+            }
+            match strategy {
+                UpdateStrategy::Refit | UpdateStrategy::RefitOptimize { .. } => {
+                    assert_eq!(rebuilt, 0);
+                }
+                UpdateStrategy::Rebuild(_) => assert_eq!(rebuilt, 10),
+                // Triangles drifting apart make the refitted tree decay, so the policy must
+                // have rebuilt at least once, and not every frame.
+                UpdateStrategy::Auto { .. } => assert!((1..10).contains(&rebuilt), "{rebuilt}"),
+            }
+            if strategy == UpdateStrategy::Refit {
+                assert!(
+                    refit_costs[9] > refit_costs[0],
+                    "refit should decay: {refit_costs:?}"
+                );
+            }
+        }
+    }
+}
