@@ -22,6 +22,8 @@ pub use camera::Camera;
 pub use integrator::{Integrator, Whitted};
 pub use light::Light;
 pub use material::Material;
-pub use output::{Encoding, Format, Image};
+pub use output::{save_gif, Encoding, Format, Image};
 pub use render::{render, render_with, RenderOptions};
-pub use scene::{Mesh, RenderSettings, Scene, SceneError, SceneGeometry, Transform};
+pub use scene::{
+    Animation, Mesh, RenderSettings, Scene, SceneError, SceneGeometry, Track, Transform, Wave,
+};

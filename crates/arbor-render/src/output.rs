@@ -236,3 +236,21 @@ mod tests {
         assert!(e.contains("missing-dir/a.png"), "{e}");
     }
 }
+
+/// Write `frames` as an animated GIF that loops, `fps` frames a second, each 8-bit by
+/// `encoding` and reduced to the GIF's 256 colours by the encoder's quantiser.
+pub fn save_gif(frames: &[Image], fps: f32, encoding: Encoding, path: &Path) -> Result<(), String> {
+    use image::codecs::gif::{GifEncoder, Repeat};
+    let fail = |e: &dyn std::fmt::Display| format!("cannot write {}: {e}", path.display());
+    let file = std::fs::File::create(path).map_err(|e| fail(&e))?;
+    let mut gif = GifEncoder::new_with_speed(std::io::BufWriter::new(file), 10);
+    gif.set_repeat(Repeat::Infinite).map_err(|e| fail(&e))?;
+    // GIF delays are in hundredths of a second.
+    let delay = image::Delay::from_numer_denom_ms((100_000.0 / fps).round() as u32, 100);
+    for f in frames {
+        let rgba = image::DynamicImage::ImageRgb8(f.to_rgb8_as(encoding)).to_rgba8();
+        gif.encode_frame(image::Frame::from_parts(rgba, 0, 0, delay))
+            .map_err(|e| fail(&e))?;
+    }
+    Ok(())
+}

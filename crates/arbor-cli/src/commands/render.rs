@@ -12,7 +12,7 @@ pub struct Args {
     #[arg(default_value = "default")]
     pub scene: String,
     /// Output image; its extension picks the format: .png, .jpg/.jpeg, .bmp, or .hdr (linear
-    /// floats).
+    /// floats). With `--frames`, a directory for the frames and the animated preview.
     #[arg(short, long, default_value = "arbor.png")]
     pub output: PathBuf,
     /// How radiance becomes 8-bit values: srgb, or linear (as the reference tracer writes);
@@ -43,6 +43,17 @@ pub struct Args {
     /// Vertical field of view in degrees (default: the scene's, else 45).
     #[arg(long, value_name = "DEG")]
     pub fov: Option<f32>,
+    /// Render an animation of N frames (instances move along their tracks, a `--wave`
+    /// ripples the loose triangles): `-o DIR` gets frame_0000.png, ... and animation.gif.
+    #[arg(long, value_name = "N")]
+    pub frames: Option<u32>,
+    /// Frames a second of the animation (its clock: frame k is at k / fps seconds).
+    #[arg(long, default_value_t = 24.0, value_name = "F")]
+    pub fps: f32,
+    /// Make the loose triangles ripple with a wave this high, as a fraction of the scene's
+    /// largest side (for example 0.05): a deforming mesh for `--frames`.
+    #[arg(long, value_name = "FRACTION")]
+    pub wave: Option<f32>,
     #[command(flatten)]
     pub build: BuildArgs,
 }
@@ -83,8 +94,21 @@ pub fn run(a: Args) -> Result<()> {
     opt.progress = true;
     // The image lives in memory as 12 bytes a pixel until it is written.
     opt.check().map_err(anyhow::Error::msg)?;
-    Format::of(&a.output).map_err(|e| anyhow::anyhow!("-o {e}"))?;
+    if a.frames.is_none() {
+        Format::of(&a.output).map_err(|e| anyhow::anyhow!("-o {e}"))?;
+    }
     let encoding = a.encoding.unwrap_or(scene.settings.encoding);
+    if let Some(w) = a.wave {
+        anyhow::ensure!(
+            w.is_finite() && w >= 0.0,
+            "--wave must be a non-negative number"
+        );
+        let b = scene.geometry.scene_bounds();
+        scene.set_wave(arbor_render::Wave::across(&b, w));
+    }
+    if let Some(frames) = a.frames {
+        return animate(&a, scene, &pool, &opt, encoding, frames);
+    }
     let (accel, build_ms) = pool.install(|| build_accel(&mut scene, &a.build))?;
     let start = std::time::Instant::now();
     let image = pool.install(|| render(&scene, &accel, &opt));
@@ -102,6 +126,81 @@ pub fn run(a: Args) -> Result<()> {
         opt.height,
         opt.spp,
         a.output.display()
+    );
+    Ok(())
+}
+
+/// `render --frames`: each frame posed, its top-level tree built anew (instanced meshes keep
+/// theirs), rendered and written; then the animated preview.
+fn animate(
+    a: &Args,
+    mut scene: arbor_render::Scene,
+    pool: &rayon::ThreadPool,
+    opt: &RenderOptions,
+    encoding: Encoding,
+    frames: u32,
+) -> Result<()> {
+    use anyhow::Context;
+    anyhow::ensure!(frames >= 1, "--frames must be at least 1");
+    anyhow::ensure!(
+        a.fps.is_finite() && a.fps > 0.0,
+        "--fps must be a positive number"
+    );
+    if !scene.animation.as_ref().is_some_and(|m| m.moves()) {
+        eprintln!(
+            "warning: `{}` does not move (give --wave, or a scene with moving instances); \
+             every frame is the same",
+            scene.name
+        );
+    }
+    let dir = &a.output;
+    std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
+    // The instanced meshes' trees, with the chosen accelerator and builder, once.
+    pool.install(|| {
+        scene
+            .geometry
+            .rebuild_bottom_levels(a.build.accel, &a.build.options())
+    })?;
+    let mut opt = opt.clone();
+    opt.progress = false;
+    let bar = indicatif::ProgressBar::new(frames as u64).with_style(
+        indicatif::ProgressStyle::with_template(
+            "{spinner} frames [{bar:40}] {pos}/{len} {elapsed} (eta {eta})",
+        )
+        .expect("static template")
+        .progress_chars("=> "),
+    );
+    let start = std::time::Instant::now();
+    let mut images = Vec::with_capacity(frames as usize);
+    for k in 0..frames {
+        let posed = scene.at_time(k as f32 / a.fps)?;
+        let accel = pool.install(|| {
+            arbor_bvh::Accel::build_with_layout(
+                a.build.accel,
+                &posed.geometry,
+                &a.build.options(),
+                a.build.layout,
+            )
+        })?;
+        let image = pool.install(|| render(&posed, &accel, &opt));
+        let path = dir.join(format!("frame_{k:04}.png"));
+        image.save(&path, encoding).map_err(anyhow::Error::msg)?;
+        images.push(image);
+        bar.inc(1);
+    }
+    bar.finish_and_clear();
+    let gif = dir.join("animation.gif");
+    arbor_render::save_gif(&images, a.fps, encoding, &gif).map_err(anyhow::Error::msg)?;
+    eprintln!(
+        "{}: {frames} frames at {} fps, {}x{} at {} spp, in {:.2} s -> {}/frame_*.png and {}",
+        scene.name,
+        a.fps,
+        opt.width,
+        opt.height,
+        opt.spp,
+        start.elapsed().as_secs_f64(),
+        dir.display(),
+        gif.display()
     );
     Ok(())
 }

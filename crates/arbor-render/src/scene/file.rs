@@ -415,6 +415,7 @@ impl Builder<'_> {
             camera,
             settings,
             warnings: self.warnings,
+            animation: None,
         })
     }
 

@@ -125,6 +125,8 @@ impl Scene {
             geometry: self.geometry.flattened(),
             material_of,
             instance_materials: Vec::new(),
+            // A pose: the tracks of instances that are now triangles no longer apply.
+            animation: None,
             ..self.clone()
         }
     }
@@ -238,5 +240,27 @@ pub(crate) fn scattered(spec: &str, n: usize, file: Option<&str>) -> Result<Scen
         warnings,
     );
     scene.instance_materials = meshes.into_iter().map(|m| m.materials).collect();
+    // Every copy drifts across the plane at its own speed and turns as it goes: over four
+    // seconds up to about two spacings and up to a half turn.
+    let tracks = placements
+        .iter()
+        .map(|&(_, start)| {
+            let v = Vec3::new(rng.next_f32() - 0.5, 0.0, rng.next_f32() - 0.5) * spacing;
+            let end = super::Transform {
+                translate: start.translate + v * 4.0,
+                rotate: start.rotate + Vec3::new(0.0, 180.0 * (rng.next_f32() - 0.5), 0.0),
+                ..start
+            };
+            super::Track::new(vec![(0.0, start), (4.0, end)]).map(Some)
+        })
+        .collect::<Result<Vec<_>, String>>()
+        .map_err(|message| SceneError::BadBuiltin {
+            spec: spec.to_string(),
+            message,
+        })?;
+    scene.animation = Some(super::Animation {
+        tracks,
+        ..Default::default()
+    });
     Ok(scene)
 }

@@ -4,6 +4,7 @@ mod builtin;
 mod error;
 mod file;
 mod instanced;
+mod motion;
 mod obj;
 mod shapes;
 
@@ -17,6 +18,7 @@ use glam::{Mat3, Quat};
 
 pub use error::SceneError;
 pub use instanced::{instances_of, InstancedMesh};
+pub use motion::{Animation, Track, Wave};
 pub use obj::{load_obj, ObjMesh};
 pub use shapes::{torus, uv_sphere};
 
@@ -74,6 +76,8 @@ pub struct Scene {
     pub settings: RenderSettings,
     /// Things the user should know that did not stop loading (a missing MTL file, say).
     pub warnings: Vec<String>,
+    /// How the scene moves, if it does ([`Scene::at_time`] poses it).
+    pub animation: Option<Animation>,
 }
 
 /// A mesh as the scene placed it: where its triangles lie in [`SceneGeometry::triangles`]
@@ -412,6 +416,7 @@ impl Scene {
             camera,
             settings: RenderSettings::default(),
             warnings,
+            animation: None,
         }
     }
 }
