@@ -236,3 +236,151 @@ where
     root.present().map_err(|e| anyhow!("{e:?}"))?;
     Ok(())
 }
+
+/// One panel of [`line_panels`]: a line per named series of `(x, y)` points.
+pub struct LinePanel<'a> {
+    pub y_label: &'a str,
+    pub series: &'a [(String, Vec<(f64, f64)>)],
+    /// A log scale for y (for times that span orders of magnitude).
+    pub log: bool,
+}
+
+struct Panels<'a> {
+    title: &'a str,
+    panels: &'a [LinePanel<'a>],
+    x_label: &'a str,
+    marks: &'a [f64],
+}
+
+impl Chart for Panels<'_> {
+    fn draw<DB: DrawingBackend>(&self, root: DrawingArea<DB, Shift>) -> Result<()>
+    where
+        DB::ErrorType: 'static,
+    {
+        root.fill(&WHITE).map_err(|e| anyhow!("{e:?}"))?;
+        let root = root
+            .titled(self.title, ("sans-serif", 24))
+            .map_err(|e| anyhow!("{e:?}"))?;
+        let areas = root.split_evenly((self.panels.len().max(1), 1));
+        for (area, p) in areas.into_iter().zip(self.panels) {
+            draw_lines(area, p, self.x_label, self.marks)?;
+        }
+        Ok(())
+    }
+}
+
+/// Panels of line charts stacked over one x axis (frames, say), with dashed vertical lines at
+/// `marks`, as `stem.svg` and `stem.png`.
+pub fn line_panels(
+    stem: &Path,
+    title: &str,
+    panels: &[LinePanel],
+    x_label: &str,
+    marks: &[f64],
+) -> Result<()> {
+    svg_and_png(
+        stem,
+        &Panels {
+            title,
+            panels,
+            x_label,
+            marks,
+        },
+    )
+}
+
+fn draw_lines<DB: DrawingBackend>(
+    area: DrawingArea<DB, Shift>,
+    p: &LinePanel,
+    x_label: &str,
+    marks: &[f64],
+) -> Result<()>
+where
+    DB::ErrorType: 'static,
+{
+    let pts = p.series.iter().flat_map(|(_, s)| s.iter().copied());
+    let (x0, x1, y0, y1) = pts.fold(
+        (
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+        ),
+        |(a, b, c, d), (x, y)| (a.min(x), b.max(x), c.min(y), d.max(y)),
+    );
+    let (x0, x1) = if x0.is_finite() {
+        (x0, x1.max(x0 + 1.0))
+    } else {
+        (0.0, 1.0)
+    };
+    macro_rules! draw {
+        ($chart:expr, $y0:expr, $y1:expr) => {{
+            let mut chart = $chart;
+            chart
+                .configure_mesh()
+                .x_desc(x_label)
+                .y_desc(p.y_label)
+                .draw()
+                .map_err(|e| anyhow!("{e:?}"))?;
+            for &m in marks {
+                chart
+                    .draw_series(DashedLineSeries::new(
+                        [(m, $y0), (m, $y1)],
+                        6,
+                        4,
+                        BLACK.mix(0.5).stroke_width(1),
+                    ))
+                    .map_err(|e| anyhow!("{e:?}"))?;
+            }
+            for (i, (name, points)) in p.series.iter().enumerate() {
+                let color = palette(i);
+                chart
+                    .draw_series(LineSeries::new(
+                        points.iter().copied(),
+                        color.stroke_width(2),
+                    ))
+                    .map_err(|e| anyhow!("{e:?}"))?
+                    .label(name.as_str())
+                    .legend(move |(x, y)| {
+                        PathElement::new([(x, y), (x + 16, y)], color.stroke_width(2))
+                    });
+            }
+            chart
+                .configure_series_labels()
+                .background_style(WHITE.mix(0.85))
+                .border_style(BLACK)
+                .position(SeriesLabelPosition::UpperLeft)
+                .draw()
+                .map_err(|e| anyhow!("{e:?}"))?;
+        }};
+    }
+    let mut builder = ChartBuilder::on(&area);
+    builder
+        .margin(12)
+        .x_label_area_size(40)
+        .y_label_area_size(80);
+    if p.log {
+        let (lo, hi) = if y0.is_finite() && y0 > 0.0 {
+            (y0 / 1.5, y1 * 1.5)
+        } else {
+            (0.1, 10.0)
+        };
+        let chart = builder
+            .build_cartesian_2d(x0..x1, (lo..hi).log_scale())
+            .map_err(|e| anyhow!("{e:?}"))?;
+        draw!(chart, lo, hi);
+    } else {
+        let (lo, hi) = if y0.is_finite() {
+            let pad = (y1 - y0).max(y1.abs() * 0.01) * 0.08;
+            (y0 - pad, y1 + pad)
+        } else {
+            (0.0, 1.0)
+        };
+        let chart = builder
+            .build_cartesian_2d(x0..x1, lo..hi)
+            .map_err(|e| anyhow!("{e:?}"))?;
+        draw!(chart, lo, hi);
+    }
+    area.present().map_err(|e| anyhow!("{e:?}"))?;
+    Ok(())
+}

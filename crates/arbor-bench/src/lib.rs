@@ -10,6 +10,7 @@
 pub mod charts;
 pub mod contender;
 pub mod memory;
+pub mod motion;
 #[cfg(feature = "peers")]
 pub mod peers;
 pub mod report;

@@ -25,6 +25,8 @@ enum Command {
     Info(commands::info::Args),
     /// Benchmark brute force, the builders and (with --peers) other libraries.
     Bench(commands::bench::Args),
+    /// Benchmark scenes that move: update strategies per frame, instanced against flattened.
+    BenchUpdates(commands::bench_updates::Args),
 }
 
 fn main() {
@@ -34,6 +36,7 @@ fn main() {
         Command::Trace(a) => commands::trace::run(a),
         Command::Info(a) => commands::info::run(a),
         Command::Bench(a) => commands::bench::run_cmd(a),
+        Command::BenchUpdates(a) => commands::bench_updates::run(a),
     };
     if let Err(e) = result {
         eprintln!("error: {e:#}");

@@ -166,6 +166,24 @@ impl Image {
     }
 }
 
+/// Write `frames` as an animated GIF that loops, `fps` frames a second, each 8-bit by
+/// `encoding` and reduced to the GIF's 256 colours by the encoder's quantiser.
+pub fn save_gif(frames: &[Image], fps: f32, encoding: Encoding, path: &Path) -> Result<(), String> {
+    use image::codecs::gif::{GifEncoder, Repeat};
+    let fail = |e: &dyn std::fmt::Display| format!("cannot write {}: {e}", path.display());
+    let file = std::fs::File::create(path).map_err(|e| fail(&e))?;
+    let mut gif = GifEncoder::new_with_speed(std::io::BufWriter::new(file), 10);
+    gif.set_repeat(Repeat::Infinite).map_err(|e| fail(&e))?;
+    // GIF delays are in hundredths of a second.
+    let delay = image::Delay::from_numer_denom_ms((100_000.0 / fps).round() as u32, 100);
+    for f in frames {
+        let rgba = image::DynamicImage::ImageRgb8(f.to_rgb8_as(encoding)).to_rgba8();
+        gif.encode_frame(image::Frame::from_parts(rgba, 0, 0, delay))
+            .map_err(|e| fail(&e))?;
+    }
+    Ok(())
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -235,22 +253,34 @@ mod tests {
             .unwrap_err();
         assert!(e.contains("missing-dir/a.png"), "{e}");
     }
-}
 
-/// Write `frames` as an animated GIF that loops, `fps` frames a second, each 8-bit by
-/// `encoding` and reduced to the GIF's 256 colours by the encoder's quantiser.
-pub fn save_gif(frames: &[Image], fps: f32, encoding: Encoding, path: &Path) -> Result<(), String> {
-    use image::codecs::gif::{GifEncoder, Repeat};
-    let fail = |e: &dyn std::fmt::Display| format!("cannot write {}: {e}", path.display());
-    let file = std::fs::File::create(path).map_err(|e| fail(&e))?;
-    let mut gif = GifEncoder::new_with_speed(std::io::BufWriter::new(file), 10);
-    gif.set_repeat(Repeat::Infinite).map_err(|e| fail(&e))?;
-    // GIF delays are in hundredths of a second.
-    let delay = image::Delay::from_numer_denom_ms((100_000.0 / fps).round() as u32, 100);
-    for f in frames {
-        let rgba = image::DynamicImage::ImageRgb8(f.to_rgb8_as(encoding)).to_rgba8();
-        gif.encode_frame(image::Frame::from_parts(rgba, 0, 0, delay))
-            .map_err(|e| fail(&e))?;
+    #[test]
+    fn an_animation_is_written_as_a_looping_gif_of_its_frames() {
+        let frame = |c: f32| Image {
+            width: 4,
+            height: 3,
+            pixels: vec![Vec3::splat(c); 12],
+        };
+        let dir = std::env::temp_dir().join(format!("arbor-gif-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("a.gif");
+        save_gif(&[frame(0.1), frame(0.9)], 12.0, Encoding::Srgb, &path).unwrap();
+        let bytes = std::fs::read(&path).unwrap();
+        assert_eq!(&bytes[..6], b"GIF89a");
+        let decoder = image::codecs::gif::GifDecoder::new(std::io::Cursor::new(bytes)).unwrap();
+        let frames = image::AnimationDecoder::into_frames(decoder)
+            .collect_frames()
+            .unwrap();
+        assert_eq!(frames.len(), 2);
+        assert_eq!(frames[0].buffer().dimensions(), (4, 3));
+        std::fs::remove_dir_all(&dir).unwrap();
+        // A directory that does not exist is an error that names the file.
+        let e = save_gif(
+            &[frame(0.5)],
+            12.0,
+            Encoding::Srgb,
+            &dir.join("no/such.gif"),
+        );
+        assert!(e.unwrap_err().contains("such.gif"));
     }
-    Ok(())
 }

@@ -23,6 +23,8 @@ type RTCScene = *mut c_void;
 type RTCGeometry = *mut c_void;
 
 const RTC_GEOMETRY_TYPE_TRIANGLE: u32 = 0;
+const RTC_GEOMETRY_TYPE_INSTANCE: u32 = 121;
+const RTC_FORMAT_FLOAT3X4_COLUMN_MAJOR: u32 = 0x9234;
 const RTC_BUFFER_TYPE_INDEX: u32 = 0;
 const RTC_BUFFER_TYPE_VERTEX: u32 = 1;
 const RTC_FORMAT_UINT3: u32 = 0x5003;
@@ -164,6 +166,8 @@ extern "C" {
     fn rtcCommitGeometry(geometry: RTCGeometry);
     fn rtcAttachGeometry(scene: RTCScene, geometry: RTCGeometry) -> u32;
     fn rtcReleaseGeometry(geometry: RTCGeometry);
+    fn rtcSetGeometryInstancedScene(geometry: RTCGeometry, scene: RTCScene);
+    fn rtcSetGeometryTransform(geometry: RTCGeometry, step: u32, format: u32, xfm: *const c_void);
     fn rtcIntersect1(scene: RTCScene, ctx: *mut RTCIntersectContext, rayhit: *mut RTCRayHit);
     fn rtcOccluded1(scene: RTCScene, ctx: *mut RTCIntersectContext, ray: *mut RTCRay);
     fn rtcIntersect16(
@@ -214,6 +218,8 @@ pub struct Api {
     commit_geometry: unsafe extern "C" fn(RTCGeometry),
     attach_geometry: unsafe extern "C" fn(RTCScene, RTCGeometry) -> u32,
     release_geometry: unsafe extern "C" fn(RTCGeometry),
+    set_instanced_scene: unsafe extern "C" fn(RTCGeometry, RTCScene),
+    set_transform: unsafe extern "C" fn(RTCGeometry, u32, u32, *const c_void),
     queries: Queries,
 }
 
@@ -234,6 +240,8 @@ pub static EMBREE3: Api = Api {
     commit_geometry: rtcCommitGeometry,
     attach_geometry: rtcAttachGeometry,
     release_geometry: rtcReleaseGeometry,
+    set_instanced_scene: rtcSetGeometryInstancedScene,
+    set_transform: rtcSetGeometryTransform,
     queries: Queries::V3 {
         intersect1: rtcIntersect1,
         occluded1: rtcOccluded1,
@@ -323,6 +331,8 @@ fn load4(lib: &libloading::Library) -> Result<Api, libloading::Error> {
             commit_geometry: f!("rtcCommitGeometry"),
             attach_geometry: f!("rtcAttachGeometry"),
             release_geometry: f!("rtcReleaseGeometry"),
+            set_instanced_scene: f!("rtcSetGeometryInstancedScene"),
+            set_transform: f!("rtcSetGeometryTransform"),
             queries: Queries::V4 {
                 intersect1: f!("rtcIntersect1"),
                 occluded1: f!("rtcOccluded1"),
@@ -378,6 +388,51 @@ pub struct EmbreeScene {
     scene: RTCScene,
     packets: bool,
     bytes: usize,
+    /// The instanced meshes' scenes (none for a plain mesh).
+    bottom: Vec<RTCScene>,
+    /// For a scene of instances: the flat index of each instance's first triangle.
+    instance_first: Option<Vec<u32>>,
+}
+
+/// A triangle geometry over `tris` (unshared vertices, index i for triangle i), not yet
+/// committed.
+///
+/// # Safety
+/// `device` must be a live Embree device of `api`.
+unsafe fn triangle_geometry(
+    api: &Api,
+    device: RTCDevice,
+    tris: &[Triangle],
+    quality: u32,
+) -> Result<RTCGeometry, String> {
+    let geom = (api.new_geometry)(device, RTC_GEOMETRY_TYPE_TRIANGLE);
+    (api.set_geometry_quality)(geom, quality);
+    let n = tris.len();
+    let verts = (api.set_new_buffer)(
+        geom,
+        RTC_BUFFER_TYPE_VERTEX,
+        0,
+        RTC_FORMAT_FLOAT3,
+        12,
+        3 * n,
+    ) as *mut [f32; 3];
+    let index = (api.set_new_buffer)(geom, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT3, 12, n)
+        as *mut [u32; 3];
+    if verts.is_null() || index.is_null() {
+        (api.release_geometry)(geom);
+        return Err(format!(
+            "Embree could not allocate buffers (error {})",
+            (api.device_error)(device)
+        ));
+    }
+    for (i, t) in tris.iter().enumerate() {
+        for k in 0..3 {
+            *verts.add(3 * i + k) = t.v[k].to_array();
+        }
+        let b = 3 * i as u32;
+        *index.add(i) = [b, b + 1, b + 2];
+    }
+    Ok(geom)
 }
 
 // Embree scenes are safe to query from many threads once committed.
@@ -407,33 +462,7 @@ impl EmbreeScene {
             };
             let scene = (api.new_scene)(device);
             (api.set_scene_quality)(scene, q);
-            let geom = (api.new_geometry)(device, RTC_GEOMETRY_TYPE_TRIANGLE);
-            (api.set_geometry_quality)(geom, q);
-            let n = tris.len();
-            let verts = (api.set_new_buffer)(
-                geom,
-                RTC_BUFFER_TYPE_VERTEX,
-                0,
-                RTC_FORMAT_FLOAT3,
-                12,
-                3 * n,
-            ) as *mut [f32; 3];
-            let index =
-                (api.set_new_buffer)(geom, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT3, 12, n)
-                    as *mut [u32; 3];
-            if verts.is_null() || index.is_null() {
-                return Err(format!(
-                    "Embree could not allocate buffers (error {})",
-                    (api.device_error)(device)
-                ));
-            }
-            for (i, t) in tris.iter().enumerate() {
-                for k in 0..3 {
-                    *verts.add(3 * i + k) = t.v[k].to_array();
-                }
-                let b = 3 * i as u32;
-                *index.add(i) = [b, b + 1, b + 2];
-            }
+            let geom = triangle_geometry(api, device, tris, q)?;
             let buffers = ALLOCATED.load(Ordering::Relaxed).max(0) as usize;
             (api.commit_geometry)(geom);
             (api.attach_geometry)(scene, geom);
@@ -451,7 +480,92 @@ impl EmbreeScene {
                 scene,
                 packets,
                 bytes,
+                bottom: Vec::new(),
+                instance_first: None,
             }))
+        }
+    }
+
+    /// Embree's own instances: a scene per mesh, instanced by `instances` (mesh, instance
+    /// to world as a 3x4 column-major matrix) in a top-level scene with the `loose`
+    /// triangles, medium quality. A hit on instance `i` answers `instance_first[i] +` its
+    /// triangle's index, a loose triangle its own: the flat scene's numbering.
+    pub fn build_instanced(
+        api: &'static Api,
+        loose: &[Triangle],
+        meshes: &[&[Triangle]],
+        instances: &[(u32, [f32; 12])],
+        instance_first: Vec<u32>,
+        threads: usize,
+    ) -> Result<Box<dyn Peer>, String> {
+        let config = CString::new(format!("threads={threads},verbose=0")).expect("no NUL");
+        // SAFETY: plain calls into Embree's C API; every scene made here is released by Drop.
+        unsafe {
+            let device = (api.new_device)(config.as_ptr());
+            if device.is_null() {
+                return Err("rtcNewDevice failed".into());
+            }
+            ALLOCATED.store(0, Ordering::Relaxed);
+            (api.set_memory_monitor)(device, monitor, std::ptr::null_mut());
+            let q = RTC_BUILD_QUALITY_MEDIUM;
+            let mut peer = EmbreeScene {
+                api,
+                device,
+                scene: (api.new_scene)(device),
+                packets: false,
+                bytes: 0,
+                bottom: Vec::new(),
+                instance_first: Some(instance_first),
+            };
+            // The geometry buffers, which the bytes of the trees leave out.
+            let mut buffers = 0;
+            let allocated = || ALLOCATED.load(Ordering::Relaxed).max(0) as usize;
+            for mesh in meshes {
+                let scene = (api.new_scene)(device);
+                (api.set_scene_quality)(scene, q);
+                let before = allocated();
+                let geom = triangle_geometry(api, device, mesh, q)?;
+                buffers += allocated() - before;
+                (api.commit_geometry)(geom);
+                (api.attach_geometry)(scene, geom);
+                (api.release_geometry)(geom);
+                (api.commit_scene)(scene);
+                peer.bottom.push(scene);
+            }
+            (api.set_scene_quality)(peer.scene, q);
+            // Instances first, so that each one's geometry id is its index.
+            for (i, (mesh, xfm)) in instances.iter().enumerate() {
+                let geom = (api.new_geometry)(device, RTC_GEOMETRY_TYPE_INSTANCE);
+                (api.set_instanced_scene)(geom, peer.bottom[*mesh as usize]);
+                (api.set_transform)(
+                    geom,
+                    0,
+                    RTC_FORMAT_FLOAT3X4_COLUMN_MAJOR,
+                    xfm.as_ptr() as *const c_void,
+                );
+                (api.commit_geometry)(geom);
+                let id = (api.attach_geometry)(peer.scene, geom);
+                (api.release_geometry)(geom);
+                if id != i as u32 {
+                    return Err(format!("Embree gave instance {i} the geometry id {id}"));
+                }
+            }
+            if !loose.is_empty() {
+                let before = allocated();
+                let geom = triangle_geometry(api, device, loose, q)?;
+                buffers += allocated() - before;
+                (api.commit_geometry)(geom);
+                (api.attach_geometry)(peer.scene, geom);
+                (api.release_geometry)(geom);
+            }
+            (api.commit_scene)(peer.scene);
+            let err = (api.device_error)(device);
+            if err != 0 {
+                return Err(format!("Embree error {err} while building instances"));
+            }
+            // Every level's trees: all Embree allocated but the geometry buffers.
+            peer.bytes = allocated().saturating_sub(buffers);
+            Ok(Box::new(peer))
         }
     }
 
@@ -523,9 +637,15 @@ impl EmbreeScene {
                 if rh.hit.geom_id == RTC_INVALID_GEOMETRY_ID {
                     Answer::MISS
                 } else {
+                    let prim = match (&self.instance_first, rh.hit.inst_id[0]) {
+                        (Some(first), i) if i != RTC_INVALID_GEOMETRY_ID => {
+                            first[i as usize] + rh.hit.prim_id
+                        }
+                        _ => rh.hit.prim_id,
+                    };
                     Answer {
                         t: rh.ray.tfar,
-                        prim: rh.hit.prim_id,
+                        prim,
                     }
                 }
             }
@@ -621,6 +741,9 @@ impl Drop for EmbreeScene {
         // SAFETY: releasing what `build` created, once.
         unsafe {
             (self.api.release_scene)(self.scene);
+            for &b in &self.bottom {
+                (self.api.release_scene)(b);
+            }
             (self.api.release_device)(self.device);
         }
     }

@@ -147,3 +147,57 @@ pub fn versions() -> Vec<PeerVersion> {
         })
         .collect()
 }
+
+/// Embree 3 (medium quality) over a scene's geometry with Embree's own instances: a scene per
+/// instanced mesh and a top level of instances and the loose triangles, answering with the
+/// flat scene's triangle numbering ([`arbor_render::SceneGeometry::flat_index`]). A scene
+/// without instances is one plain triangle scene.
+pub fn embree_instanced(
+    g: &arbor_render::SceneGeometry,
+    threads: usize,
+) -> Result<Box<dyn Peer>, String> {
+    if !g.spheres.is_empty() {
+        return Err("Embree's peer takes triangles only; this scene has spheres".into());
+    }
+    if g.instances.instances().is_empty() {
+        return embree::EmbreeScene::build(
+            &embree::EMBREE3,
+            &g.triangles,
+            threads,
+            embree::Quality::Medium,
+            false,
+        );
+    }
+    let meshes: Vec<&[Triangle]> = g
+        .instances
+        .bottom_levels()
+        .iter()
+        .map(|b| &b.prims.triangles[..])
+        .collect();
+    let mut first = Vec::with_capacity(g.instances.instances().len());
+    let mut seen = g.triangles.len() as u32;
+    let instances: Vec<(u32, [f32; 12])> = g
+        .instances
+        .instances()
+        .iter()
+        .map(|inst| {
+            first.push(seen);
+            seen += meshes[inst.object as usize].len() as u32;
+            let m = inst.transform.matrix3;
+            let t = inst.transform.translation;
+            let xfm = [
+                m.x_axis.x, m.x_axis.y, m.x_axis.z, m.y_axis.x, m.y_axis.y, m.y_axis.z, m.z_axis.x,
+                m.z_axis.y, m.z_axis.z, t.x, t.y, t.z,
+            ];
+            (inst.object, xfm)
+        })
+        .collect();
+    embree::EmbreeScene::build_instanced(
+        &embree::EMBREE3,
+        &g.triangles,
+        &meshes,
+        &instances,
+        first,
+        threads,
+    )
+}

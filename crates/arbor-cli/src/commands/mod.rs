@@ -1,6 +1,7 @@
 //! One file per subcommand; the shared options and set-up live here.
 
 pub mod bench;
+pub mod bench_updates;
 pub mod info;
 pub mod render;
 pub mod trace;

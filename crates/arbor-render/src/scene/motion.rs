@@ -8,8 +8,10 @@ use arbor_bvh::{Aabb, Instance, Triangle, Vec3};
 use super::{Scene, SceneError, Transform};
 
 /// A wave rippling out from a point across the ground plane (x, z): each vertex rises by
-/// `amplitude * sin(2 pi (r / wavelength - t / period))`, `r` its distance from `center` in
-/// that plane, so the mesh keeps its vertices' order and only their heights change.
+/// `a(t) * sin(2 pi (r / wavelength - t / period))`, `r` its distance from `center` in
+/// that plane, so the mesh keeps its vertices' order and only their heights change. The
+/// height `a(t)` swells from 0 to `amplitude` over the first `swell` seconds (at once when
+/// `swell` is 0), so the mesh starts at rest and deforms more and more.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Wave {
     pub amplitude: f32,
@@ -17,6 +19,8 @@ pub struct Wave {
     /// Seconds for a crest to travel one wavelength.
     pub period: f32,
     pub center: Vec3,
+    /// Seconds over which the wave swells to its full height.
+    pub swell: f32,
 }
 
 impl Wave {
@@ -29,6 +33,7 @@ impl Wave {
             wavelength: size / 3.0,
             period: 1.0,
             center: b.center(),
+            swell: 0.0,
         }
     }
 
@@ -36,7 +41,12 @@ impl Wave {
     pub fn displace(&self, p: Vec3, t: f32) -> Vec3 {
         let r = Vec3::new(p.x - self.center.x, 0.0, p.z - self.center.z).length();
         let phase = std::f32::consts::TAU * (r / self.wavelength - t / self.period);
-        p + Vec3::Y * (self.amplitude * phase.sin())
+        let height = if self.swell > 0.0 {
+            self.amplitude * (t / self.swell).clamp(0.0, 1.0)
+        } else {
+            self.amplitude
+        };
+        p + Vec3::Y * (height * phase.sin())
     }
 }
 

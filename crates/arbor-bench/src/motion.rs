@@ -1,0 +1,433 @@
+//! The benchmark of scenes that move: per frame, what each update strategy costs and how
+//! good a tree it leaves, for a deforming mesh (a wave through it) and for instances that
+//! drift apart; and an instanced scene against the same scene flattened, traced on the same
+//! rays (with Embree's own instances beside, when the peers are built in).
+//!
+//! Every frame of every strategy traces the same camera rays (a sample of the primary
+//! workload of the first pose's frame), and the answers of all strategies are compared frame
+//! by frame: a strategy that left a wrong tree would show as a mismatch in the table.
+
+use std::fmt::Write as _;
+use std::path::Path;
+use std::time::Instant;
+
+use anyhow::{Context, Result};
+use arbor_bvh::{
+    Accel, AccelKind, BuildOptions, BuilderKind, Primitives, Query, Ray, SahCosts, UpdateStrategy,
+    Updater,
+};
+use arbor_render::{Scene, SceneGeometry, Wave};
+use indicatif::{ProgressBar, ProgressStyle};
+
+use crate::charts;
+use crate::trace::{trace_indexed, Answer};
+use crate::workloads::{generate, Frame, Workload};
+
+/// How the tree of a frame is made.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Method {
+    /// A binary tree kept by an [`Updater`] (traced as it is, reading the scene's primitives).
+    Binary(UpdateStrategy),
+    /// The default accelerator (the 8-wide tree) built anew each frame.
+    WideRebuild,
+    /// Instances only: every instanced mesh's tree and the top level rebuilt each frame.
+    RebuildAll,
+}
+
+impl Method {
+    pub fn name(&self) -> String {
+        match self {
+            Method::Binary(s) => s.name(),
+            Method::WideRebuild => "rebuild-sah-bvh8".into(),
+            Method::RebuildAll => "rebuild-all-levels".into(),
+        }
+    }
+}
+
+/// One frame of one strategy.
+#[derive(Clone, Copy, Debug)]
+pub struct FrameResult {
+    pub update_ms: f64,
+    pub trace_ms: f64,
+    pub sah_cost: f64,
+    pub rebuilt: bool,
+    /// Rays whose answer differs from the first strategy's at this frame.
+    pub mismatches: usize,
+}
+
+/// A moving scene's run: per strategy, per frame.
+pub struct MotionRun {
+    pub scene: String,
+    pub what: String,
+    pub rays: usize,
+    pub results: Vec<(Method, Vec<FrameResult>)>,
+}
+
+/// The plan of a motion benchmark.
+pub struct MotionPlan {
+    pub frames: usize,
+    pub fps: f32,
+    /// Camera rays traced a frame (a strided sample of the primary workload).
+    pub rays: usize,
+}
+
+fn bar(len: u64, what: &str) -> ProgressBar {
+    ProgressBar::new(len).with_style(
+        ProgressStyle::with_template(&format!(
+            "{{spinner}} {what} [{{bar:40}}] {{pos}}/{{len}} frames {{elapsed}} (eta {{eta}})"
+        ))
+        .expect("static template")
+        .progress_chars("=> "),
+    )
+}
+
+/// The camera rays of the scene's first pose.
+fn camera_rays(g: &SceneGeometry, n: usize) -> (Vec<Ray>, Frame) {
+    let frame = Frame::of(g);
+    let (rays, _) = crate::trace::strided(&generate(Workload::Primary, &frame), n);
+    (rays, frame)
+}
+
+/// Run `methods` over the poses of `scene` (each pose made by `at_time`, untimed).
+pub fn run_motion(
+    scene: &Scene,
+    what: &str,
+    methods: &[Method],
+    plan: &MotionPlan,
+) -> Result<MotionRun> {
+    let (rays, _) = camera_rays(&scene.geometry, plan.rays);
+    let poses: Vec<Scene> = (0..plan.frames)
+        .map(|k| scene.at_time(k as f32 / plan.fps))
+        .collect::<Result<_, _>>()?;
+    let costs = SahCosts::default();
+    let mut results: Vec<(Method, Vec<FrameResult>)> = Vec::new();
+    let mut reference: Vec<Vec<Answer>> = Vec::new();
+    for &method in methods {
+        let b = bar(
+            plan.frames as u64,
+            &format!("{} {}", scene.name, method.name()),
+        );
+        let mut frames = Vec::with_capacity(plan.frames);
+        let mut updater: Option<Updater> = None;
+        for (k, pose) in poses.iter().enumerate() {
+            let g = &pose.geometry;
+            let index = g.flat_index();
+            let (update_ms, sah_cost, rebuilt, answers, trace_ms) = match method {
+                Method::Binary(strategy) => {
+                    let report = match &mut updater {
+                        None => {
+                            let start = Instant::now();
+                            let u = Updater::new(g, strategy, &BuildOptions::default())?;
+                            let ms = start.elapsed().as_secs_f64() * 1e3;
+                            let cost = u.bvh().sah_cost(costs);
+                            updater = Some(u);
+                            (ms, cost, true)
+                        }
+                        Some(u) => {
+                            let r = u.update(g)?;
+                            (r.ms, r.sah_cost, r.rebuilt)
+                        }
+                    };
+                    let tree = updater.as_ref().expect("made above").bvh();
+                    let t = trace_indexed(
+                        tree as &dyn Query<SceneGeometry>,
+                        g,
+                        &rays,
+                        false,
+                        false,
+                        &index,
+                    );
+                    (report.0, report.1, report.2, t.answers, t.seconds * 1e3)
+                }
+                Method::WideRebuild | Method::RebuildAll => {
+                    let start = Instant::now();
+                    let mut g2;
+                    let g = if method == Method::RebuildAll {
+                        g2 = g.clone();
+                        g2.rebuild_bottom_levels(AccelKind::Bvh, &BuildOptions::default())?;
+                        &g2
+                    } else {
+                        g
+                    };
+                    let kind = if method == Method::RebuildAll {
+                        AccelKind::Bvh2
+                    } else {
+                        AccelKind::Bvh
+                    };
+                    let accel = Accel::build(kind, g, &BuildOptions::default())?;
+                    let ms = start.elapsed().as_secs_f64() * 1e3;
+                    let cost = accel.sah_cost(costs).unwrap_or(0.0);
+                    let t = trace_indexed(&accel, g, &rays, false, false, &index);
+                    (ms, cost, true, t.answers, t.seconds * 1e3)
+                }
+            };
+            let mismatches = match reference.get(k) {
+                Some(r) => r.iter().zip(&answers).filter(|(a, b)| a != b).count(),
+                None => {
+                    reference.push(answers);
+                    0
+                }
+            };
+            frames.push(FrameResult {
+                update_ms,
+                trace_ms,
+                sah_cost,
+                rebuilt,
+                mismatches,
+            });
+            b.inc(1);
+        }
+        b.finish_and_clear();
+        results.push((method, frames));
+    }
+    Ok(MotionRun {
+        scene: scene.name.clone(),
+        what: what.to_string(),
+        rays: rays.len(),
+        results,
+    })
+}
+
+/// The strategies of a deforming mesh.
+pub fn deforming_methods() -> Vec<Method> {
+    vec![
+        Method::Binary(UpdateStrategy::Refit),
+        Method::Binary(UpdateStrategy::RefitOptimize { rounds: 2 }),
+        Method::Binary(UpdateStrategy::Rebuild(BuilderKind::Lbvh)),
+        Method::Binary(UpdateStrategy::Rebuild(BuilderKind::Ploc)),
+        Method::Binary(UpdateStrategy::Rebuild(BuilderKind::Sah)),
+        Method::Binary(UpdateStrategy::DEFAULT),
+        Method::WideRebuild,
+    ]
+}
+
+/// The strategies of moving instances: the top level only, refitted or rebuilt, or both
+/// levels rebuilt.
+pub fn instance_methods() -> Vec<Method> {
+    vec![
+        Method::Binary(UpdateStrategy::Refit),
+        Method::Binary(UpdateStrategy::RefitOptimize { rounds: 2 }),
+        Method::Binary(UpdateStrategy::Rebuild(BuilderKind::Lbvh)),
+        Method::Binary(UpdateStrategy::Rebuild(BuilderKind::Sah)),
+        Method::Binary(UpdateStrategy::DEFAULT),
+        Method::RebuildAll,
+    ]
+}
+
+/// A deforming scene: `spec` with a wave through its loose triangles that swells from rest to
+/// `height` (a fraction of the mesh's largest side) over `seconds`, a crest a second.
+pub fn deforming(spec: &str, height: f32, seconds: f32) -> Result<Scene> {
+    let mut scene = Scene::load(spec).with_context(|| format!("cannot load {spec}"))?;
+    let b = scene.geometry.scene_bounds();
+    let mut wave = Wave::across(&b, height);
+    wave.swell = seconds;
+    scene.set_wave(wave);
+    Ok(scene)
+}
+
+/// The instanced scene against itself flattened (and Embree, given as rows already made):
+/// Mrays/s of each workload, median of `runs`, on the same rays, at the pool's threads.
+pub struct FlatComparison {
+    pub scene: String,
+    pub instances: usize,
+    pub triangles_seen: usize,
+    /// (contender, build ms, bytes, [Mrays/s of primary, incoherent, shadow], agreement with the flat tree).
+    pub rows: Vec<(String, f64, usize, [f64; 3], bool)>,
+}
+
+/// Trace the three workloads with `accel` over `g`, median Mrays/s of `runs`, and the answers.
+pub fn rates<P: Primitives + Sync + ?Sized>(
+    accel: &dyn Query<P>,
+    g: &P,
+    workloads: &[Vec<Ray>; 3],
+    runs: usize,
+    index: &dyn Fn(&arbor_bvh::Hit) -> u32,
+) -> ([f64; 3], Vec<Vec<Answer>>) {
+    let mut out = [0.0; 3];
+    let mut answers = Vec::new();
+    for (i, (w, rays)) in Workload::ALL.iter().zip(workloads).enumerate() {
+        let shadow = w.is_shadow();
+        let mut times = Vec::new();
+        let mut last = Vec::new();
+        for _ in 0..=runs {
+            let t = trace_indexed(accel, g, rays, shadow, false, index);
+            times.push(t.seconds);
+            last = t.answers;
+        }
+        times.remove(0);
+        out[i] = rays.len() as f64 / crate::median(&times).unwrap_or(f64::NAN) / 1e6;
+        answers.push(last);
+    }
+    (out, answers)
+}
+
+/// Write the motion runs and the flat comparison as `report.md` with charts in `out`.
+pub fn write_report(
+    out: &Path,
+    runs: &[MotionRun],
+    flat: Option<&FlatComparison>,
+    memory: &str,
+    command: &str,
+) -> Result<()> {
+    std::fs::create_dir_all(out)?;
+    let fonts = charts::register_font();
+    let mut md = String::new();
+    writeln!(md, "# Scenes that move: update strategies per frame\n")?;
+    writeln!(md, "Made by `{command}`.\n")?;
+    writeln!(md, "{memory}\n")?;
+    for run in runs {
+        writeln!(md, "## {} ({})\n", run.scene, run.what)?;
+        writeln!(
+            md,
+            "{} frames, {} camera rays a frame. Update ms and trace ms are means over frames; SAH cost is the \
+             binary tree's (the 8-wide tree's for `rebuild-sah-bvh8`); mismatches are rays \
+             whose answer differs from the first strategy's in the same frame.\n",
+            run.results.first().map_or(0, |r| r.1.len()),
+            run.rays
+        )?;
+        writeln!(md, "| strategy | update ms | trace ms | frame ms | SAH first | SAH max | SAH last | rebuilds | rebuild frames | mismatches |")?;
+        writeln!(md, "|---|---:|---:|---:|---:|---:|---:|---:|---|---:|")?;
+        for (m, frames) in &run.results {
+            let n = frames.len().max(1) as f64;
+            // The first frame builds the tree for every strategy: the means are over the
+            // updates after it.
+            let later = &frames[1.min(frames.len())..];
+            let l = later.len().max(1) as f64;
+            let upd = later.iter().map(|f| f.update_ms).sum::<f64>() / l;
+            let tr = frames.iter().map(|f| f.trace_ms).sum::<f64>() / n;
+            let max = frames.iter().map(|f| f.sah_cost).fold(0.0, f64::max);
+            let rebuild_frames: Vec<usize> = later
+                .iter()
+                .enumerate()
+                .filter(|(_, f)| f.rebuilt)
+                .map(|(i, _)| i + 1)
+                .collect();
+            let shown = if rebuild_frames.len() == later.len() && !later.is_empty() {
+                "every frame".to_string()
+            } else {
+                rebuild_frames
+                    .iter()
+                    .map(|i| i.to_string())
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            };
+            writeln!(
+                md,
+                "| {} | {:.2} | {:.2} | {:.2} | {:.2} | {:.2} | {:.2} | {} | {} | {} |",
+                m.name(),
+                upd,
+                tr,
+                upd + tr,
+                frames.first().map_or(0.0, |f| f.sah_cost),
+                max,
+                frames.last().map_or(0.0, |f| f.sah_cost),
+                rebuild_frames.len(),
+                shown,
+                frames.iter().map(|f| f.mismatches).sum::<usize>()
+            )?;
+        }
+        writeln!(md)?;
+        let stem = out.join(format!("updates-{}", slug(&run.scene)));
+        if fonts.is_ok() {
+            let cost: Vec<(String, Vec<(f64, f64)>)> = run
+                .results
+                .iter()
+                .map(|(m, f)| {
+                    (
+                        m.name(),
+                        f.iter()
+                            .enumerate()
+                            .map(|(i, r)| (i as f64, r.sah_cost))
+                            .collect(),
+                    )
+                })
+                .collect();
+            let time: Vec<(String, Vec<(f64, f64)>)> = run
+                .results
+                .iter()
+                .map(|(m, f)| {
+                    (
+                        m.name(),
+                        f.iter()
+                            .enumerate()
+                            .skip(1)
+                            .map(|(i, r)| (i as f64, r.update_ms + r.trace_ms))
+                            .collect(),
+                    )
+                })
+                .collect();
+            let marks: Vec<f64> = run
+                .results
+                .iter()
+                .find(|(m, _)| *m == Method::Binary(UpdateStrategy::DEFAULT))
+                .map(|(_, f)| {
+                    f.iter()
+                        .enumerate()
+                        .skip(1)
+                        .filter(|(_, r)| r.rebuilt)
+                        .map(|(i, _)| i as f64)
+                        .collect()
+                })
+                .unwrap_or_default();
+            charts::line_panels(
+                &stem,
+                &format!(
+                    "{} ({}): dashed lines mark the frames where the default policy rebuilds",
+                    run.scene, run.what
+                ),
+                &[
+                    charts::LinePanel {
+                        y_label: "SAH cost",
+                        series: &cost,
+                        log: false,
+                    },
+                    charts::LinePanel {
+                        y_label: "frame ms (update + trace)",
+                        series: &time,
+                        log: true,
+                    },
+                ],
+                "frame",
+                &marks,
+            )?;
+            let name = stem.file_name().expect("a stem").to_string_lossy();
+            writeln!(md, "![{}]({name}.png)\n", run.scene)?;
+        }
+    }
+    if let Some(f) = flat {
+        writeln!(
+            md,
+            "## Instanced against flattened: {} ({} instances, {} triangles seen)\n",
+            f.scene, f.instances, f.triangles_seen
+        )?;
+        writeln!(md, "Full workloads (2^20 rays each) of the instanced scene's frame, the same rays for every row; Mrays/s, median of the runs.\n")?;
+        writeln!(md, "| contender | build ms | bytes | primary | incoherent | shadow | agrees with the flat tree |")?;
+        writeln!(md, "|---|---:|---:|---:|---:|---:|---|")?;
+        for (name, build, bytes, r, agrees) in &f.rows {
+            writeln!(
+                md,
+                "| {name} | {build:.1} | {bytes} | {:.2} | {:.2} | {:.2} | {} |",
+                r[0],
+                r[1],
+                r[2],
+                if *agrees { "yes" } else { "NO" }
+            )?;
+        }
+        writeln!(md)?;
+    }
+    if let Err(e) = fonts {
+        writeln!(md, "Charts were not drawn: {e}.\n")?;
+    }
+    std::fs::write(out.join("report.md"), md)?;
+    Ok(())
+}
+
+fn slug(s: &str) -> String {
+    s.chars()
+        .map(|c| if c.is_ascii_alphanumeric() { c } else { '-' })
+        .collect::<String>()
+        .split('-')
+        .filter(|p| !p.is_empty())
+        .collect::<Vec<_>>()
+        .join("-")
+}
