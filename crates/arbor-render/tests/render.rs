@@ -173,3 +173,30 @@ fn many_samples_are_traced_in_groups_with_the_same_image() {
     };
     assert!(bits(&image(AccelKind::Bvh)) == bits(&image(AccelKind::Brute)));
 }
+
+#[test]
+fn an_instanced_scene_renders_as_its_flattened_scene_does() {
+    // Copies turned and scaled: rays moved into each copy's space round differently from
+    // the flat triangles, so pixels may differ in the last bits, and a ray grazing an edge
+    // may find the neighbour; the picture must be the same.
+    let scene = Scene::load("instances:16").unwrap();
+    let flat = scene.flattened();
+    let a = render_with(&scene, AccelKind::Bvh, 2);
+    let b = render_with(&flat, AccelKind::Bvh, 2);
+    let close = a
+        .pixels
+        .iter()
+        .zip(&b.pixels)
+        .filter(|(p, q)| (**p - **q).abs().max_element() < 1e-3)
+        .count();
+    assert!(
+        close as f64 >= 0.99 * a.pixels.len() as f64,
+        "{close} of {} pixels agree",
+        a.pixels.len()
+    );
+    let lit = a.pixels.iter().filter(|p| p.max_element() > 0.1).count();
+    assert!(
+        lit > a.pixels.len() / 8,
+        "a dark picture tests nothing: {lit} lit pixels"
+    );
+}

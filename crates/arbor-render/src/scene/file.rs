@@ -39,6 +39,18 @@
 //! scale = 1.0                    # or [x, y, z]
 //! rotate = [0, 90, 0]            # degrees about x, then y, then z
 //! translate = [0, 0, 0]
+//! name = "bunny"                 # optional: a mesh that [[instance]]s name is drawn only
+//!                                #   where they place it, from one tree of its own
+//!
+//! [[instance]]                   # a copy of a named mesh (after the mesh's own transform)
+//! mesh = "bunny"
+//! scale = 0.5                    # or [x, y, z]; then rotate, then translate, as for a mesh
+//! rotate = [0, 45, 0]
+//! translate = [2, 0, 0]
+//! keyframes = [                  # optional: where it is at times (seconds), linearly
+//!   { time = 0, translate = [2, 0, 0] },          #   between them (for render --frames);
+//!   { time = 2, translate = [2, 1, 0], rotate = [0, 90, 0] },  # a key's own scale, rotate
+//! ]                              #   and translate default to the instance's
 //!
 //! [[light]]
 //! type = "point"                 # position; attenuation = [constant, linear, quadratic]
@@ -89,6 +101,27 @@ struct SceneFile {
     mesh: Vec<Spanned<MeshDef>>,
     #[serde(default)]
     light: Vec<Spanned<LightDef>>,
+    #[serde(default)]
+    instance: Vec<Spanned<InstanceDef>>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct InstanceDef {
+    mesh: String,
+    scale: Option<Scale>,
+    rotate: Option<V3>,
+    translate: Option<V3>,
+    keyframes: Option<Vec<KeyDef>>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct KeyDef {
+    time: f32,
+    scale: Option<Scale>,
+    rotate: Option<V3>,
+    translate: Option<V3>,
 }
 
 #[derive(Deserialize)]
@@ -144,7 +177,7 @@ struct QuadDef {
     material: Option<String>,
 }
 
-#[derive(Deserialize)]
+#[derive(Deserialize, Clone, Copy)]
 #[serde(untagged)]
 enum Scale {
     Uniform(f32),
@@ -154,6 +187,7 @@ enum Scale {
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
 struct MeshDef {
+    name: Option<String>,
     file: Option<String>,
     shape: Option<String>,
     material: Option<String>,
@@ -232,6 +266,8 @@ pub(crate) fn parse(text: &str, path: &Path, name: &str) -> Result<Scene, SceneE
         sphere_material: Vec::new(),
         meshes: Vec::new(),
         warnings: Vec::new(),
+        instanced: Vec::new(),
+        mesh_names: HashMap::new(),
     }
     .build(file, name)
 }
@@ -246,6 +282,10 @@ struct Builder<'a> {
     sphere_material: Vec<u32>,
     meshes: Vec<Mesh>,
     warnings: Vec<String>,
+    /// The meshes that instances place, in their own space.
+    instanced: Vec<super::InstancedMesh>,
+    /// Every named mesh: its index in `instanced` when instances place it, else `None`.
+    mesh_names: HashMap<String, Option<u32>>,
 }
 
 impl Builder<'_> {
@@ -353,9 +393,15 @@ impl Builder<'_> {
             let m = self.material(&span, &d.material)?;
             self.push_triangles(quad(c, u, v).to_vec(), m);
         }
+        let placed: std::collections::HashSet<&str> = file
+            .instance
+            .iter()
+            .map(|i| i.get_ref().mesh.as_str())
+            .collect();
         for mesh in &file.mesh {
-            self.mesh(mesh.span(), mesh.get_ref())?;
+            self.mesh(mesh.span(), mesh.get_ref(), &placed)?;
         }
+        let animation = self.instances(&file.instance)?;
         let mut lights = Vec::new();
         for l in &file.light {
             lights.push(self.light(l.span(), l.get_ref())?);
@@ -403,19 +449,20 @@ impl Builder<'_> {
         };
         let mut material_of = self.tri_material;
         material_of.extend(self.sphere_material);
+        let instance_materials = self.instanced.into_iter().map(|m| m.materials).collect();
         Ok(Scene {
             name: name.to_string(),
             geometry: self.geometry,
             meshes: self.meshes,
             material_of,
-            instance_materials: Vec::new(),
+            instance_materials,
             materials: self.materials,
             lights,
             headlight: None,
             camera,
             settings,
             warnings: self.warnings,
-            animation: None,
+            animation,
         })
     }
 
@@ -425,7 +472,94 @@ impl Builder<'_> {
         self.geometry.triangles.extend(tris);
     }
 
-    fn mesh(&mut self, span: std::ops::Range<usize>, d: &MeshDef) -> Result<(), SceneError> {
+    /// Scale, rotation and translation as given, checked finite.
+    fn transform(
+        &self,
+        span: &std::ops::Range<usize>,
+        scale: Option<Scale>,
+        rotate: Option<V3>,
+        translate: Option<V3>,
+        default: Transform,
+    ) -> Result<Transform, SceneError> {
+        let scale = match scale {
+            None => default.scale,
+            Some(Scale::Uniform(s)) => Vec3::splat(s),
+            Some(Scale::Axes(a)) => Vec3::from_array(a),
+        };
+        Ok(Transform {
+            scale: self.v3(span, "scale", scale.to_array())?,
+            rotate: rotate.map_or(Ok(default.rotate), |r| self.v3(span, "rotate", r))?,
+            translate: translate
+                .map_or(Ok(default.translate), |t| self.v3(span, "translate", t))?,
+        })
+    }
+
+    /// The `[[instance]]`s: each placed mesh gets its tree, each instance its transform and
+    /// any track; returns the animation when some instance has keyframes.
+    fn instances(
+        &mut self,
+        defs: &[Spanned<InstanceDef>],
+    ) -> Result<Option<super::Animation>, SceneError> {
+        if defs.is_empty() {
+            return Ok(None);
+        }
+        let mut placements = Vec::with_capacity(defs.len());
+        let mut tracks = Vec::with_capacity(defs.len());
+        for def in defs {
+            let (span, d) = (def.span(), def.get_ref());
+            let Some(&Some(mesh)) = self.mesh_names.get(&d.mesh) else {
+                return self.err(
+                    span,
+                    format!(
+                        "unknown mesh `{}`: an instance names a [[mesh]] by its `name`",
+                        d.mesh
+                    ),
+                );
+            };
+            let t = self.transform(&span, d.scale, d.rotate, d.translate, Transform::IDENTITY)?;
+            if t.scale.x * t.scale.y * t.scale.z == 0.0 {
+                return self.err(span, "an instance's scale must not be zero");
+            }
+            placements.push((mesh, t));
+            tracks.push(match &d.keyframes {
+                None => None,
+                Some(keys) => {
+                    let keys = keys
+                        .iter()
+                        .map(|k| {
+                            let kt = self.transform(&span, k.scale, k.rotate, k.translate, t)?;
+                            Ok((k.time, kt))
+                        })
+                        .collect::<Result<Vec<_>, SceneError>>()?;
+                    match super::Track::new(keys) {
+                        Ok(track) => Some(track),
+                        Err(e) => return self.err(span, e),
+                    }
+                }
+            });
+        }
+        self.geometry.instances = super::instances_of(
+            &self.instanced,
+            &placements,
+            arbor_bvh::AccelKind::Bvh,
+            &arbor_bvh::BuildOptions::default(),
+        )
+        .map_err(|e| SceneError::invalid(self.path, format!("cannot place the instances: {e}")))?;
+        Ok(tracks
+            .iter()
+            .any(Option::is_some)
+            .then(|| super::Animation {
+                tracks,
+                ..Default::default()
+            }))
+    }
+
+    fn mesh(
+        &mut self,
+        span: std::ops::Range<usize>,
+        d: &MeshDef,
+        placed: &std::collections::HashSet<&str>,
+    ) -> Result<(), SceneError> {
         let override_material = match &d.material {
             Some(_) => Some(self.material(&span, &d.material)?),
             None => None,
@@ -461,24 +595,33 @@ impl Builder<'_> {
             }
             _ => return self.err(span, "a mesh needs exactly one of `file` and `shape`"),
         };
-        let scale = match d.scale {
-            None => Vec3::ONE,
-            Some(Scale::Uniform(s)) => Vec3::splat(s),
-            Some(Scale::Axes(a)) => Vec3::from_array(a),
-        };
-        let scale = self.v3(&span, "scale", scale.to_array())?;
-        let r = self.v3(&span, "rotate", d.rotate.unwrap_or_default())?;
-        let t = self.v3(&span, "translate", d.translate.unwrap_or_default())?;
-        let transform = Transform {
-            scale,
-            rotate: r,
-            translate: t,
-        };
+        let transform =
+            self.transform(&span, d.scale, d.rotate, d.translate, Transform::IDENTITY)?;
         let xf = transform.point_map();
         let tris: Vec<Triangle> = tris
             .iter()
             .map(|tri| Triangle { v: tri.v.map(&xf) })
             .collect();
+        let mats = match override_material {
+            Some(m) => vec![m; tris.len()],
+            None => mats,
+        };
+        if let Some(name) = &d.name {
+            if self.mesh_names.contains_key(name) {
+                return self.err(span, format!("mesh `{name}` is defined twice"));
+            }
+            if placed.contains(name.as_str()) {
+                self.mesh_names
+                    .insert(name.clone(), Some(self.instanced.len() as u32));
+                self.instanced.push(super::InstancedMesh {
+                    source: d.file.clone().unwrap_or_else(|| format!("shape {name}")),
+                    mesh: arbor_bvh::TriangleMesh::new(tris),
+                    materials: mats,
+                });
+                return Ok(());
+            }
+            self.mesh_names.insert(name.clone(), None);
+        }
         let first = self.geometry.triangles.len();
         self.meshes.push(Mesh {
             source: d
@@ -489,13 +632,8 @@ impl Builder<'_> {
             transform,
             triangles: first..first + tris.len(),
         });
-        match override_material {
-            Some(m) => self.push_triangles(tris, m),
-            None => {
-                self.tri_material.extend(mats);
-                self.geometry.triangles.extend(tris);
-            }
-        }
+        self.tri_material.extend(mats);
+        self.geometry.triangles.extend(tris);
         Ok(())
     }
 

@@ -418,3 +418,117 @@ fn seed_scene_loads_with_the_reference_numbers() {
     assert_eq!(s10.mirror, Vec3::splat(0.2));
     assert_eq!(s10.shininess, 64.0);
 }
+
+const INSTANCED: &str = r#"
+[[material]]
+name = "red"
+diffuse = [0.8, 0.1, 0.1]
+
+[[quad]]
+corner = [-10, 0, -10]
+u = [20, 0, 0]
+v = [0, 0, 20]
+
+[[mesh]]
+shape = "torus"
+name = "ring"
+material = "red"
+rotate = [90, 0, 0]
+
+[[instance]]
+mesh = "ring"
+translate = [-3, 1, 0]
+
+[[instance]]
+mesh = "ring"
+scale = 0.5
+rotate = [0, 45, 0]
+translate = [0, 1, 0]
+
+[[instance]]
+mesh = "ring"
+translate = [3, 1, 0]
+keyframes = [ { time = 0 }, { time = 2, translate = [3, 5, 0] } ]
+"#;
+
+#[test]
+fn scene_file_instances_place_a_named_mesh_from_one_tree() {
+    use arbor_bvh::{Accel, AccelKind, BuildOptions, Query, Ray};
+    let scene = Scene::from_toml(INSTANCED, std::path::Path::new("instanced.toml")).unwrap();
+    let g = &scene.geometry;
+    // The quad stays loose; the torus is drawn only where the instances place it.
+    assert_eq!(g.triangles.len(), 2);
+    assert_eq!(g.instances.instances().len(), 3);
+    assert_eq!(g.instances.bottom_levels().len(), 1);
+    let ring = g.instances.bottom_levels()[0].prims.len();
+    assert_eq!(scene.instance_materials[0], vec![1; ring]);
+    // The same picture flattened: as many triangles as placed, the ring's material on each.
+    let flat = scene.flattened();
+    assert_eq!(flat.geometry.triangles.len(), 2 + 3 * ring);
+    assert_eq!(flat.material_of.len(), flat.geometry.triangles.len());
+    assert_eq!(flat.material_of[2], 1);
+    let tree = Accel::build(AccelKind::Bvh, g, &BuildOptions::default()).unwrap();
+    let flat_tree = Accel::build(AccelKind::Bvh, &flat.geometry, &BuildOptions::default()).unwrap();
+    let index = g.flat_index();
+    let mut hits = 0;
+    for i in 0..400 {
+        let x = -5.0 + 10.0 * (i % 20) as f32 / 19.0;
+        let y = 3.0 * (i / 20) as f32 / 19.0;
+        let ray = Ray::new(Vec3::new(x, y, 8.0), Vec3::new(0.01, -0.02, -1.0));
+        let a = tree.closest_hit(g, &ray);
+        let b = flat_tree.closest_hit(&flat.geometry, &ray);
+        assert_eq!(a.is_some(), b.is_some(), "{ray:?}");
+        if let (Some(a), Some(b)) = (a, b) {
+            assert!((a.t - b.t).abs() <= 1e-4 * a.t.max(1.0), "{a:?} {b:?}");
+            hits += (a.instance != arbor_bvh::Hit::NO_INSTANCE) as usize;
+            if a.t == b.t {
+                assert_eq!(index(&a), b.prim);
+            }
+        }
+    }
+    assert!(hits > 20, "only {hits} rays hit an instance");
+    // The keyed instance rises over two seconds; the others stay.
+    let later = scene.at_time(1.0).unwrap();
+    let moved: Vec<_> = later
+        .geometry
+        .instances
+        .instances()
+        .iter()
+        .map(|i| i.transform.translation.y)
+        .collect();
+    assert_eq!(moved, vec![1.0, 1.0, 3.0]);
+}
+
+#[test]
+fn bad_instances_in_a_scene_file_name_the_line() {
+    let cases = [
+        ("[[instance]]\nmesh = \"nope\"\n", 1, "unknown mesh `nope`"),
+        (
+            "[[mesh]]\nshape = \"torus\"\nname = \"a\"\n\n[[mesh]]\nshape = \"sphere\"\nname = \"a\"\n",
+            5,
+            "defined twice",
+        ),
+        (
+            "[[mesh]]\nshape = \"torus\"\nname = \"a\"\n\n[[instance]]\nmesh = \"a\"\nscale = 0\n",
+            5,
+            "scale must not be zero",
+        ),
+        (
+            "[[mesh]]\nshape = \"torus\"\nname = \"a\"\n\n[[instance]]\nmesh = \"a\"\nkeyframes = [{ time = 1 }, { time = 0 }]\n",
+            5,
+            "must increase",
+        ),
+        (
+            "[[mesh]]\nshape = \"torus\"\nname = \"a\"\n\n[[instance]]\nmesh = \"a\"\ntranslate = [1, nan, 0]\n",
+            5,
+            "NaN",
+        ),
+    ];
+    for (text, line, what) in cases {
+        let e = Scene::from_toml(text, std::path::Path::new("bad.toml"))
+            .unwrap_err()
+            .to_string();
+        assert!(e.starts_with(&format!("bad.toml:{line}:")), "{e}");
+        assert!(e.contains(what), "{e}");
+    }
+}
