@@ -13,8 +13,8 @@ use std::time::Instant;
 
 use anyhow::{Context, Result};
 use arbor_bvh::{
-    Accel, AccelKind, BuildOptions, BuilderKind, Primitives, Query, Ray, SahCosts, UpdateStrategy,
-    Updater,
+    Accel, AccelKind, BuildOptions, BuilderKind, Isa, Primitives, Query, Ray, SahCosts,
+    UpdateStrategy, Updater, WideUpdater,
 };
 use arbor_render::{Scene, SceneGeometry, Wave};
 use indicatif::{ProgressBar, ProgressStyle};
@@ -28,8 +28,9 @@ use crate::workloads::{generate, Frame, Workload};
 pub enum Method {
     /// A binary tree kept by an [`Updater`] (traced as it is, reading the scene's primitives).
     Binary(UpdateStrategy),
-    /// The default accelerator (the 8-wide tree) built anew each frame.
-    WideRebuild,
+    /// The 8-wide tree of triangle blocks (the default accelerator) kept by a
+    /// [`WideUpdater`]: a refit regrows it directly, a rebuild collapses a new binary tree.
+    Wide(UpdateStrategy),
     /// Instances only: every instanced mesh's tree and the top level rebuilt each frame.
     RebuildAll,
 }
@@ -37,8 +38,8 @@ pub enum Method {
 impl Method {
     pub fn name(&self) -> String {
         match self {
-            Method::Binary(s) => s.name(),
-            Method::WideRebuild => "rebuild-sah-bvh8".into(),
+            Method::Binary(s) => format!("bvh2 {}", s.name()),
+            Method::Wide(s) => format!("bvh8 {}", s.name()),
             Method::RebuildAll => "rebuild-all-levels".into(),
         }
     }
@@ -109,6 +110,7 @@ pub fn run_motion(
         );
         let mut frames = Vec::with_capacity(plan.frames);
         let mut updater: Option<Updater> = None;
+        let mut wide: Option<WideUpdater> = None;
         for (k, pose) in poses.iter().enumerate() {
             let g = &pose.geometry;
             let index = g.flat_index();
@@ -139,25 +141,45 @@ pub fn run_motion(
                     );
                     (report.0, report.1, report.2, t.answers, t.seconds * 1e3)
                 }
-                Method::WideRebuild | Method::RebuildAll => {
+                Method::Wide(strategy) => {
+                    let report = match &mut wide {
+                        None => {
+                            let start = Instant::now();
+                            let u = WideUpdater::new(
+                                &g.triangles,
+                                strategy,
+                                &BuildOptions::default(),
+                                Isa::best(),
+                            )?;
+                            let ms = start.elapsed().as_secs_f64() * 1e3;
+                            let cost = u.tree().sah_cost(costs);
+                            wide = Some(u);
+                            (ms, cost, true)
+                        }
+                        Some(u) => {
+                            let r = u.update(&g.triangles)?;
+                            (r.ms, r.sah_cost, r.rebuilt)
+                        }
+                    };
+                    let tree = wide.as_ref().expect("made above").tree();
+                    let t = trace_indexed(
+                        tree as &dyn Query<SceneGeometry>,
+                        g,
+                        &rays,
+                        false,
+                        false,
+                        &index,
+                    );
+                    (report.0, report.1, report.2, t.answers, t.seconds * 1e3)
+                }
+                Method::RebuildAll => {
                     let start = Instant::now();
-                    let mut g2;
-                    let g = if method == Method::RebuildAll {
-                        g2 = g.clone();
-                        g2.rebuild_bottom_levels(AccelKind::Bvh, &BuildOptions::default())?;
-                        &g2
-                    } else {
-                        g
-                    };
-                    let kind = if method == Method::RebuildAll {
-                        AccelKind::Bvh2
-                    } else {
-                        AccelKind::Bvh
-                    };
-                    let accel = Accel::build(kind, g, &BuildOptions::default())?;
+                    let mut g = g.clone();
+                    g.rebuild_bottom_levels(AccelKind::Bvh, &BuildOptions::default())?;
+                    let accel = Accel::build(AccelKind::Bvh2, &g, &BuildOptions::default())?;
                     let ms = start.elapsed().as_secs_f64() * 1e3;
                     let cost = accel.sah_cost(costs).unwrap_or(0.0);
-                    let t = trace_indexed(&accel, g, &rays, false, false, &index);
+                    let t = trace_indexed(&accel, &g, &rays, false, false, &index);
                     (ms, cost, true, t.answers, t.seconds * 1e3)
                 }
             };
@@ -197,7 +219,10 @@ pub fn deforming_methods() -> Vec<Method> {
         Method::Binary(UpdateStrategy::Rebuild(BuilderKind::Ploc)),
         Method::Binary(UpdateStrategy::Rebuild(BuilderKind::Sah)),
         Method::Binary(UpdateStrategy::DEFAULT),
-        Method::WideRebuild,
+        Method::Wide(UpdateStrategy::Refit),
+        Method::Wide(UpdateStrategy::Rebuild(BuilderKind::Lbvh)),
+        Method::Wide(UpdateStrategy::Rebuild(BuilderKind::Sah)),
+        Method::Wide(UpdateStrategy::DEFAULT),
     ]
 }
 
@@ -280,7 +305,7 @@ pub fn write_report(
         writeln!(
             md,
             "{} frames, {} camera rays a frame. Update ms and trace ms are means over frames; SAH cost is the \
-             binary tree's (the 8-wide tree's for `rebuild-sah-bvh8`); mismatches are rays \
+             binary tree's for `bvh2` rows and the 8-wide tree's (one traversal step a wide node) for `bvh8` rows; mismatches are rays \
              whose answer differs from the first strategy's in the same frame.\n",
             run.results.first().map_or(0, |r| r.1.len()),
             run.rays
@@ -328,6 +353,12 @@ pub fn write_report(
         }
         writeln!(md)?;
         let stem = out.join(format!("updates-{}", slug(&run.scene)));
+        // The marks are the rebuilds of the default policy on the tree queries trace by
+        // default (the 8-wide one where the run has it).
+        let has_wide = run
+            .results
+            .iter()
+            .any(|(m, _)| matches!(m, Method::Wide(_)));
         if fonts.is_ok() {
             let cost: Vec<(String, Vec<(f64, f64)>)> = run
                 .results
@@ -359,7 +390,10 @@ pub fn write_report(
             let marks: Vec<f64> = run
                 .results
                 .iter()
-                .find(|(m, _)| *m == Method::Binary(UpdateStrategy::DEFAULT))
+                .find(|(m, _)| {
+                    matches!(m, Method::Wide(UpdateStrategy::DEFAULT))
+                        || *m == Method::Binary(UpdateStrategy::DEFAULT) && !has_wide
+                })
                 .map(|(_, f)| {
                     f.iter()
                         .enumerate()
@@ -372,8 +406,10 @@ pub fn write_report(
             charts::line_panels(
                 &stem,
                 &format!(
-                    "{} ({}): dashed lines mark the frames where the default policy rebuilds",
-                    run.scene, run.what
+                    "{} ({}): dashed lines, the frames where {} rebuilds",
+                    run.scene,
+                    run.what,
+                    if has_wide { "bvh8 auto" } else { "bvh2 auto" }
                 ),
                 &[
                     charts::LinePanel {

@@ -11,7 +11,10 @@
 
 use std::time::Instant;
 
-use crate::{optimize_rounds, BuildError, BuildOptions, BuilderKind, Bvh, Primitives, SahCosts};
+use crate::{
+    optimize_rounds, BuildError, BuildOptions, BuilderKind, Bvh, Isa, Primitives, SahCosts,
+    Triangle, TriangleBlocks, TriangleMesh, WideBvh,
+};
 
 /// What to do to the tree when its primitives have moved.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -143,6 +146,85 @@ impl Updater {
     }
 }
 
+/// The strategies for the 8-wide tree of triangle blocks that queries trace fastest: a refit
+/// regrows the wide tree itself ([`WideBvh::refit`]); a rebuild, or a refit with
+/// reinsertion, updates the binary tree as [`Updater`] does and collapses it again.
+#[derive(Clone, Debug)]
+pub struct WideUpdater {
+    binary: Updater,
+    tree: WideBvh<8, TriangleBlocks>,
+    isa: Isa,
+    built_cost: f64,
+}
+
+impl WideUpdater {
+    /// Build the first tree over `triangles`, its node tests on `isa`.
+    pub fn new(
+        triangles: &[Triangle],
+        strategy: UpdateStrategy,
+        options: &BuildOptions,
+        isa: Isa,
+    ) -> Result<Self, BuildError> {
+        let mesh = TriangleMesh::new(triangles.to_vec());
+        let binary = Updater::new(&mesh, strategy, options)?;
+        let tree = WideBvh::over_triangles(binary.bvh(), triangles, isa);
+        Ok(Self {
+            built_cost: tree.sah_cost(binary.costs),
+            binary,
+            tree,
+            isa,
+        })
+    }
+
+    /// The tree as it stands.
+    pub fn tree(&self) -> &WideBvh<8, TriangleBlocks> {
+        &self.tree
+    }
+
+    /// Bring the tree up to date with `triangles` (the same ones, moved), timed.
+    pub fn update(&mut self, triangles: &[Triangle]) -> Result<UpdateReport, BuildError> {
+        let start = Instant::now();
+        let costs = self.binary.costs;
+        let collapse = |this: &mut Self, mesh: &TriangleMesh| -> Result<(), BuildError> {
+            this.binary.update(mesh)?;
+            this.tree = WideBvh::over_triangles(this.binary.bvh(), triangles, this.isa);
+            Ok(())
+        };
+        let rebuilt = match self.binary.strategy {
+            UpdateStrategy::Refit => {
+                self.tree.refit(triangles);
+                false
+            }
+            UpdateStrategy::Auto { growth, .. } => {
+                self.tree.refit(triangles);
+                let grown = self.tree.sah_cost(costs) > growth * self.built_cost;
+                if grown {
+                    self.binary
+                        .rebuild(&TriangleMesh::new(triangles.to_vec()))?;
+                    self.tree = WideBvh::over_triangles(self.binary.bvh(), triangles, self.isa);
+                    self.built_cost = self.tree.sah_cost(costs);
+                }
+                grown
+            }
+            UpdateStrategy::Rebuild(_) => {
+                collapse(self, &TriangleMesh::new(triangles.to_vec()))?;
+                self.built_cost = self.tree.sah_cost(costs);
+                true
+            }
+            UpdateStrategy::RefitOptimize { .. } => {
+                collapse(self, &TriangleMesh::new(triangles.to_vec()))?;
+                false
+            }
+        };
+        Ok(UpdateReport {
+            rebuilt,
+            ms: start.elapsed().as_secs_f64() * 1e3,
+            sah_cost: self.tree.sah_cost(costs),
+            built_cost: self.built_cost,
+        })
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -222,6 +304,51 @@ mod tests {
                     refit_costs[9] > refit_costs[0],
                     "refit should decay: {refit_costs:?}"
                 );
+            }
+        }
+    }
+
+    #[test]
+    fn the_wide_updater_keeps_exact_answers_and_rebuilds_by_the_policy() {
+        let mut r = SplitMix64::new(5);
+        let mut p = || Vec3::new(r.next_f32(), r.next_f32(), r.next_f32());
+        let base: Vec<Triangle> = (0..600)
+            .map(|_| {
+                let c = p();
+                Triangle::new(c, c + (p() - 0.5) * 0.1, c + (p() - 0.5) * 0.1)
+            })
+            .collect();
+        let velocity: Vec<Vec3> = (0..base.len()).map(|_| (p() - 0.5) * 2.0).collect();
+        let rays: Vec<Ray> = (0..200)
+            .map(|_| Ray::new(p() * 4.0 - 6.0, p() - 0.2))
+            .collect();
+        for strategy in [
+            UpdateStrategy::Refit,
+            UpdateStrategy::RefitOptimize { rounds: 1 },
+            UpdateStrategy::Rebuild(BuilderKind::Lbvh),
+            UpdateStrategy::Auto {
+                growth: 1.2,
+                builder: BuilderKind::Sah,
+            },
+        ] {
+            let mut u =
+                WideUpdater::new(&base, strategy, &BuildOptions::default(), Isa::best()).unwrap();
+            let mut rebuilt = 0;
+            for frame in 1..=8 {
+                let mesh = drifted(&base, &velocity, frame as f32 * 0.2);
+                let report = u.update(&mesh.triangles).unwrap();
+                rebuilt += report.rebuilt as usize;
+                let boxes: Vec<Aabb> = (0..mesh.len()).map(|i| mesh.bounds(i)).collect();
+                u.tree().validate(&boxes).unwrap();
+                for ray in &rays {
+                    assert_eq!(
+                        u.tree().closest_hit(&mesh, ray),
+                        Brute.closest_hit(&mesh, ray)
+                    );
+                }
+            }
+            if let UpdateStrategy::Auto { .. } = strategy {
+                assert!((1..8).contains(&rebuilt), "{rebuilt}");
             }
         }
     }

@@ -170,7 +170,7 @@ impl TriangleBlock {
     /// Put triangle `id` in `lane`. A degenerate triangle is never hit (as in the scalar
     /// test, which checks at a hit): its lane holds NaN, which no lane test passes, so the
     /// check costs the SIMD test nothing.
-    fn set(&mut self, lane: usize, id: u32, t: &Triangle) {
+    pub(crate) fn set(&mut self, lane: usize, id: u32, t: &Triangle) {
         let corners = if t.is_degenerate() {
             [glam::Vec3::NAN; 3]
         } else {

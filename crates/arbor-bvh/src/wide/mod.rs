@@ -9,6 +9,7 @@ mod lanes;
 mod leaves;
 mod nearest;
 mod node;
+mod refit;
 mod traverse;
 
 pub use leaves::{Indexed, Leaves, TriangleBlocks};

@@ -20,7 +20,7 @@ pub struct Args {
     pub mesh: String,
     /// The wave's full height, as a fraction of the mesh's largest side (it swells from rest
     /// to this over the frames).
-    #[arg(long, default_value_t = 0.05)]
+    #[arg(long, default_value_t = 0.1)]
     pub wave: f32,
     /// The moving instances: a scene whose instances move along tracks.
     #[arg(
