@@ -101,6 +101,16 @@ pub fn run_motion(
         .map(|k| scene.at_time(k as f32 / plan.fps))
         .collect::<Result<_, _>>()?;
     let costs = SahCosts::default();
+    // One untimed pass first, so that the first strategy does not pay for cold caches.
+    {
+        let g = &poses[0].geometry;
+        let warm = Accel::build(
+            AccelKind::Bvh,
+            g,
+            &g.top_level_options(&BuildOptions::default()),
+        )?;
+        trace_indexed(&warm, g, &rays, false, false, &|h| h.prim);
+    }
     let mut results: Vec<(Method, Vec<FrameResult>)> = Vec::new();
     let mut reference: Vec<Vec<Answer>> = Vec::new();
     for &method in methods {
@@ -119,7 +129,8 @@ pub fn run_motion(
                     let report = match &mut updater {
                         None => {
                             let start = Instant::now();
-                            let u = Updater::new(g, strategy, &BuildOptions::default())?;
+                            let options = g.top_level_options(&BuildOptions::default());
+                            let u = Updater::new(g, strategy, &options)?;
                             let ms = start.elapsed().as_secs_f64() * 1e3;
                             let cost = u.bvh().sah_cost(costs);
                             updater = Some(u);
@@ -176,7 +187,8 @@ pub fn run_motion(
                     let start = Instant::now();
                     let mut g = g.clone();
                     g.rebuild_bottom_levels(AccelKind::Bvh, &BuildOptions::default())?;
-                    let accel = Accel::build(AccelKind::Bvh2, &g, &BuildOptions::default())?;
+                    let options = g.top_level_options(&BuildOptions::default());
+                    let accel = Accel::build(AccelKind::Bvh2, &g, &options)?;
                     let ms = start.elapsed().as_secs_f64() * 1e3;
                     let cost = accel.sah_cost(costs).unwrap_or(0.0);
                     let t = trace_indexed(&accel, &g, &rays, false, false, &index);
@@ -304,7 +316,7 @@ pub fn write_report(
         writeln!(md, "## {} ({})\n", run.scene, run.what)?;
         writeln!(
             md,
-            "{} frames, {} camera rays a frame. Update ms and trace ms are means over frames; SAH cost is the \
+            "{} frames, {} camera rays a frame. Update ms is the mean over the frames after the first (which builds every strategy's tree), so a policy's rare rebuilds count in it; trace ms is the median over frames; frame ms is their sum; SAH cost is the \
              binary tree's for `bvh2` rows and the 8-wide tree's (one traversal step a wide node) for `bvh8` rows; mismatches are rays \
              whose answer differs from the first strategy's in the same frame.\n",
             run.results.first().map_or(0, |r| r.1.len()),
@@ -313,13 +325,13 @@ pub fn write_report(
         writeln!(md, "| strategy | update ms | trace ms | frame ms | SAH first | SAH max | SAH last | rebuilds | rebuild frames | mismatches |")?;
         writeln!(md, "|---|---:|---:|---:|---:|---:|---:|---:|---|---:|")?;
         for (m, frames) in &run.results {
-            let n = frames.len().max(1) as f64;
             // The first frame builds the tree for every strategy: the means are over the
             // updates after it.
             let later = &frames[1.min(frames.len())..];
             let l = later.len().max(1) as f64;
             let upd = later.iter().map(|f| f.update_ms).sum::<f64>() / l;
-            let tr = frames.iter().map(|f| f.trace_ms).sum::<f64>() / n;
+            let tr = crate::median(&frames.iter().map(|f| f.trace_ms).collect::<Vec<_>>())
+                .unwrap_or(0.0);
             let max = frames.iter().map(|f| f.sah_cost).fold(0.0, f64::max);
             let rebuild_frames: Vec<usize> = later
                 .iter()

@@ -73,16 +73,19 @@ pub struct Updater {
 }
 
 impl Updater {
-    /// Build the first tree over `prims` (with the strategy's builder, else `options`').
+    /// Build the first tree over `prims` with `options`, its builder replaced by the
+    /// strategy's where the strategy names one.
     pub fn new<P: Primitives + ?Sized>(
         prims: &P,
         strategy: UpdateStrategy,
         options: &BuildOptions,
     ) -> Result<Self, BuildError> {
+        // The strategy's builder, with the rest of the caller's options (leaf size, costs).
         let options = match strategy {
-            UpdateStrategy::Rebuild(b) | UpdateStrategy::Auto { builder: b, .. } => {
-                BuildOptions::new(b)
-            }
+            UpdateStrategy::Rebuild(b) | UpdateStrategy::Auto { builder: b, .. } => BuildOptions {
+                builder: crate::Builder::new(b),
+                ..options.clone()
+            },
             _ => options.clone(),
         };
         let bvh = Bvh::build_primitives(prims, &options)?;

@@ -332,3 +332,163 @@ fn a_missing_file_is_named_once_and_a_binary_file_is_called_one() {
     assert!(err.contains("binary file"), "{err}");
     assert!(!err.contains("panicked"), "{err}");
 }
+
+fn ok(out: &std::process::Output) {
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+}
+
+#[test]
+fn an_animation_writes_its_frames_and_a_gif() {
+    let dir = temp("frames");
+    let out = arbor(&[
+        "render",
+        "instances:4",
+        "--frames",
+        "3",
+        "--fps",
+        "6",
+        "--width",
+        "32",
+        "--height",
+        "24",
+        "--spp",
+        "1",
+        "-o",
+        dir.to_str().unwrap(),
+    ]);
+    ok(&out);
+    for f in ["frame_0000.png", "frame_0001.png", "frame_0002.png"] {
+        assert_eq!(image_size(&dir.join(f)), (32, 24), "{f}");
+    }
+    let gif = std::fs::read(dir.join("animation.gif")).unwrap();
+    assert_eq!(&gif[..6], b"GIF89a");
+    // The instances move: the first and last frames differ.
+    assert_ne!(
+        std::fs::read(dir.join("frame_0000.png")).unwrap(),
+        std::fs::read(dir.join("frame_0002.png")).unwrap()
+    );
+    // A deforming mesh from any scene, and bad counts said plainly.
+    ok(&arbor(&[
+        "render",
+        "default",
+        "--wave",
+        "0.05",
+        "--frames",
+        "2",
+        "--width",
+        "16",
+        "--height",
+        "12",
+        "--spp",
+        "1",
+        "-o",
+        temp("wave").to_str().unwrap(),
+    ]));
+    for (args, what) in [
+        (vec!["--frames", "0"], "--frames must be at least 1"),
+        (
+            vec!["--frames", "2", "--fps", "0"],
+            "--fps must be a positive number",
+        ),
+        (
+            vec!["--frames", "2", "--wave", "nan"],
+            "--wave must be a non-negative number",
+        ),
+    ] {
+        let mut a = vec!["render", "instances:2", "-o"];
+        let d = temp("bad-frames");
+        a.push(d.to_str().unwrap());
+        a.extend(args);
+        let out = arbor(&a);
+        assert!(!out.status.success());
+        let e = String::from_utf8_lossy(&out.stderr);
+        assert!(e.contains(what) && !e.contains("panicked"), "{e}");
+    }
+}
+
+#[test]
+fn instanced_scenes_report_their_trees_and_trace_like_their_flat_selves() {
+    let out = arbor(&["info", "instances:50", "--json"]);
+    ok(&out);
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(v["instances"], 50);
+    assert_eq!(v["instanced_meshes"], 1);
+    let one = v["bottom_bytes"].as_u64().unwrap();
+    let all = v["all_bytes"].as_u64().unwrap();
+    assert!(
+        all > one && all <= 2 * one + 200 * 50,
+        "{all} against {one}"
+    );
+    assert!(v["triangles_seen"].as_u64().unwrap() > 50 * 2000);
+    let trace = |extra: &[&str]| {
+        let mut a = vec![
+            "trace",
+            "instances:20",
+            "--workload",
+            "incoherent",
+            "--rays",
+            "20000",
+            "--json",
+        ];
+        a.extend(extra);
+        let out = arbor(&a);
+        ok(&out);
+        serde_json::from_slice::<serde_json::Value>(&out.stdout).unwrap()
+    };
+    let (inst, flat) = (trace(&[]), trace(&["--flatten"]));
+    assert_eq!(inst["ray_hash"], flat["ray_hash"]);
+    let (a, b) = (
+        inst["hits"].as_u64().unwrap(),
+        flat["hits"].as_u64().unwrap(),
+    );
+    assert!(a > 2000 && a.abs_diff(b) <= 2, "{a} against {b} hits");
+    for (spec, what) in [
+        ("instances:0", "no geometry"),
+        ("instances:x", "is not a count"),
+        ("instances:3:/no/such.obj", "/no/such.obj"),
+    ] {
+        let out = arbor(&["info", spec]);
+        assert!(!out.status.success());
+        let e = String::from_utf8_lossy(&out.stderr);
+        assert!(e.contains(what) && !e.contains("panicked"), "{spec}: {e}");
+    }
+}
+
+#[test]
+fn bench_updates_writes_a_report_with_every_strategy() {
+    let dir = temp("updates");
+    ok(&arbor(&[
+        "bench-updates",
+        "--mesh",
+        "default",
+        "--instances",
+        "instances:6",
+        "--flat",
+        "instances:3",
+        "--frames",
+        "4",
+        "--rays",
+        "256",
+        "--runs",
+        "1",
+        "--out",
+        dir.to_str().unwrap(),
+    ]));
+    let report = std::fs::read_to_string(dir.join("report.md")).unwrap();
+    for row in [
+        "| bvh2 refit |",
+        "| bvh2 auto-1.3-sah |",
+        "| bvh8 refit |",
+        "| bvh8 rebuild-lbvh |",
+        "| rebuild-all-levels |",
+        "| arbor instanced",
+        "| arbor flattened",
+    ] {
+        assert!(report.contains(row), "no `{row}` in\n{report}");
+    }
+    assert!(!report.contains("| NO |"), "{report}");
+}

@@ -103,7 +103,12 @@ pub fn render(scene: &Scene, accel: &dyn Query<SceneGeometry>, opt: &RenderOptio
     let casters = scene.shadow_casters().map(|g| {
         // The casters are a subset of primitives a tree was already built over, so this
         // build cannot fail where that one did not; an empty set has no tree.
-        let tree = Accel::build(AccelKind::Bvh, &g, &BuildOptions::default()).ok();
+        let tree = Accel::build(
+            AccelKind::Bvh,
+            &g,
+            &g.top_level_options(&BuildOptions::default()),
+        )
+        .ok();
         (g, tree)
     });
     let brute = Brute;

@@ -123,7 +123,11 @@ fn short(spec: &str) -> String {
 /// mesh's tree plus 200 bytes an instance.
 fn memory_line(scene: &Scene) -> Result<String> {
     let g = &scene.geometry;
-    let top = Accel::build(AccelKind::Bvh, g, &BuildOptions::default())?;
+    let top = Accel::build(
+        AccelKind::Bvh,
+        g,
+        &g.top_level_options(&BuildOptions::default()),
+    )?;
     let bottom = g.instances.bottom_bytes();
     let one = g.instances.bottom_levels()[0].bytes();
     let n = g.instances.len();
@@ -159,7 +163,11 @@ fn flat_comparison(a: &Args) -> Result<FlatComparison> {
     let start = std::time::Instant::now();
     let mut inst = g.clone();
     inst.rebuild_bottom_levels(AccelKind::Bvh, &BuildOptions::default())?;
-    let top = Accel::build(AccelKind::Bvh, &inst, &BuildOptions::default())?;
+    let top = Accel::build(
+        AccelKind::Bvh,
+        &inst,
+        &inst.top_level_options(&BuildOptions::default()),
+    )?;
     let inst_ms = start.elapsed().as_secs_f64() * 1e3;
     let (inst_rates, inst_answers) = rates(&top, &inst, &workloads, a.runs, &index);
     let agrees = |answers: &[Vec<arbor_bench::trace::Answer>]| {

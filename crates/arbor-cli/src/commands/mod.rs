@@ -63,6 +63,16 @@ impl BuildArgs {
         o
     }
 
+    /// The options of the tree over `g`: [`BuildArgs::options`], with one instance a leaf
+    /// where `g` has instances unless `--max-leaf` says otherwise
+    /// ([`SceneGeometry::top_level_options`]).
+    pub fn top_level_options(&self, g: &SceneGeometry) -> BuildOptions {
+        match self.max_leaf {
+            Some(_) => self.options(),
+            None => g.top_level_options(&self.options()),
+        }
+    }
+
     /// Check the numbers a user gave.
     pub fn check(&self) -> Result<()> {
         anyhow::ensure!(
@@ -114,12 +124,17 @@ pub fn build_accel(scene: &mut Scene, args: &BuildArgs) -> Result<(Accel<SceneGe
                 scene.name
             )
         })?;
-    let accel = Accel::build_with_layout(args.accel, &scene.geometry, &args.options(), args.layout)
-        .with_context(|| {
-            format!(
-                "cannot build an acceleration structure over `{}`",
-                scene.name
-            )
-        })?;
+    let accel = Accel::build_with_layout(
+        args.accel,
+        &scene.geometry,
+        &args.top_level_options(&scene.geometry),
+        args.layout,
+    )
+    .with_context(|| {
+        format!(
+            "cannot build an acceleration structure over `{}`",
+            scene.name
+        )
+    })?;
     Ok((accel, start.elapsed().as_secs_f64() * 1e3))
 }

@@ -178,7 +178,7 @@ fn animate(
             arbor_bvh::Accel::build_with_layout(
                 a.build.accel,
                 &posed.geometry,
-                &a.build.options(),
+                &a.build.top_level_options(&posed.geometry),
                 a.build.layout,
             )
         })?;
