@@ -432,7 +432,7 @@ pub fn write_report(
                     charts::LinePanel {
                         y_label: "frame ms (update + trace)",
                         series: &time,
-                        log: true,
+                        log: false,
                     },
                 ],
                 "frame",
