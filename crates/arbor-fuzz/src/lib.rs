@@ -86,11 +86,20 @@ pub fn scene_file(data: &[u8]) {
             return;
         }
     };
-    let n = Primitives::len(&scene.geometry);
-    assert_eq!(scene.material_of.len(), n);
+    let g = &scene.geometry;
+    let n = Primitives::len(g);
+    // A material for every loose triangle and sphere, and for every triangle of every
+    // instanced mesh.
+    assert_eq!(scene.material_of.len(), g.triangles.len() + g.spheres.len());
+    let levels = g.instances.bottom_levels();
+    assert_eq!(scene.instance_materials.len(), levels.len());
+    for (m, level) in scene.instance_materials.iter().zip(levels) {
+        assert_eq!(m.len(), level.prims.len());
+    }
     assert!(scene
         .material_of
         .iter()
+        .chain(scene.instance_materials.iter().flatten())
         .all(|&m| (m as usize) < scene.materials.len()));
     assert!(scene.camera.check().is_ok(), "{:?}", scene.camera);
     // Too large to render in a fuzzer's time: the limits are tested elsewhere.
