@@ -10,6 +10,11 @@
 //! built over [`Instances`] (any builder, any width) is then the top-level tree, and its hits
 //! carry the instance id beside the bottom level's primitive.
 //!
+//! An instance answers as one primitive: its nearest hit (closest-hit queries) or its first
+//! (any-hit queries). So the all-hits query over a top level lists at most one hit an
+//! instance, the nearest; a caller who needs every crossing of an instanced mesh asks its
+//! bottom level with the ray moved into its space.
+//!
 //! Exactness: where an instance's transform is the identity, or a translation only, the ray
 //! keeps its direction and only its origin moves, so the triangle test sees exactly the values
 //! it would see on the scene flattened into one mesh whenever those sums are exact (a
@@ -613,6 +618,15 @@ mod tests {
             .expect("the ray hits both copies");
         assert_eq!(h.instance, 1);
         assert_eq!(h.prim, 0);
+        // The batch queries answer alike, the instance id included.
+        let batch = tlas
+            .closest_hits(&instances, &[ray, ray], &crate::BatchOptions::default())
+            .unwrap();
+        assert_eq!(batch.answers, vec![Some(h), Some(h)]);
+        let any = tlas
+            .any_hits(&instances, &[ray], &crate::BatchOptions::default())
+            .unwrap();
+        assert_eq!(any.answers, vec![true]);
         let p = PreparedRay::new(&ray).unwrap();
         let mut nearer = Hit::none(1.0);
         nearer.prim = 5;
