@@ -450,6 +450,7 @@ fn instanced_scenes_report_their_trees_and_trace_like_their_flat_selves() {
         ("instances:0", "no geometry"),
         ("instances:x", "is not a count"),
         ("instances:3:/no/such.obj", "/no/such.obj"),
+        ("instances:3:", "give an OBJ file after the second colon"),
     ] {
         let out = arbor(&["info", spec]);
         assert!(!out.status.success());

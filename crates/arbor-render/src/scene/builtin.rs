@@ -55,6 +55,14 @@ pub(crate) fn load(spec: &str) -> Result<Option<Scene>, SceneError> {
         if n == 0 {
             return Err(SceneError::Empty(spec.to_string()));
         }
+        if file == Some("") {
+            return Err(SceneError::BadBuiltin {
+                spec: spec.to_string(),
+                message: "give an OBJ file after the second colon (instances:N:FILE.obj), \
+                          or none (instances:N, a torus)"
+                    .into(),
+            });
+        }
         if n > MAX_INSTANCES {
             return Err(SceneError::BadBuiltin {
                 spec: spec.to_string(),
