@@ -371,6 +371,44 @@ fn an_animation_writes_its_frames_and_a_gif() {
         std::fs::read(dir.join("frame_0000.png")).unwrap(),
         std::fs::read(dir.join("frame_0002.png")).unwrap()
     );
+    // Kept by refit or by the policy, the trees give exactly the frames a rebuild gives.
+    let frames = |scene: &str, update: &str, extra: &[&str]| {
+        let d = temp(&format!("update-{}-{update}", scene.replace(':', "-")));
+        let mut args = vec![
+            "render",
+            scene,
+            "--frames",
+            "4",
+            "--fps",
+            "2",
+            "--width",
+            "24",
+            "--height",
+            "18",
+            "--spp",
+            "1",
+            "--update",
+            update,
+            "-o",
+            d.to_str().unwrap(),
+        ];
+        args.extend(extra);
+        let out = arbor(&args);
+        ok(&out);
+        let stderr = String::from_utf8_lossy(&out.stderr).into_owned();
+        let pngs: Vec<Vec<u8>> = (0..4)
+            .map(|k| std::fs::read(d.join(format!("frame_{k:04}.png"))).unwrap())
+            .collect();
+        (pngs, stderr)
+    };
+    for (scene, extra) in [("default", vec!["--wave", "0.1"]), ("instances:6", vec![])] {
+        let (rebuilt, _) = frames(scene, "rebuild", &extra);
+        for update in ["refit", "auto"] {
+            let (kept, said) = frames(scene, update, &extra);
+            assert!(kept == rebuilt, "{scene} --update {update}: other frames");
+            assert!(said.contains("kept up to date"), "{said}");
+        }
+    }
     // A deforming mesh from any scene, and bad counts said plainly.
     ok(&arbor(&[
         "render",

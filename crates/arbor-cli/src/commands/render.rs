@@ -2,7 +2,8 @@ use std::path::PathBuf;
 
 use anyhow::Result;
 use arbor_bvh::Vec3;
-use arbor_render::{render, Encoding, Format, RenderOptions};
+use arbor_bvh::{Permute, Query, UpdateStrategy};
+use arbor_render::{render, Encoding, Format, RenderOptions, SceneGeometry};
 
 use super::{build_accel, load_scene, BuildArgs};
 
@@ -54,8 +55,29 @@ pub struct Args {
     /// largest side (for example 0.05): a deforming mesh for `--frames`.
     #[arg(long, value_name = "FRACTION")]
     pub wave: Option<f32>,
+    /// How `--frames` keeps the tree fit as the scene moves: `rebuild` every frame (with
+    /// `--accel` and `--builder`), `refit` the first frame's tree, or `auto`, the default
+    /// policy (refit until the SAH cost passes 1.3 times the last build's, then rebuild with
+    /// `--builder`). `refit` and `auto` keep an 8-wide tree for a scene of triangles only,
+    /// else a binary one. The frames are the same whichever is chosen; only the time differs.
+    #[arg(long, value_enum, default_value = "rebuild")]
+    pub update: Update,
     #[command(flatten)]
     pub build: BuildArgs,
+}
+
+/// The `--update` choices of `render --frames`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum Update {
+    Rebuild,
+    Refit,
+    Auto,
+}
+
+/// The tree `render --frames` keeps from frame to frame under `--update refit|auto`.
+enum Kept {
+    Wide(arbor_bvh::WideUpdater),
+    Binary(arbor_bvh::Updater),
 }
 
 /// A point given as `X,Y,Z`.
@@ -130,8 +152,8 @@ pub fn run(a: Args) -> Result<()> {
     Ok(())
 }
 
-/// `render --frames`: each frame posed, its top-level tree built anew (instanced meshes keep
-/// theirs), rendered and written; then the animated preview.
+/// `render --frames`: each frame posed, its tree built anew or kept by `--update` (instanced
+/// meshes keep theirs), rendered and written; then the animated preview.
 fn animate(
     a: &Args,
     mut scene: arbor_render::Scene,
@@ -170,25 +192,93 @@ fn animate(
         .expect("static template")
         .progress_chars("=> "),
     );
+    let strategy = match a.update {
+        Update::Rebuild => None,
+        Update::Refit => Some(UpdateStrategy::Refit),
+        Update::Auto => Some(match UpdateStrategy::DEFAULT {
+            UpdateStrategy::Auto { growth, .. } => UpdateStrategy::Auto {
+                growth,
+                builder: a.build.builder,
+            },
+            other => other,
+        }),
+    };
     let start = std::time::Instant::now();
     let mut images = Vec::with_capacity(frames as usize);
+    let mut kept: Option<Kept> = None;
+    let mut rebuilt = Vec::new();
     for k in 0..frames {
         let posed = scene.at_time(k as f32 / a.fps)?;
-        let accel = pool.install(|| {
-            arbor_bvh::Accel::build_with_layout(
-                a.build.accel,
-                &posed.geometry,
-                &a.build.top_level_options(&posed.geometry),
-                a.build.layout,
-            )
-        })?;
-        let image = pool.install(|| render(&posed, &accel, &opt));
+        let g = &posed.geometry;
+        let options = a.build.top_level_options(g);
+        let image = match strategy {
+            None => {
+                let accel = pool.install(|| {
+                    arbor_bvh::Accel::build_with_layout(a.build.accel, g, &options, a.build.layout)
+                })?;
+                pool.install(|| render(&posed, &accel, &opt))
+            }
+            Some(strategy) => {
+                let tree = pool.install(|| -> Result<&dyn Query<SceneGeometry>> {
+                    match &mut kept {
+                        None => {
+                            let isa = arbor_bvh::Isa::from_env().map_err(anyhow::Error::msg)?;
+                            let wide = a.build.accel.width() == 8;
+                            kept = Some(match g.as_triangles() {
+                                Some(tris) if wide => Kept::Wide(arbor_bvh::WideUpdater::new(
+                                    tris, strategy, &options, isa,
+                                )?),
+                                _ => Kept::Binary(arbor_bvh::Updater::new(g, strategy, &options)?),
+                            });
+                        }
+                        Some(Kept::Wide(u)) => {
+                            if u.update(&g.triangles)?.rebuilt {
+                                rebuilt.push(k);
+                            }
+                        }
+                        Some(Kept::Binary(u)) => {
+                            if u.update(g)?.rebuilt {
+                                rebuilt.push(k);
+                            }
+                        }
+                    }
+                    Ok(match kept.as_ref().expect("made above") {
+                        Kept::Wide(u) => u.tree(),
+                        Kept::Binary(u) => u.bvh(),
+                    })
+                })?;
+                pool.install(|| render(&posed, tree, &opt))
+            }
+        };
         let path = dir.join(format!("frame_{k:04}.png"));
         image.save(&path, encoding).map_err(anyhow::Error::msg)?;
         images.push(image);
         bar.inc(1);
     }
     bar.finish_and_clear();
+    if let (Some(s), Some(kept)) = (strategy, &kept) {
+        let tree = match kept {
+            Kept::Wide(_) => "8-wide",
+            Kept::Binary(_) => "binary",
+        };
+        let when = if rebuilt.is_empty() {
+            "never rebuilt".to_string()
+        } else {
+            format!(
+                "rebuilt at frame{} {}",
+                if rebuilt.len() > 1 { "s" } else { "" },
+                rebuilt
+                    .iter()
+                    .map(|k| k.to_string())
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            )
+        };
+        eprintln!(
+            "update {}: one {tree} tree kept up to date from frame 0; {when}",
+            s.name()
+        );
+    }
     let gif = dir.join("animation.gif");
     arbor_render::save_gif(&images, a.fps, encoding, &gif).map_err(anyhow::Error::msg)?;
     eprintln!(
