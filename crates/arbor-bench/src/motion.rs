@@ -13,8 +13,7 @@ use std::time::Instant;
 
 use anyhow::{Context, Result};
 use arbor_bvh::{
-    Accel, AccelKind, BuildOptions, BuilderKind, Isa, Primitives, Query, Ray, SahCosts,
-    UpdateStrategy, Updater, WideUpdater,
+    Accel, AccelKind, BuildOptions, BuilderKind, Isa, Ray, SahCosts, UpdateStrategy, UpdatedTree,
 };
 use arbor_render::{Scene, SceneGeometry, Wave};
 use indicatif::{ProgressBar, ProgressStyle};
@@ -26,10 +25,11 @@ use crate::workloads::{generate, Frame, Workload};
 /// How the tree of a frame is made.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum Method {
-    /// A binary tree kept by an [`Updater`] (traced as it is, reading the scene's primitives).
+    /// A binary tree kept by a strategy (traced as it is, reading the scene's primitives).
     Binary(UpdateStrategy),
-    /// The 8-wide tree of triangle blocks (the default accelerator) kept by a
-    /// [`WideUpdater`]: a refit regrows it directly, a rebuild collapses a new binary tree.
+    /// The 8-wide tree of triangle blocks (the default accelerator) kept by a strategy: a
+    /// refit regrows it directly, a rebuild collapses a new binary tree
+    /// ([`arbor_bvh::WideUpdater`]).
     Wide(UpdateStrategy),
     /// Instances only: every instanced mesh's tree and the top level rebuilt each frame.
     RebuildAll,
@@ -119,21 +119,21 @@ pub fn run_motion(
             &format!("{} {}", scene.name, method.name()),
         );
         let mut frames = Vec::with_capacity(plan.frames);
-        let mut updater: Option<Updater> = None;
-        let mut wide: Option<WideUpdater> = None;
+        let mut kept: Option<UpdatedTree> = None;
         for (k, pose) in poses.iter().enumerate() {
             let g = &pose.geometry;
             let index = g.flat_index();
             let (update_ms, sah_cost, rebuilt, answers, trace_ms) = match method {
-                Method::Binary(strategy) => {
-                    let report = match &mut updater {
+                Method::Binary(strategy) | Method::Wide(strategy) => {
+                    let report = match &mut kept {
                         None => {
                             let start = Instant::now();
                             let options = g.top_level_options(&BuildOptions::default());
-                            let u = Updater::new(g, strategy, &options)?;
+                            let wide = matches!(method, Method::Wide(_)).then(Isa::best);
+                            let u = UpdatedTree::new(g, strategy, &options, wide)?;
                             let ms = start.elapsed().as_secs_f64() * 1e3;
-                            let cost = u.bvh().sah_cost(costs);
-                            updater = Some(u);
+                            let cost = u.sah_cost(costs);
+                            kept = Some(u);
                             (ms, cost, true)
                         }
                         Some(u) => {
@@ -141,46 +141,8 @@ pub fn run_motion(
                             (r.ms, r.sah_cost, r.rebuilt)
                         }
                     };
-                    let tree = updater.as_ref().expect("made above").bvh();
-                    let t = trace_indexed(
-                        tree as &dyn Query<SceneGeometry>,
-                        g,
-                        &rays,
-                        false,
-                        false,
-                        &index,
-                    );
-                    (report.0, report.1, report.2, t.answers, t.seconds * 1e3)
-                }
-                Method::Wide(strategy) => {
-                    let report = match &mut wide {
-                        None => {
-                            let start = Instant::now();
-                            let u = WideUpdater::new(
-                                &g.triangles,
-                                strategy,
-                                &BuildOptions::default(),
-                                Isa::best(),
-                            )?;
-                            let ms = start.elapsed().as_secs_f64() * 1e3;
-                            let cost = u.tree().sah_cost(costs);
-                            wide = Some(u);
-                            (ms, cost, true)
-                        }
-                        Some(u) => {
-                            let r = u.update(&g.triangles)?;
-                            (r.ms, r.sah_cost, r.rebuilt)
-                        }
-                    };
-                    let tree = wide.as_ref().expect("made above").tree();
-                    let t = trace_indexed(
-                        tree as &dyn Query<SceneGeometry>,
-                        g,
-                        &rays,
-                        false,
-                        false,
-                        &index,
-                    );
+                    let tree = kept.as_ref().expect("made above").query();
+                    let t = trace_indexed(tree, g, &rays, false, false, &index);
                     (report.0, report.1, report.2, t.answers, t.seconds * 1e3)
                 }
                 Method::RebuildAll => {
@@ -268,28 +230,40 @@ pub struct FlatComparison {
     pub scene: String,
     pub instances: usize,
     pub triangles_seen: usize,
-    /// (contender, build ms, bytes, [Mrays/s of primary, incoherent, shadow], agreement with the flat tree).
-    pub rows: Vec<(String, f64, usize, [f64; 3], bool)>,
+    pub rows: Vec<FlatRow>,
 }
 
-/// Trace the three workloads with `accel` over `g`, median Mrays/s of `runs`, and the answers.
-pub fn rates<P: Primitives + Sync + ?Sized>(
-    accel: &dyn Query<P>,
-    g: &P,
+/// One contender of a [`FlatComparison`].
+pub struct FlatRow {
+    pub contender: String,
+    pub build_ms: f64,
+    pub bytes: usize,
+    /// Mrays/s of the primary, incoherent and shadow workloads.
+    pub mrays: [f64; 3],
+    /// Whether every workload's answers agree with the flat tree's.
+    pub agrees: bool,
+}
+
+/// A ray set's answers (closest hits, or occlusion when asked) and the seconds tracing took.
+pub type Tracer<'a> = dyn Fn(&[Ray], bool) -> (Vec<Answer>, f64) + 'a;
+
+/// Trace the three workloads with `trace` (the answers of a ray set, closest hits or
+/// occlusion when asked, and the seconds the tracing took): the median Mrays/s of `runs`
+/// after a warm-up, and the answers.
+pub fn rates(
+    trace: &Tracer,
     workloads: &[Vec<Ray>; 3],
     runs: usize,
-    index: &dyn Fn(&arbor_bvh::Hit) -> u32,
 ) -> ([f64; 3], Vec<Vec<Answer>>) {
     let mut out = [0.0; 3];
     let mut answers = Vec::new();
     for (i, (w, rays)) in Workload::ALL.iter().zip(workloads).enumerate() {
-        let shadow = w.is_shadow();
         let mut times = Vec::new();
         let mut last = Vec::new();
         for _ in 0..=runs {
-            let t = trace_indexed(accel, g, rays, shadow, false, index);
-            times.push(t.seconds);
-            last = t.answers;
+            let (a, seconds) = trace(rays, w.is_shadow());
+            times.push(seconds);
+            last = a;
         }
         times.remove(0);
         out[i] = rays.len() as f64 / crate::median(&times).unwrap_or(f64::NAN) / 1e6;
@@ -451,14 +425,17 @@ pub fn write_report(
         writeln!(md, "Full workloads (2^20 rays each) of the instanced scene's frame, the same rays for every row; Mrays/s, median of the runs.\n")?;
         writeln!(md, "| contender | build ms | bytes | primary | incoherent | shadow | agrees with the flat tree |")?;
         writeln!(md, "|---|---:|---:|---:|---:|---:|---|")?;
-        for (name, build, bytes, r, agrees) in &f.rows {
+        for r in &f.rows {
             writeln!(
                 md,
-                "| {name} | {build:.1} | {bytes} | {:.2} | {:.2} | {:.2} | {} |",
-                r[0],
-                r[1],
-                r[2],
-                if *agrees { "yes" } else { "NO" }
+                "| {} | {:.1} | {} | {:.2} | {:.2} | {:.2} | {} |",
+                r.contender,
+                r.build_ms,
+                r.bytes,
+                r.mrays[0],
+                r.mrays[1],
+                r.mrays[2],
+                if r.agrees { "yes" } else { "NO" }
             )?;
         }
         writeln!(md)?;

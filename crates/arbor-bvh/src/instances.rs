@@ -387,10 +387,6 @@ impl<P: Primitives + Send> Primitives for Instances<P> {
         inst.world_bounds(self.bottom[inst.object as usize].bounds)
     }
 
-    fn centroid(&self, i: usize) -> Vec3 {
-        self.bounds(i).center()
-    }
-
     /// The nearest hit in instance `i`: its primitive as `prim`, the instance id as
     /// `instance` (the top level's `id` is not what a hit reports).
     #[inline]

@@ -58,7 +58,7 @@ pub use query::{
     TraversalStats, WindingNumbers, DEFAULT_BETA,
 };
 pub use rng::SplitMix64;
-pub use update::{UpdateReport, UpdateStrategy, Updater, WideUpdater};
+pub use update::{UpdateReport, UpdateStrategy, UpdatedTree, Updater, WideUpdater};
 pub use wide::{Indexed, Isa, Leaves, TriangleBlocks, WideBvh, WideNode, WideValidationError};
 
 /// Re-exported so users name the same vector type as the library.

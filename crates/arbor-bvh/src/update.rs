@@ -12,8 +12,8 @@
 use std::time::Instant;
 
 use crate::{
-    optimize_rounds, BuildError, BuildOptions, BuilderKind, Bvh, Isa, Primitives, SahCosts,
-    Triangle, TriangleBlocks, TriangleMesh, WideBvh,
+    optimize_rounds, BuildError, BuildOptions, BuilderKind, Bvh, Isa, Permute, Primitives, Query,
+    SahCosts, Triangle, TriangleBlocks, TriangleMesh, WideBvh,
 };
 
 /// What to do to the tree when its primitives have moved.
@@ -188,11 +188,6 @@ impl WideUpdater {
     pub fn update(&mut self, triangles: &[Triangle]) -> Result<UpdateReport, BuildError> {
         let start = Instant::now();
         let costs = self.binary.costs;
-        let collapse = |this: &mut Self, mesh: &TriangleMesh| -> Result<(), BuildError> {
-            this.binary.update(mesh)?;
-            this.tree = WideBvh::over_triangles(this.binary.bvh(), triangles, this.isa);
-            Ok(())
-        };
         let rebuilt = match self.binary.strategy {
             UpdateStrategy::Refit => {
                 self.tree.refit(triangles);
@@ -205,20 +200,19 @@ impl WideUpdater {
                     self.binary
                         .rebuild(&TriangleMesh::new(triangles.to_vec()))?;
                     self.tree = WideBvh::over_triangles(self.binary.bvh(), triangles, self.isa);
-                    self.built_cost = self.tree.sah_cost(costs);
                 }
                 grown
             }
-            UpdateStrategy::Rebuild(_) => {
-                collapse(self, &TriangleMesh::new(triangles.to_vec()))?;
-                self.built_cost = self.tree.sah_cost(costs);
-                true
-            }
-            UpdateStrategy::RefitOptimize { .. } => {
-                collapse(self, &TriangleMesh::new(triangles.to_vec()))?;
-                false
+            // A rebuild, or a refit with reinsertion: the binary tree's update, collapsed.
+            UpdateStrategy::Rebuild(_) | UpdateStrategy::RefitOptimize { .. } => {
+                let report = self.binary.update(&TriangleMesh::new(triangles.to_vec()))?;
+                self.tree = WideBvh::over_triangles(self.binary.bvh(), triangles, self.isa);
+                report.rebuilt
             }
         };
+        if rebuilt {
+            self.built_cost = self.tree.sah_cost(costs);
+        }
         Ok(UpdateReport {
             rebuilt,
             ms: start.elapsed().as_secs_f64() * 1e3,
@@ -228,37 +222,123 @@ impl WideUpdater {
     }
 }
 
-#[cfg(test)]
-mod tests {
-    use super::*;
-    use crate::{Aabb, Brute, Query, Ray, SplitMix64, Triangle, TriangleMesh, Vec3};
+/// A tree kept by an update strategy over a primitive set: the 8-wide tree of triangle blocks
+/// ([`WideUpdater`]) where the set holds triangles only and a wide tree is asked for, else
+/// the binary tree ([`Updater`]).
+#[derive(Clone, Debug)]
+pub enum UpdatedTree {
+    Binary(Updater),
+    Wide(WideUpdater),
+}
 
-    /// Triangles scattered in a unit cube that drift apart, each along its own direction.
-    fn drifted(base: &[Triangle], velocity: &[Vec3], time: f32) -> TriangleMesh {
-        TriangleMesh::new(
-            base.iter()
-                .zip(velocity)
-                .map(|(t, v)| Triangle {
-                    v: t.v.map(|p| p + *v * time),
-                })
-                .collect(),
-        )
+impl UpdatedTree {
+    /// Build the first tree over `prims`: 8-wide on `wide`'s ISA when given and `prims`
+    /// holds triangles only, else binary.
+    pub fn new<P: Permute>(
+        prims: &P,
+        strategy: UpdateStrategy,
+        options: &BuildOptions,
+        wide: Option<Isa>,
+    ) -> Result<Self, BuildError> {
+        Ok(match (wide, prims.as_triangles()) {
+            (Some(isa), Some(tris)) => {
+                UpdatedTree::Wide(WideUpdater::new(tris, strategy, options, isa)?)
+            }
+            _ => UpdatedTree::Binary(Updater::new(prims, strategy, options)?),
+        })
     }
 
-    #[test]
-    fn every_strategy_keeps_a_valid_tree_that_answers_like_brute_force() {
-        let mut r = SplitMix64::new(3);
+    /// Bring the tree up to date with `prims` (the same primitives, moved), timed.
+    pub fn update<P: Permute>(&mut self, prims: &P) -> Result<UpdateReport, BuildError> {
+        match self {
+            UpdatedTree::Binary(u) => u.update(prims),
+            UpdatedTree::Wide(u) => u.update(prims.as_triangles().ok_or(BuildError::NotTriangles)?),
+        }
+    }
+
+    /// The tree as it stands, to query.
+    pub fn query<P: Primitives + ?Sized>(&self) -> &dyn Query<P> {
+        match self {
+            UpdatedTree::Binary(u) => u.bvh(),
+            UpdatedTree::Wide(u) => u.tree(),
+        }
+    }
+
+    /// Its SAH cost (one traversal step a wide node).
+    pub fn sah_cost(&self, costs: SahCosts) -> f64 {
+        match self {
+            UpdatedTree::Binary(u) => u.bvh().sah_cost(costs),
+            UpdatedTree::Wide(u) => u.tree().sah_cost(costs),
+        }
+    }
+
+    /// Children a node: 2 or 8.
+    pub fn width(&self) -> usize {
+        match self {
+            UpdatedTree::Binary(_) => 2,
+            UpdatedTree::Wide(_) => 8,
+        }
+    }
+}
+
+/// What the tests of moving trees share: small triangles scattered in a unit cube that drift
+/// apart, each along its own direction, and rays through them.
+#[cfg(test)]
+pub(crate) struct Drift {
+    pub base: Vec<Triangle>,
+    pub velocity: Vec<crate::Vec3>,
+    pub rays: Vec<crate::Ray>,
+}
+
+#[cfg(test)]
+impl Drift {
+    /// `n` triangles moving at up to `speed` / 2 along each axis, and `rays` rays.
+    pub fn new(seed: u64, n: usize, speed: f32, rays: usize) -> Self {
+        use crate::{Ray, SplitMix64, Vec3};
+        let mut r = SplitMix64::new(seed);
         let mut p = || Vec3::new(r.next_f32(), r.next_f32(), r.next_f32());
-        let base: Vec<Triangle> = (0..800)
+        let base: Vec<Triangle> = (0..n)
             .map(|_| {
                 let c = p();
                 Triangle::new(c, c + (p() - 0.5) * 0.1, c + (p() - 0.5) * 0.1)
             })
             .collect();
-        let velocity: Vec<Vec3> = (0..base.len()).map(|_| (p() - 0.5) * 2.0).collect();
-        let rays: Vec<Ray> = (0..300)
+        let velocity = (0..n).map(|_| (p() - 0.5) * speed).collect();
+        let rays = (0..rays)
             .map(|_| Ray::new(p() * 4.0 - 6.0, p() - 0.2))
             .collect();
+        Self {
+            base,
+            velocity,
+            rays,
+        }
+    }
+
+    /// The triangles at `time`.
+    pub fn at(&self, time: f32) -> Vec<Triangle> {
+        self.base
+            .iter()
+            .zip(&self.velocity)
+            .map(|(t, v)| Triangle {
+                v: t.v.map(|q| q + *v * time),
+            })
+            .collect()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::{Aabb, Brute, Query};
+
+    /// The drifting triangles at `time`, as a mesh.
+    fn drifted(d: &Drift, time: f32) -> TriangleMesh {
+        TriangleMesh::new(d.at(time))
+    }
+
+    #[test]
+    fn every_strategy_keeps_a_valid_tree_that_answers_like_brute_force() {
+        let d = Drift::new(3, 800, 2.0, 300);
         for strategy in [
             UpdateStrategy::Refit,
             UpdateStrategy::RefitOptimize { rounds: 2 },
@@ -268,22 +348,18 @@ mod tests {
                 builder: BuilderKind::Sah,
             },
         ] {
-            let mut u = Updater::new(
-                &drifted(&base, &velocity, 0.0),
-                strategy,
-                &BuildOptions::default(),
-            )
-            .unwrap();
+            let mut u =
+                Updater::new(&drifted(&d, 0.0), strategy, &BuildOptions::default()).unwrap();
             let mut rebuilt = 0;
             let mut refit_costs = Vec::new();
             for frame in 1..=10 {
-                let mesh = drifted(&base, &velocity, frame as f32 * 0.2);
+                let mesh = drifted(&d, frame as f32 * 0.2);
                 let report = u.update(&mesh).unwrap();
                 rebuilt += report.rebuilt as usize;
                 refit_costs.push(report.sah_cost);
                 let boxes: Vec<Aabb> = (0..mesh.len()).map(|i| mesh.bounds(i)).collect();
                 u.bvh().validate(&boxes).unwrap();
-                for ray in &rays {
+                for ray in &d.rays {
                     assert_eq!(
                         u.bvh().closest_hit(&mesh, ray),
                         Brute.closest_hit(&mesh, ray)
@@ -313,18 +389,7 @@ mod tests {
 
     #[test]
     fn the_wide_updater_keeps_exact_answers_and_rebuilds_by_the_policy() {
-        let mut r = SplitMix64::new(5);
-        let mut p = || Vec3::new(r.next_f32(), r.next_f32(), r.next_f32());
-        let base: Vec<Triangle> = (0..600)
-            .map(|_| {
-                let c = p();
-                Triangle::new(c, c + (p() - 0.5) * 0.1, c + (p() - 0.5) * 0.1)
-            })
-            .collect();
-        let velocity: Vec<Vec3> = (0..base.len()).map(|_| (p() - 0.5) * 2.0).collect();
-        let rays: Vec<Ray> = (0..200)
-            .map(|_| Ray::new(p() * 4.0 - 6.0, p() - 0.2))
-            .collect();
+        let d = Drift::new(5, 600, 2.0, 200);
         for strategy in [
             UpdateStrategy::Refit,
             UpdateStrategy::RefitOptimize { rounds: 1 },
@@ -335,15 +400,15 @@ mod tests {
             },
         ] {
             let mut u =
-                WideUpdater::new(&base, strategy, &BuildOptions::default(), Isa::best()).unwrap();
+                WideUpdater::new(&d.base, strategy, &BuildOptions::default(), Isa::best()).unwrap();
             let mut rebuilt = 0;
             for frame in 1..=8 {
-                let mesh = drifted(&base, &velocity, frame as f32 * 0.2);
+                let mesh = drifted(&d, frame as f32 * 0.2);
                 let report = u.update(&mesh.triangles).unwrap();
                 rebuilt += report.rebuilt as usize;
                 let boxes: Vec<Aabb> = (0..mesh.len()).map(|i| mesh.bounds(i)).collect();
                 u.tree().validate(&boxes).unwrap();
-                for ray in &rays {
+                for ray in &d.rays {
                     assert_eq!(
                         u.tree().closest_hit(&mesh, ray),
                         Brute.closest_hit(&mesh, ray)

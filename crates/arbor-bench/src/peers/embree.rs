@@ -394,6 +394,22 @@ pub struct EmbreeScene {
     instance_first: Option<Vec<u32>>,
 }
 
+/// A new Embree device of `threads` threads whose allocations the memory monitor counts from
+/// zero (the bytes a build reports).
+fn counted_device(api: &Api, threads: usize) -> Result<RTCDevice, String> {
+    let config = CString::new(format!("threads={threads},verbose=0")).expect("no NUL");
+    // SAFETY: a plain call into Embree's C API; the device is released by the scene's Drop.
+    unsafe {
+        let device = (api.new_device)(config.as_ptr());
+        if device.is_null() {
+            return Err("rtcNewDevice failed".into());
+        }
+        ALLOCATED.store(0, Ordering::Relaxed);
+        (api.set_memory_monitor)(device, monitor, std::ptr::null_mut());
+        Ok(device)
+    }
+}
+
 /// A triangle geometry over `tris` (unshared vertices, index i for triangle i), not yet
 /// committed.
 ///
@@ -447,15 +463,9 @@ impl EmbreeScene {
         quality: Quality,
         packets: bool,
     ) -> Result<Box<dyn Peer>, String> {
-        let config = CString::new(format!("threads={threads},verbose=0")).expect("no NUL");
+        let device = counted_device(api, threads)?;
         // SAFETY: plain calls into Embree's C API with buffers it allocated and sized for us.
         unsafe {
-            let device = (api.new_device)(config.as_ptr());
-            if device.is_null() {
-                return Err("rtcNewDevice failed".into());
-            }
-            ALLOCATED.store(0, Ordering::Relaxed);
-            (api.set_memory_monitor)(device, monitor, std::ptr::null_mut());
             let q = match quality {
                 Quality::Medium => RTC_BUILD_QUALITY_MEDIUM,
                 Quality::High => RTC_BUILD_QUALITY_HIGH,
@@ -498,15 +508,9 @@ impl EmbreeScene {
         instance_first: Vec<u32>,
         threads: usize,
     ) -> Result<Box<dyn Peer>, String> {
-        let config = CString::new(format!("threads={threads},verbose=0")).expect("no NUL");
+        let device = counted_device(api, threads)?;
         // SAFETY: plain calls into Embree's C API; every scene made here is released by Drop.
         unsafe {
-            let device = (api.new_device)(config.as_ptr());
-            if device.is_null() {
-                return Err("rtcNewDevice failed".into());
-            }
-            ALLOCATED.store(0, Ordering::Relaxed);
-            (api.set_memory_monitor)(device, monitor, std::ptr::null_mut());
             let q = RTC_BUILD_QUALITY_MEDIUM;
             let mut peer = EmbreeScene {
                 api,

@@ -174,15 +174,11 @@ pub fn embree_instanced(
         .iter()
         .map(|b| &b.prims.triangles[..])
         .collect();
-    let mut first = Vec::with_capacity(g.instances.instances().len());
-    let mut seen = g.triangles.len() as u32;
     let instances: Vec<(u32, [f32; 12])> = g
         .instances
         .instances()
         .iter()
         .map(|inst| {
-            first.push(seen);
-            seen += meshes[inst.object as usize].len() as u32;
             let m = inst.transform.matrix3;
             let t = inst.transform.translation;
             let xfm = [
@@ -197,7 +193,7 @@ pub fn embree_instanced(
         &g.triangles,
         &meshes,
         &instances,
-        first,
+        g.instance_first(),
         threads,
     )
 }

@@ -45,6 +45,8 @@ pub enum BuildError {
     Isa(String),
     #[error(transparent)]
     Instances(#[from] crate::InstanceError),
+    #[error("the primitives no longer hold triangles only, which an 8-wide tree of triangle blocks needs")]
+    NotTriangles,
 }
 
 impl BuildInput {

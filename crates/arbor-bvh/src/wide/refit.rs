@@ -52,37 +52,22 @@ impl<const N: usize> WideBvh<N, TriangleBlocks> {
 
 #[cfg(test)]
 mod tests {
-    use crate::{Brute, BuildOptions, Bvh, Isa, Query, Ray, SplitMix64, TriangleMesh, Vec3};
+    use crate::update::Drift;
+    use crate::{Brute, BuildOptions, Bvh, Isa, Query, TriangleMesh, Vec3};
 
     use super::*;
 
     #[test]
     fn a_refitted_wide_tree_validates_and_answers_like_brute_force() {
-        let mut r = SplitMix64::new(9);
-        let mut p = || Vec3::new(r.next_f32(), r.next_f32(), r.next_f32());
-        let base: Vec<Triangle> = (0..1500)
-            .map(|_| {
-                let c = p();
-                Triangle::new(c, c + (p() - 0.5) * 0.1, c + (p() - 0.5) * 0.1)
-            })
-            .collect();
-        let velocity: Vec<Vec3> = (0..base.len()).map(|_| p() - 0.5).collect();
-        let rays: Vec<Ray> = (0..400)
-            .map(|_| Ray::new(p() * 4.0 - 6.0, p() - 0.2))
-            .collect();
+        let d = Drift::new(9, 1500, 1.0, 400);
+        let (base, rays) = (&d.base, &d.rays);
         let mesh = TriangleMesh::new(base.clone());
         let bvh = Bvh::build_primitives(&mesh, &BuildOptions::default()).unwrap();
-        let mut wide4 = WideBvh::<4, TriangleBlocks>::over_triangles(&bvh, &base, Isa::best());
-        let mut wide8 = WideBvh::<8, TriangleBlocks>::over_triangles(&bvh, &base, Isa::best());
+        let mut wide4 = WideBvh::<4, TriangleBlocks>::over_triangles(&bvh, base, Isa::best());
+        let mut wide8 = WideBvh::<8, TriangleBlocks>::over_triangles(&bvh, base, Isa::best());
         let cost0 = wide8.sah_cost(crate::SahCosts::default());
         for frame in 1..=5 {
-            let mut moved: Vec<Triangle> = base
-                .iter()
-                .zip(&velocity)
-                .map(|(t, v)| Triangle {
-                    v: t.v.map(|q| q + *v * frame as f32),
-                })
-                .collect();
+            let mut moved = d.at(frame as f32);
             // One triangle collapses to a line: degenerate, never hit, still in its leaf.
             moved[7] = Triangle::new(Vec3::ZERO, Vec3::ONE, Vec3::splat(2.0));
             let mesh = TriangleMesh::new(moved.clone());
@@ -91,7 +76,7 @@ mod tests {
             wide8.refit(&moved);
             wide4.validate(&boxes).unwrap();
             wide8.validate(&boxes).unwrap();
-            for ray in &rays {
+            for ray in rays {
                 let want = Brute.closest_hit(&mesh, ray);
                 assert_eq!(wide4.closest_hit(&mesh, ray), want);
                 assert_eq!(wide8.closest_hit(&mesh, ray), want);

@@ -6,12 +6,12 @@ use std::path::PathBuf;
 use anyhow::{Context, Result};
 use arbor_bench::motion::{
     deforming, deforming_methods, instance_methods, rates, run_motion, write_report,
-    FlatComparison, MotionPlan,
+    FlatComparison, FlatRow, MotionPlan,
 };
-use arbor_bench::trace::agreement;
+use arbor_bench::trace::{agreement, trace_indexed, Answer};
 use arbor_bench::workloads::{generate, Frame, Workload};
-use arbor_bvh::{Accel, AccelKind, BuildOptions, Primitives};
-use arbor_render::Scene;
+use arbor_bvh::{Accel, AccelKind, BuildOptions, Hit, Primitives, Query, Ray};
+use arbor_render::{Scene, SceneGeometry};
 
 #[derive(clap::Args)]
 pub struct Args {
@@ -159,7 +159,8 @@ fn flat_comparison(a: &Args) -> Result<FlatComparison> {
     let flat = g.flattened();
     let flat_tree = Accel::build(AccelKind::Bvh, &flat, &BuildOptions::default())?;
     let flat_ms = start.elapsed().as_secs_f64() * 1e3;
-    let (flat_rates, flat_answers) = rates(&flat_tree, &flat, &workloads, a.runs, &|h| h.prim);
+    let (flat_rates, flat_answers) =
+        rates(&arbor(&flat_tree, &flat, &|h| h.prim), &workloads, a.runs);
     let start = std::time::Instant::now();
     let mut inst = g.clone();
     inst.rebuild_bottom_levels(AccelKind::Bvh, &BuildOptions::default())?;
@@ -169,36 +170,30 @@ fn flat_comparison(a: &Args) -> Result<FlatComparison> {
         &inst.top_level_options(&BuildOptions::default()),
     )?;
     let inst_ms = start.elapsed().as_secs_f64() * 1e3;
-    let (inst_rates, inst_answers) = rates(&top, &inst, &workloads, a.runs, &index);
-    let agrees = |answers: &[Vec<arbor_bench::trace::Answer>]| {
+    let (inst_rates, inst_answers) = rates(&arbor(&top, &inst, &index), &workloads, a.runs);
+    let agrees = |answers: &[Vec<Answer>]| {
         answers
             .iter()
             .zip(&flat_answers)
             .all(|(x, y)| agreement(y, x, frame.d).agrees())
     };
-    rows.push((
-        "arbor instanced (bvh8 over bvh8)".to_string(),
-        inst_ms,
-        top.bytes() + inst.instances.bottom_bytes(),
-        inst_rates,
-        agrees(&inst_answers),
-    ));
-    rows.push((
-        "arbor flattened (bvh8)".to_string(),
-        flat_ms,
-        flat_tree.bytes(),
-        flat_rates,
-        true,
-    ));
-    peer_rows(
-        a,
-        &scene,
-        &flat,
-        &workloads,
-        &flat_answers,
-        frame.d,
-        &mut rows,
-    )?;
+    rows.push(FlatRow {
+        contender: "arbor instanced (bvh8 over bvh8)".to_string(),
+        build_ms: inst_ms,
+        bytes: top.bytes() + inst.instances.bottom_bytes(),
+        mrays: inst_rates,
+        agrees: agrees(&inst_answers),
+    });
+    rows.push(FlatRow {
+        contender: "arbor flattened (bvh8)".to_string(),
+        build_ms: flat_ms,
+        bytes: flat_tree.bytes(),
+        mrays: flat_rates,
+        agrees: true,
+    });
+    if a.peers {
+        rows.extend(peer_rows(a, &scene, &flat, &workloads, &agrees)?);
+    }
     Ok(FlatComparison {
         scene: short(&a.flat),
         instances: g.instances.len(),
@@ -207,65 +202,63 @@ fn flat_comparison(a: &Args) -> Result<FlatComparison> {
     })
 }
 
+/// A tracer for [`rates`]: `accel` over `g`, answers named by `index`, timed as the batch
+/// query alone.
+fn arbor<'a>(
+    accel: &'a dyn Query<SceneGeometry>,
+    g: &'a SceneGeometry,
+    index: &'a dyn Fn(&Hit) -> u32,
+) -> impl Fn(&[Ray], bool) -> (Vec<Answer>, f64) + 'a {
+    move |rays, shadow| {
+        let t = trace_indexed(accel, g, rays, shadow, false, index);
+        (t.answers, t.seconds)
+    }
+}
+
+/// Embree's own instances and Embree over the flattened scene, on the same workloads.
 #[cfg(feature = "peers")]
 fn peer_rows(
     a: &Args,
     scene: &Scene,
-    flat: &arbor_render::SceneGeometry,
-    workloads: &[Vec<arbor_bvh::Ray>; 3],
-    flat_answers: &[Vec<arbor_bench::trace::Answer>],
-    d: f32,
-    rows: &mut Vec<(String, f64, usize, [f64; 3], bool)>,
-) -> Result<()> {
-    if !a.peers {
-        return Ok(());
-    }
+    flat: &SceneGeometry,
+    workloads: &[Vec<Ray>; 3],
+    agrees: &dyn Fn(&[Vec<Answer>]) -> bool,
+) -> Result<Vec<FlatRow>> {
     use arbor_bench::peers::embree_instanced;
-    let g = &scene.geometry;
-    for (name, instanced) in [
-        ("embree-medium instanced", true),
-        ("embree-medium flattened", false),
+    let mut rows = Vec::new();
+    for (name, g) in [
+        ("embree-medium instanced", &scene.geometry),
+        ("embree-medium flattened", flat),
     ] {
         let start = std::time::Instant::now();
-        let peer = if instanced {
-            embree_instanced(g, a.threads)
-        } else {
-            embree_instanced(flat, a.threads)
-        }
-        .map_err(anyhow::Error::msg)?;
-        let ms = start.elapsed().as_secs_f64() * 1e3;
-        let mut r = [0.0; 3];
-        let mut ok = true;
-        for (i, (w, rays)) in Workload::ALL.iter().zip(workloads).enumerate() {
-            let mut times = Vec::new();
-            let mut last = Vec::new();
-            for _ in 0..=a.runs {
-                let t = std::time::Instant::now();
-                last = peer.trace(rays, w.is_shadow());
-                times.push(t.elapsed().as_secs_f64());
-            }
-            times.remove(0);
-            r[i] = rays.len() as f64 / arbor_bench::median(&times).unwrap_or(f64::NAN) / 1e6;
-            ok &= agreement(&flat_answers[i], &last, d).agrees();
-        }
-        rows.push((name.to_string(), ms, peer.bytes().unwrap_or(0), r, ok));
+        let peer = embree_instanced(g, a.threads).map_err(anyhow::Error::msg)?;
+        let build_ms = start.elapsed().as_secs_f64() * 1e3;
+        let trace = |rays: &[Ray], shadow: bool| {
+            let t = std::time::Instant::now();
+            let answers = peer.trace(rays, shadow);
+            (answers, t.elapsed().as_secs_f64())
+        };
+        let (mrays, answers) = rates(&trace, workloads, a.runs);
+        rows.push(FlatRow {
+            contender: name.to_string(),
+            build_ms,
+            bytes: peer.bytes().unwrap_or(0),
+            mrays,
+            agrees: agrees(&answers),
+        });
     }
-    Ok(())
+    Ok(rows)
 }
 
 #[cfg(not(feature = "peers"))]
 fn peer_rows(
-    a: &Args,
+    _: &Args,
     _: &Scene,
-    _: &arbor_render::SceneGeometry,
-    _: &[Vec<arbor_bvh::Ray>; 3],
-    _: &[Vec<arbor_bench::trace::Answer>],
-    _: f32,
-    _: &mut Vec<(String, f64, usize, [f64; 3], bool)>,
-) -> Result<()> {
-    anyhow::ensure!(
-        !a.peers,
+    _: &SceneGeometry,
+    _: &[Vec<Ray>; 3],
+    _: &dyn Fn(&[Vec<Answer>]) -> bool,
+) -> Result<Vec<FlatRow>> {
+    anyhow::bail!(
         "--peers needs a build with the peers feature (cargo build --release --features peers)"
-    );
-    Ok(())
+    )
 }

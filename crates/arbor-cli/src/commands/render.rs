@@ -2,7 +2,7 @@ use std::path::PathBuf;
 
 use anyhow::Result;
 use arbor_bvh::Vec3;
-use arbor_bvh::{Permute, Query, UpdateStrategy};
+use arbor_bvh::{Isa, Query, UpdateStrategy, UpdatedTree};
 use arbor_render::{render, Encoding, Format, RenderOptions, SceneGeometry};
 
 use super::{build_accel, load_scene, BuildArgs};
@@ -72,12 +72,6 @@ pub enum Update {
     Rebuild,
     Refit,
     Auto,
-}
-
-/// The tree `render --frames` keeps from frame to frame under `--update refit|auto`.
-enum Kept {
-    Wide(arbor_bvh::WideUpdater),
-    Binary(arbor_bvh::Updater),
 }
 
 /// A point given as `X,Y,Z`.
@@ -205,7 +199,7 @@ fn animate(
     };
     let start = std::time::Instant::now();
     let mut images = Vec::with_capacity(frames as usize);
-    let mut kept: Option<Kept> = None;
+    let mut kept: Option<UpdatedTree> = None;
     let mut rebuilt = Vec::new();
     for k in 0..frames {
         let posed = scene.at_time(k as f32 / a.fps)?;
@@ -222,30 +216,19 @@ fn animate(
                 let tree = pool.install(|| -> Result<&dyn Query<SceneGeometry>> {
                     match &mut kept {
                         None => {
-                            let isa = arbor_bvh::Isa::from_env().map_err(anyhow::Error::msg)?;
-                            let wide = a.build.accel.width() == 8;
-                            kept = Some(match g.as_triangles() {
-                                Some(tris) if wide => Kept::Wide(arbor_bvh::WideUpdater::new(
-                                    tris, strategy, &options, isa,
-                                )?),
-                                _ => Kept::Binary(arbor_bvh::Updater::new(g, strategy, &options)?),
-                            });
+                            let wide = match a.build.accel.width() {
+                                8 => Some(Isa::from_env().map_err(anyhow::Error::msg)?),
+                                _ => None,
+                            };
+                            kept = Some(UpdatedTree::new(g, strategy, &options, wide)?);
                         }
-                        Some(Kept::Wide(u)) => {
-                            if u.update(&g.triangles)?.rebuilt {
-                                rebuilt.push(k);
-                            }
-                        }
-                        Some(Kept::Binary(u)) => {
+                        Some(u) => {
                             if u.update(g)?.rebuilt {
                                 rebuilt.push(k);
                             }
                         }
                     }
-                    Ok(match kept.as_ref().expect("made above") {
-                        Kept::Wide(u) => u.tree(),
-                        Kept::Binary(u) => u.bvh(),
-                    })
+                    Ok(kept.as_ref().expect("made above").query())
                 })?;
                 pool.install(|| render(&posed, tree, &opt))
             }
@@ -257,9 +240,9 @@ fn animate(
     }
     bar.finish_and_clear();
     if let (Some(s), Some(kept)) = (strategy, &kept) {
-        let tree = match kept {
-            Kept::Wide(_) => "8-wide",
-            Kept::Binary(_) => "binary",
+        let tree = match kept.width() {
+            8 => "8-wide",
+            _ => "binary",
         };
         let when = if rebuilt.is_empty() {
             "never rebuilt".to_string()

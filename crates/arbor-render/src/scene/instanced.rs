@@ -6,7 +6,7 @@ use arbor_bvh::{
     Accel, AccelKind, BottomLevel, BuildError, BuildOptions, Hit, Instance, Instances, Primitives,
     SplitMix64, TriangleMesh, Vec3,
 };
-use glam::{Affine3A, Quat};
+use glam::Affine3A;
 use rayon::prelude::*;
 
 use super::{Scene, SceneError, SceneGeometry, Transform};
@@ -15,11 +15,7 @@ use crate::Material;
 impl Transform {
     /// The transform as an affine map (scale, then rotate, then translate).
     pub fn affine(&self) -> Affine3A {
-        let r = self.rotate;
-        let q = Quat::from_rotation_z(r.z.to_radians())
-            * Quat::from_rotation_y(r.y.to_radians())
-            * Quat::from_rotation_x(r.x.to_radians());
-        Affine3A::from_scale_rotation_translation(self.scale, q, self.translate)
+        Affine3A::from_scale_rotation_translation(self.scale, self.quat(), self.translate)
     }
 }
 
@@ -93,19 +89,28 @@ impl SceneGeometry {
         }
     }
 
+    /// For each instance, the index its first triangle has in [`SceneGeometry::flattened`].
+    pub fn instance_first(&self) -> Vec<u32> {
+        let mut seen = self.triangles.len() as u32;
+        self.instances
+            .instances()
+            .iter()
+            .map(|inst| {
+                let first = seen;
+                seen += self.instances.bottom_levels()[inst.object as usize]
+                    .prims
+                    .len() as u32;
+                first
+            })
+            .collect()
+    }
+
     /// The index a hit's triangle has in [`SceneGeometry::flattened`]: the same as the hit's
     /// for loose triangles, after them for instances' triangles (instance by instance), and
     /// spheres after all triangles.
     pub fn flat_index(&self) -> impl Fn(&Hit) -> u32 + Sync + '_ {
-        let mut offsets = Vec::with_capacity(self.instances.len());
-        let mut seen = self.triangles.len();
-        for inst in self.instances.instances() {
-            offsets.push(seen as u32);
-            seen += self.instances.bottom_levels()[inst.object as usize]
-                .prims
-                .len();
-        }
-        let instanced = (seen - self.triangles.len()) as u32;
+        let offsets = self.instance_first();
+        let instanced = self.instances.primitives_seen() as u32;
         let loose = self.triangles.len() as u32;
         move |h: &Hit| match offsets.get(h.instance as usize) {
             Some(&first) => first + h.prim,

@@ -108,14 +108,17 @@ impl Transform {
         translate: Vec3::ZERO,
     };
 
+    /// The rotation as a quaternion.
+    pub fn quat(&self) -> Quat {
+        let r = self.rotate;
+        Quat::from_rotation_z(r.z.to_radians())
+            * Quat::from_rotation_y(r.y.to_radians())
+            * Quat::from_rotation_x(r.x.to_radians())
+    }
+
     /// The rotation as a matrix.
     pub fn rotation(&self) -> Mat3 {
-        let r = self.rotate;
-        Mat3::from_quat(
-            Quat::from_rotation_z(r.z.to_radians())
-                * Quat::from_rotation_y(r.y.to_radians())
-                * Quat::from_rotation_x(r.x.to_radians()),
-        )
+        Mat3::from_quat(self.quat())
     }
 
     /// A function that moves points of the mesh into the scene.
