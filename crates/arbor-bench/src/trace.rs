@@ -72,8 +72,43 @@ pub fn trace_indexed<P: Primitives + Sync + ?Sized>(
     index: &dyn Fn(&Hit) -> u32,
 ) -> Traced {
     let options = BatchOptions {
-        threads: None,
         count,
+        ..BatchOptions::default()
+    };
+    trace_with(accel, prims, rays, shadow, &options, index)
+}
+
+/// The batch options that trace a workload's rays in packets of `packet` (1: single rays):
+/// a whole primary workload is the 1024 x 1024 image of WORKLOADS.md, row-major, traced in
+/// tiles ([`BatchOptions::image_width`]); other rays go in packets in the order given.
+pub fn packet_options(
+    packet: usize,
+    rays: &[Ray],
+    workload: crate::workloads::Workload,
+) -> BatchOptions {
+    let image = workload == crate::workloads::Workload::Primary
+        && rays.len() == crate::workloads::PRIMARY_SIDE * crate::workloads::PRIMARY_SIDE;
+    let o = BatchOptions::default().packets(packet);
+    if image && packet > 1 {
+        o.image(crate::workloads::PRIMARY_SIDE)
+    } else {
+        o
+    }
+}
+
+/// [`trace_indexed`] with any batch options (on the current pool: `options.threads` is
+/// not read): packets, say.
+pub fn trace_with<P: Primitives + Sync + ?Sized>(
+    accel: &dyn Query<P>,
+    prims: &P,
+    rays: &[Ray],
+    shadow: bool,
+    options: &BatchOptions,
+    index: &dyn Fn(&Hit) -> u32,
+) -> Traced {
+    let options = BatchOptions {
+        threads: None,
+        ..*options
     };
     // Batches on the current pool cannot fail (only starting a pool of their own can).
     const ON_CURRENT_POOL: &str = "a batch on the current pool";

@@ -115,6 +115,9 @@ impl Frame {
 /// Number of rays in every workload.
 pub const RAYS: usize = 1 << 20;
 
+/// The width and height of the primary workload's image, in pixels.
+pub const PRIMARY_SIDE: usize = 1024;
+
 /// The seed of the workloads' SplitMix64 stream.
 pub const SEED: u64 = 0x5EED_0000_0000_0001;
 

@@ -16,7 +16,7 @@ use crate::{Aabb, Bvh, Hit, Node, PreparedRay, Primitives, Query, TraversalStats
 /// can differ by a few ulps, and a box culled by rounding could hide a hit at the same or a
 /// hair shorter distance. Without this slack the tree and brute force can disagree in the
 /// last bit or on a tie (seen on sibenik and conference). 2^-16 costs no measurable speed.
-const CULL_SLACK: f32 = 1.0 / 65536.0;
+pub(crate) const CULL_SLACK: f32 = 1.0 / 65536.0;
 
 /// The farthest entry distance at which a box can still hold a hit that beats `t`.
 #[inline(always)]

@@ -7,6 +7,7 @@ mod sphere;
 mod triangle;
 
 pub use aabb::Aabb;
+pub(crate) use aabb::FAR_SCALE;
 pub use closest::ClosestPoint;
 pub use ray::{Hit, PreparedRay, Ray};
 pub use sphere::Sphere;

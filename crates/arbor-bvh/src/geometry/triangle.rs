@@ -119,9 +119,8 @@ impl Triangle {
         w: f32,
     ) -> Option<(f32, f32, f32)> {
         let det = u + v + w;
-        let [p0, p1, p2] = self.v.map(|p| p.as_dvec3());
+        let (p0, n) = self.plane_f64();
         let o = r.ray.origin.as_dvec3();
-        let n = (p1 - p0).cross(p2 - p0);
         let t = (n.dot(p0 - o) / n.dot(r.ray.dir.as_dvec3())) as f32;
         if t.is_nan() {
             return None;
@@ -139,6 +138,15 @@ impl Triangle {
         // enters that triangle's box within the slack.
         self.bounds().intersect(r, cull_limit(t))?;
         Some((t, v / det, w / det))
+    }
+
+    /// The first corner and the (unnormalised) normal in double precision: the plane
+    /// [`Triangle::hit_distance`] measures a hit's distance to. Packets compute it once for
+    /// all their rays, and each ray's distance from it by the same operations.
+    #[inline(always)]
+    pub(crate) fn plane_f64(&self) -> (glam::DVec3, glam::DVec3) {
+        let [p0, p1, p2] = self.v.map(|p| p.as_dvec3());
+        (p0, (p1 - p0).cross(p2 - p0))
     }
 
     /// [`Triangle::intersect`] as a [`Hit`] update for primitive `prim` (of the ray's

@@ -16,6 +16,17 @@ pub struct BatchOptions {
     pub threads: Option<usize>,
     /// Count box and primitive tests into [`Batched::stats`] (a slower loop: time the other).
     pub count: bool,
+    /// Rays a packet: 0 or 1 traces single rays; 8 or 16 says the rays are coherent, in
+    /// consecutive groups of that many (a 4 x 4 tile of camera rays, say), which a structure
+    /// with a packet path ([`Query::closest_hits_packed_into`]) traces together. The answers
+    /// are the same either way. Counted batches trace single rays.
+    pub packet: usize,
+    /// With packets: 0 when the rays come in packet order already (each run of `packet`
+    /// rays travels together); `W` when they are the pixels of an image `W` wide, row-major
+    /// (camera rays as they are usually made). The batch then gathers them into tiles of
+    /// 4 x 4 pixels (packets of 16) or 4 x 2 (packets of 8), so that each packet's rays are
+    /// neighbours, and returns the answers in input order.
+    pub image_width: usize,
 }
 
 impl BatchOptions {
@@ -24,6 +35,20 @@ impl BatchOptions {
         Self {
             threads: Some(threads),
             ..Self::default()
+        }
+    }
+
+    /// The same, with the rays traced in packets of `packet` (see [`BatchOptions::packet`]).
+    pub fn packets(self, packet: usize) -> Self {
+        Self { packet, ..self }
+    }
+
+    /// The same, for camera rays of an image `width` pixels wide, row-major, traced in tiles
+    /// (see [`BatchOptions::image_width`]).
+    pub fn image(self, width: usize) -> Self {
+        Self {
+            image_width: width,
+            ..self
         }
     }
 
@@ -49,6 +74,8 @@ impl BatchOptions {
 pub enum BatchError {
     #[error("a batch needs at least one thread")]
     NoThreads,
+    #[error("packets of {0} rays: a packet holds 1, 8 or 16 (0 also means single rays)")]
+    PacketSize(usize),
     #[error("cannot start {threads} worker threads: {source}")]
     Pool {
         threads: usize,
@@ -80,6 +107,11 @@ where
     Q: Query<P> + ?Sized,
 {
     if !options.count {
+        if packed(options)? {
+            return run_packets(rays, options, None, |r, out| {
+                query.closest_hits_packed_into(prims, r, out, options.packet)
+            });
+        }
         return run_runs(rays, options, None, |r, out| {
             query.closest_hits_into(prims, r, out)
         });
@@ -93,6 +125,67 @@ where
     })
 }
 
+/// Whether the batch asks for packets, or an error for a size no structure traces.
+fn packed(options: &BatchOptions) -> Result<bool, BatchError> {
+    match options.packet {
+        0 | 1 => Ok(false),
+        8 | 16 => Ok(true),
+        n => Err(BatchError::PacketSize(n)),
+    }
+}
+
+/// The uncounted batches in packets: in the order given, or, for the rays of an image
+/// ([`BatchOptions::image_width`]), gathered into tiles band by band (a band is the rows of
+/// one row of tiles, so its answers are one slice of the output), traced, and put back.
+fn run_packets<T: Copy + Send + Sync>(
+    rays: &[Ray],
+    options: &BatchOptions,
+    fill: T,
+    each: impl Fn(&[Ray], &mut [T]) + Sync,
+) -> Result<Batched<T>, BatchError> {
+    let width = options.image_width;
+    if width == 0 {
+        return run_runs(rays, options, fill, each);
+    }
+    let k = options.packet;
+    let (tile_w, tile_h) = (4, k / 4);
+    let band = width * tile_h;
+    // A lane with no pixel (past the image's right or bottom edge): an invalid ray, which
+    // finds nothing and is not returned.
+    let none = Ray::new(Vec3::ZERO, Vec3::ZERO);
+    in_pool(options, || {
+        let mut answers = vec![fill; rays.len()];
+        rays.par_chunks(band)
+            .zip(answers.par_chunks_mut(band))
+            .for_each(|(rays, out)| {
+                let columns = width.div_ceil(tile_w);
+                let mut tiled = Vec::with_capacity(columns * k);
+                let mut from = Vec::with_capacity(columns * k);
+                for c in 0..columns {
+                    for y in 0..tile_h {
+                        for x in c * tile_w..(c + 1) * tile_w {
+                            let i = y * width + x;
+                            let pixel = (x < width).then(|| rays.get(i)).flatten();
+                            tiled.push(*pixel.unwrap_or(&none));
+                            from.push(pixel.map(|_| i));
+                        }
+                    }
+                }
+                let mut got = vec![fill; tiled.len()];
+                each(&tiled, &mut got);
+                for (i, g) in from.into_iter().zip(got) {
+                    if let Some(i) = i {
+                        out[i] = g;
+                    }
+                }
+            });
+        Batched {
+            answers,
+            stats: TraversalStats::default(),
+        }
+    })
+}
+
 /// The uncounted ray batches: the answers made in place, each task's run of rays handed to
 /// the structure at once ([`Query::closest_hits_into`]).
 fn run_runs<T: Clone + Send>(
@@ -102,7 +195,11 @@ fn run_runs<T: Clone + Send>(
     each: impl Fn(&[Ray], &mut [T]) + Sync,
 ) -> Result<Batched<T>, BatchError> {
     in_pool(options, || {
-        let chunk = (rays.len() / (8 * rayon::current_num_threads())).clamp(1, MAX_CHUNK);
+        // Whole packets a task: a packet never straddles two.
+        let packet = options.packet.max(1);
+        let chunk = (rays.len() / (8 * rayon::current_num_threads()))
+            .clamp(1, MAX_CHUNK)
+            .next_multiple_of(packet);
         let mut answers = vec![fill; rays.len()];
         rays.par_chunks(chunk)
             .zip(answers.par_chunks_mut(chunk))
@@ -126,6 +223,11 @@ where
     Q: Query<P> + ?Sized,
 {
     if !options.count {
+        if packed(options)? {
+            return run_packets(rays, options, false, |r, out| {
+                query.any_hits_packed_into(prims, r, out, options.packet)
+            });
+        }
         return run_runs(rays, options, false, |r, out| {
             query.any_hits_into(prims, r, out)
         });

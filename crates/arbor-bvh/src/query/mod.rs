@@ -101,6 +101,31 @@ pub trait Query<P: Primitives + ?Sized>: Send + Sync {
         }
     }
 
+    /// [`Query::closest_hits_into`] for coherent rays, which a structure may trace as
+    /// packets of `packet` consecutive rays (8 or 16: neighbouring pixels' camera rays, a
+    /// tile of 4 x 4 of them, or shadow rays from neighbouring points toward one light). The
+    /// answers are those of [`Query::closest_hits_into`], bit for bit, only sooner for rays
+    /// that travel together. By default (and for other sizes) rays are traced one by one;
+    /// the wide trees trace packets.
+    #[inline(never)]
+    fn closest_hits_packed_into(
+        &self,
+        prims: &P,
+        rays: &[Ray],
+        out: &mut [Option<Hit>],
+        packet: usize,
+    ) {
+        let _ = packet;
+        self.closest_hits_into(prims, rays, out)
+    }
+
+    /// [`Query::closest_hits_packed_into`] for any hits (shadow rays).
+    #[inline(never)]
+    fn any_hits_packed_into(&self, prims: &P, rays: &[Ray], out: &mut [bool], packet: usize) {
+        let _ = packet;
+        self.any_hits_into(prims, rays, out)
+    }
+
     /// Closest hits of many rays, in parallel over chunks of the slice with rayon, answers in
     /// input order. Each structure gets its own compiled copy, so the rays of a batch call
     /// its traversal directly; a wrapper ([`crate::Accel`], `Box`, `&`) passes the whole batch
@@ -163,6 +188,20 @@ macro_rules! forward_query {
 
         fn any_hits_into(&$this, prims: &P, rays: &[Ray], out: &mut [bool]) {
             $inner.any_hits_into(prims, rays, out)
+        }
+
+        fn closest_hits_packed_into(
+            &$this,
+            prims: &P,
+            rays: &[Ray],
+            out: &mut [Option<Hit>],
+            packet: usize,
+        ) {
+            $inner.closest_hits_packed_into(prims, rays, out, packet)
+        }
+
+        fn any_hits_packed_into(&$this, prims: &P, rays: &[Ray], out: &mut [bool], packet: usize) {
+            $inner.any_hits_packed_into(prims, rays, out, packet)
         }
 
         fn closest_hits(

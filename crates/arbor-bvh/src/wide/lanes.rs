@@ -25,7 +25,12 @@ pub(crate) trait Lanes<const N: usize>: Copy {
     /// Bit `i` set where lane `i` of `self == o` (false for NaN).
     fn eq_mask(self, o: Self) -> u32;
     fn add(self, o: Self) -> Self;
+    fn div(self, o: Self) -> Self;
+    /// `|x|` per lane (the sign bit cleared).
+    fn abs(self) -> Self;
     fn store(self, out: &mut [f32; N]);
+    /// Bit `i` set where lane `i`'s sign bit is (-0 and NaNs with it included).
+    fn sign_mask(self) -> u32;
 }
 
 /// The scalar reference: one lane at a time.
@@ -86,8 +91,20 @@ impl<const N: usize> Lanes<N> for Scalar<N> {
         Scalar(std::array::from_fn(|i| self.0[i] + o.0[i]))
     }
     #[inline(always)]
+    fn div(self, o: Self) -> Self {
+        Scalar(std::array::from_fn(|i| self.0[i] / o.0[i]))
+    }
+    #[inline(always)]
+    fn abs(self) -> Self {
+        Scalar(self.0.map(f32::abs))
+    }
+    #[inline(always)]
     fn store(self, out: &mut [f32; N]) {
         *out = self.0;
+    }
+    #[inline(always)]
+    fn sign_mask(self) -> u32 {
+        (0..N).fold(0, |m, i| m | (self.0[i].to_bits() >> 31) << i)
     }
 }
 
@@ -150,8 +167,20 @@ mod x86 {
             Sse(unsafe { _mm_add_ps(self.0, o.0) })
         }
         #[inline(always)]
+        fn div(self, o: Self) -> Self {
+            Sse(unsafe { _mm_div_ps(self.0, o.0) })
+        }
+        #[inline(always)]
+        fn abs(self) -> Self {
+            Sse(unsafe { _mm_andnot_ps(_mm_set1_ps(-0.0), self.0) })
+        }
+        #[inline(always)]
         fn store(self, out: &mut [f32; 4]) {
             unsafe { _mm_storeu_ps(out.as_mut_ptr(), self.0) }
+        }
+        #[inline(always)]
+        fn sign_mask(self) -> u32 {
+            unsafe { _mm_movemask_ps(self.0) as u32 }
         }
     }
 
@@ -205,8 +234,192 @@ mod x86 {
             Avx2(unsafe { _mm256_add_ps(self.0, o.0) })
         }
         #[inline(always)]
+        fn div(self, o: Self) -> Self {
+            Avx2(unsafe { _mm256_div_ps(self.0, o.0) })
+        }
+        #[inline(always)]
+        fn abs(self) -> Self {
+            Avx2(unsafe { _mm256_andnot_ps(_mm256_set1_ps(-0.0), self.0) })
+        }
+        #[inline(always)]
         fn store(self, out: &mut [f32; 8]) {
             unsafe { _mm256_storeu_ps(out.as_mut_ptr(), self.0) }
+        }
+        #[inline(always)]
+        fn sign_mask(self) -> u32 {
+            unsafe { _mm256_movemask_ps(self.0) as u32 }
+        }
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+pub(crate) use x86_wide::{Avx2Pair, Avx512};
+
+/// Sixteen lanes, for packets of sixteen rays ([`super::packet`]): one AVX-512 register, or
+/// two AVX2 registers on a machine without AVX-512. The same operations round the same.
+#[cfg(target_arch = "x86_64")]
+mod x86_wide {
+    use std::arch::x86_64::*;
+
+    use super::{Avx2, Lanes};
+
+    /// Sixteen lanes in an AVX-512 register. Only used inside functions compiled with
+    /// AVX-512F, which the caller checks the machine has before calling them.
+    #[derive(Clone, Copy)]
+    pub(crate) struct Avx512(__m512);
+
+    // SAFETY (all the blocks below): reached only from `#[target_feature(enable = "avx512f")]`
+    // functions that run after `is_x86_feature_detected!("avx512f")` said yes; loads and
+    // stores take references to arrays of exactly sixteen floats (unaligned forms).
+    impl Lanes<16> for Avx512 {
+        #[inline(always)]
+        fn load(v: &[f32; 16]) -> Self {
+            Avx512(unsafe { _mm512_loadu_ps(v.as_ptr()) })
+        }
+        #[inline(always)]
+        fn splat(x: f32) -> Self {
+            Avx512(unsafe { _mm512_set1_ps(x) })
+        }
+        #[inline(always)]
+        fn sub(self, o: Self) -> Self {
+            Avx512(unsafe { _mm512_sub_ps(self.0, o.0) })
+        }
+        #[inline(always)]
+        fn mul(self, o: Self) -> Self {
+            Avx512(unsafe { _mm512_mul_ps(self.0, o.0) })
+        }
+        #[inline(always)]
+        fn max_nan(self, o: Self) -> Self {
+            // vmaxps(a, b) = a > b ? a : b, as in SSE and AVX.
+            Avx512(unsafe { _mm512_max_ps(o.0, self.0) })
+        }
+        #[inline(always)]
+        fn min_nan(self, o: Self) -> Self {
+            Avx512(unsafe { _mm512_min_ps(o.0, self.0) })
+        }
+        #[inline(always)]
+        fn le_mask(self, o: Self) -> u32 {
+            unsafe { _mm512_cmp_ps_mask::<_CMP_LE_OQ>(self.0, o.0) as u32 }
+        }
+        #[inline(always)]
+        fn lt_mask(self, o: Self) -> u32 {
+            unsafe { _mm512_cmp_ps_mask::<_CMP_LT_OQ>(self.0, o.0) as u32 }
+        }
+        #[inline(always)]
+        fn eq_mask(self, o: Self) -> u32 {
+            unsafe { _mm512_cmp_ps_mask::<_CMP_EQ_OQ>(self.0, o.0) as u32 }
+        }
+        #[inline(always)]
+        fn add(self, o: Self) -> Self {
+            Avx512(unsafe { _mm512_add_ps(self.0, o.0) })
+        }
+        #[inline(always)]
+        fn div(self, o: Self) -> Self {
+            Avx512(unsafe { _mm512_div_ps(self.0, o.0) })
+        }
+        #[inline(always)]
+        fn abs(self) -> Self {
+            Avx512(unsafe { _mm512_abs_ps(self.0) })
+        }
+        #[inline(always)]
+        fn store(self, out: &mut [f32; 16]) {
+            unsafe { _mm512_storeu_ps(out.as_mut_ptr(), self.0) }
+        }
+        #[inline(always)]
+        fn sign_mask(self) -> u32 {
+            // The sign bit set is a negative integer (AVX-512F; `movepi32_mask` needs DQ).
+            unsafe {
+                _mm512_cmplt_epi32_mask(_mm512_castps_si512(self.0), _mm512_setzero_si512()) as u32
+            }
+        }
+    }
+
+    /// Sixteen lanes as two AVX2 registers: low lanes 0 to 7, high 8 to 15.
+    #[derive(Clone, Copy)]
+    pub(crate) struct Avx2Pair(Avx2, Avx2);
+
+    impl Avx2Pair {
+        #[inline(always)]
+        fn halves(v: &[f32; 16]) -> (&[f32; 8], &[f32; 8]) {
+            let (lo, hi) = v.split_at(8);
+            (
+                lo.try_into().expect("8 of 16"),
+                hi.try_into().expect("8 of 16"),
+            )
+        }
+    }
+
+    macro_rules! both {
+        ($self:ident, $o:ident, $op:ident) => {
+            Avx2Pair($self.0.$op($o.0), $self.1.$op($o.1))
+        };
+    }
+    macro_rules! mask {
+        ($self:ident, $o:ident, $op:ident) => {
+            $self.0.$op($o.0) | $self.1.$op($o.1) << 8
+        };
+    }
+
+    impl Lanes<16> for Avx2Pair {
+        #[inline(always)]
+        fn load(v: &[f32; 16]) -> Self {
+            let (lo, hi) = Self::halves(v);
+            Avx2Pair(Avx2::load(lo), Avx2::load(hi))
+        }
+        #[inline(always)]
+        fn splat(x: f32) -> Self {
+            let h = Avx2::splat(x);
+            Avx2Pair(h, h)
+        }
+        #[inline(always)]
+        fn sub(self, o: Self) -> Self {
+            both!(self, o, sub)
+        }
+        #[inline(always)]
+        fn mul(self, o: Self) -> Self {
+            both!(self, o, mul)
+        }
+        #[inline(always)]
+        fn max_nan(self, o: Self) -> Self {
+            both!(self, o, max_nan)
+        }
+        #[inline(always)]
+        fn min_nan(self, o: Self) -> Self {
+            both!(self, o, min_nan)
+        }
+        #[inline(always)]
+        fn le_mask(self, o: Self) -> u32 {
+            mask!(self, o, le_mask)
+        }
+        #[inline(always)]
+        fn lt_mask(self, o: Self) -> u32 {
+            mask!(self, o, lt_mask)
+        }
+        #[inline(always)]
+        fn eq_mask(self, o: Self) -> u32 {
+            mask!(self, o, eq_mask)
+        }
+        #[inline(always)]
+        fn add(self, o: Self) -> Self {
+            both!(self, o, add)
+        }
+        #[inline(always)]
+        fn div(self, o: Self) -> Self {
+            both!(self, o, div)
+        }
+        #[inline(always)]
+        fn abs(self) -> Self {
+            Avx2Pair(self.0.abs(), self.1.abs())
+        }
+        #[inline(always)]
+        fn store(self, out: &mut [f32; 16]) {
+            let (lo, hi) = out.split_at_mut(8);
+            self.0.store(lo.try_into().expect("8 of 16"));
+            self.1.store(hi.try_into().expect("8 of 16"));
+        }
+        #[inline(always)]
+        fn sign_mask(self) -> u32 {
+            self.0.sign_mask() | self.1.sign_mask() << 8
         }
     }
 }

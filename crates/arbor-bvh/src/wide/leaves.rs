@@ -14,6 +14,7 @@
 #![allow(private_bounds)]
 
 use super::lanes::Lanes;
+use super::packet::{leaf_by_rays, Packet};
 use crate::{Hit, PreparedRay, Primitives, TraversalStats, Triangle};
 
 /// The primitives of a wide tree's leaves. A leaf child refers to `first` (below the top
@@ -29,6 +30,22 @@ pub trait Leaves: Send + Sync {
         hit: &mut Hit,
         stats: &mut TraversalStats,
     ) -> bool;
+
+    /// Test a leaf's primitives for the rays of a packet in `mask`; returns the mask of the
+    /// rays whose hit was updated (with `ANY`, each ray stops at its first). By default one
+    /// ray at a time, by [`Leaves::intersect`].
+    #[allow(private_bounds, private_interfaces)]
+    #[inline(always)]
+    fn intersect_packet<L: Lanes<K>, T: Lanes<4>, const K: usize, const ANY: bool>(
+        &self,
+        first: u32,
+        count: u32,
+        p: &Packet<L, K>,
+        hits: &mut [Hit; K],
+        mask: u32,
+    ) -> u32 {
+        leaf_by_rays::<Self, L, T, K, ANY>(self, first, count, p, hits, mask)
+    }
 
     /// Bytes of the leaves' primitives.
     fn bytes(&self) -> usize;
@@ -185,6 +202,84 @@ impl TriangleBlock {
     }
 }
 
+/// A block's corner (`v[axis][lane]`) relative to every ray's origin `o` (in the axes'
+/// order `k`), sheared by each ray's constants: the single-ray test's `ax, ay` (etc.), a
+/// lane a ray.
+#[inline(always)]
+fn sheared_corner<L: Lanes<K>, const K: usize>(
+    v: &[[f32; 4]; 3],
+    lane: usize,
+    [kx, ky, kz]: [usize; 3],
+    [ox, oy, oz]: [L; 3],
+    p: &Packet<L, K>,
+) -> (L, L) {
+    let (px, py, pz) = (
+        L::splat(v[kx][lane]).sub(ox),
+        L::splat(v[ky][lane]).sub(oy),
+        L::splat(v[kz][lane]).sub(oz),
+    );
+    (px.sub(p.sx.mul(pz)), py.sub(p.sy.mul(pz)))
+}
+
+/// [`Triangle::hit_distance`] for every ray of a packet at once, given each ray's edge
+/// functions `[u, v, w]` of the triangle: the distances into `t` and the barycentrics into
+/// `bu`, `bv`; returns the mask of the rays for which the scalar function returns a hit.
+/// The same operations in the same order, a lane a ray: the distance to the plane in
+/// double precision (whose normal is computed once), the triangle's box test up to the
+/// distance with the tree's slack, and the divisions by the determinant.
+#[inline(always)]
+fn hit_distances<L: Lanes<K>, const K: usize>(
+    triangle: &Triangle,
+    p: &Packet<L, K>,
+    [u, v, w]: [L; 3],
+    t: &mut [f32; K],
+    bu: &mut [f32; K],
+    bv: &mut [f32; K],
+) -> u32 {
+    let (p0, n) = triangle.plane_f64();
+    // A loop over arrays with no branches, which the compiler turns into vector code.
+    for i in 0..K {
+        let (ox, oy, oz) = (p.org64[0][i], p.org64[1][i], p.org64[2][i]);
+        let (dx, dy, dz) = (p.dir64[0][i], p.dir64[1][i], p.dir64[2][i]);
+        let along = (n.x * (p0.x - ox) + n.y * (p0.y - oy)) + n.z * (p0.z - oz);
+        let facing = (n.x * dx + n.y * dy) + n.z * dz;
+        t[i] = (along / facing) as f32;
+    }
+    let tl = L::load(t);
+    let limit = tl.add(tl.abs().mul(L::splat(crate::bvh::traverse::CULL_SLACK)));
+    let b = triangle.bounds();
+    let (nx, fx) = box_slab(&b, p, 0);
+    let (ny, fy) = box_slab(&b, p, 1);
+    let (nz, fz) = box_slab(&b, p, 2);
+    let tnear = p.tmin.max_nan(nx).max_nan(ny).max_nan(nz);
+    let tfar = L::splat(f32::INFINITY)
+        .min_nan(fx)
+        .min_nan(fy)
+        .min_nan(fz)
+        .mul(L::splat(crate::geometry::FAR_SCALE));
+    let inside = tnear.le_mask(limit.min_nan(tfar));
+    let det = u.add(v).add(w);
+    v.div(det).store(bu);
+    w.div(det).store(bv);
+    // A NaN distance is no hit.
+    inside & tl.eq_mask(tl)
+}
+
+/// [`crate::Aabb::intersect`]'s near and far distances on `axis`, a lane a ray (a function,
+/// not a closure, so that it inlines with the caller's ISA).
+#[inline(always)]
+fn box_slab<L: Lanes<K>, const K: usize>(b: &crate::Aabb, p: &Packet<L, K>, axis: usize) -> (L, L) {
+    let (t0, t1) = (
+        L::splat(b.min[axis]).sub(p.org[axis]).mul(p.inv[axis]),
+        L::splat(b.max[axis]).sub(p.org[axis]).mul(p.inv[axis]),
+    );
+    if p.negative[axis] {
+        (t1, t0)
+    } else {
+        (t0, t1)
+    }
+}
+
 impl Leaves for TriangleBlocks {
     #[inline(always)]
     fn intersect<L: Lanes<4>, const ANY: bool, const STATS: bool>(
@@ -268,6 +363,87 @@ impl Leaves for TriangleBlocks {
                     found = true;
                     if ANY {
                         return true;
+                    }
+                }
+            }
+        }
+        found
+    }
+
+    /// Where the packet's rays share the watertight test's axes, each triangle is tested
+    /// against all of them in lanes: the operations of the single-ray block test above, each
+    /// lane one ray's (a triangle's corner is the same in every lane, the ray's origin and
+    /// shear differ), so each ray decides hit or miss exactly as it would alone, and a lane
+    /// that passes, or needs double precision, gets the same scalar code.
+    #[allow(private_bounds, private_interfaces)]
+    #[inline(always)]
+    fn intersect_packet<L: Lanes<K>, T: Lanes<4>, const K: usize, const ANY: bool>(
+        &self,
+        first: u32,
+        count: u32,
+        p: &Packet<L, K>,
+        hits: &mut [Hit; K],
+        mask: u32,
+    ) -> u32 {
+        let [kx, ky, kz] = p.axes;
+        let (ox, oy, oz) = (p.org[kx], p.org[ky], p.org[kz]);
+        let zero = L::splat(0.0);
+        let mut active = mask;
+        let mut found = 0u32;
+        let (mut hit_t, mut hit_u, mut hit_v) = ([0f32; K], [0f32; K], [0f32; K]);
+        let blocks = count.div_ceil(4) as usize;
+        for (b, block) in self.blocks[first as usize..first as usize + blocks]
+            .iter()
+            .enumerate()
+        {
+            for lane in 0..(count as usize - 4 * b).min(4) {
+                // A plain call, no closure: a closure does not inherit the ISA of the
+                // function it is written in, so its vector operations would not inline.
+                let (ax, ay) = sheared_corner(&block.v[0], lane, [kx, ky, kz], [ox, oy, oz], p);
+                let (bx, by) = sheared_corner(&block.v[1], lane, [kx, ky, kz], [ox, oy, oz], p);
+                let (cx, cy) = sheared_corner(&block.v[2], lane, [kx, ky, kz], [ox, oy, oz], p);
+                let u = cx.mul(by).sub(cy.mul(bx));
+                let v = ax.mul(cy).sub(ay.mul(cx));
+                let w = bx.mul(ay).sub(by.mul(ax));
+                let det = u.add(v).add(w);
+                let on_edge = u.eq_mask(zero) | v.eq_mask(zero) | w.eq_mask(zero);
+                let overflow = !det.sub(det).eq_mask(zero);
+                let negative = u.lt_mask(zero) | v.lt_mask(zero) | w.lt_mask(zero);
+                let positive = zero.lt_mask(u) | zero.lt_mask(v) | zero.lt_mask(w);
+                let mut pass = active & !(on_edge | overflow) & !(negative & positive);
+                let mut exact = active & (on_edge | overflow);
+                if pass | exact == 0 {
+                    continue;
+                }
+                let triangle = block.triangle(lane);
+                let id = block.id[lane];
+                if pass != 0 {
+                    pass &=
+                        hit_distances(&triangle, p, [u, v, w], &mut hit_t, &mut hit_u, &mut hit_v);
+                }
+                while pass != 0 {
+                    let i = pass.trailing_zeros() as usize;
+                    pass &= pass - 1;
+                    let t = hit_t[i];
+                    let hit = &mut hits[i];
+                    // Rays in batches are in no instance's space.
+                    let instance = Hit::NO_INSTANCE;
+                    if t >= p.tmin_of[i] && t <= hit.t && hit.accepts(t, instance, id) {
+                        hit.set(t, instance, id, hit_u[i], hit_v[i]);
+                        found |= 1 << i;
+                    }
+                }
+                while exact != 0 {
+                    let i = exact.trailing_zeros() as usize;
+                    exact &= exact - 1;
+                    if triangle.intersect_hit(p.prepared(i), id, &mut hits[i]) {
+                        found |= 1 << i;
+                    }
+                }
+                if ANY {
+                    active &= !found;
+                    if active == 0 {
+                        return found;
                     }
                 }
             }

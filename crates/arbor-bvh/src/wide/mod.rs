@@ -9,12 +9,14 @@ mod lanes;
 mod leaves;
 mod nearest;
 mod node;
+mod packet;
 mod refit;
 mod traverse;
 
 pub use leaves::{Indexed, Leaves, TriangleBlocks};
 pub use node::WideNode;
 use node::LEAF;
+pub use packet::PACKET_SIZES;
 
 use crate::primitives::Permute;
 use crate::{
@@ -410,6 +412,87 @@ impl<const N: usize, V: Leaves> WideBvh<N, V> {
     }
 }
 
+impl<const N: usize, V: Leaves> WideBvh<N, V> {
+    /// Up to K rays as one packet ([`packet`]): the rays that share the first valid ray's
+    /// octant and axes go together, any others alone (as do they all when only one shares
+    /// them). Leaves each ray's hit, in its own units, in `hits`; returns the mask of the
+    /// rays that hit.
+    #[inline(always)]
+    fn packet<
+        L: lanes::Lanes<N>,
+        P: lanes::Lanes<K>,
+        T: lanes::Lanes<4>,
+        const K: usize,
+        const ANY: bool,
+    >(
+        &self,
+        rays: &[crate::Ray],
+        hits: &mut [Hit; K],
+    ) -> u32 {
+        let g = packet::Packet::<P, K>::new(rays);
+        let p = &g.packet;
+        for (h, &tmax) in hits.iter_mut().zip(&p.tmax_of) {
+            *h = Hit::none(tmax);
+        }
+        let mut found = 0;
+        let mut alone = g.valid;
+        if p.lanes.count_ones() > 1 {
+            found |=
+                packet::traverse_packet::<N, K, P, T, V, ANY>(&self.nodes, &self.leaves, p, hits);
+            alone &= !p.lanes;
+        }
+        while alone != 0 {
+            let i = alone.trailing_zeros() as usize;
+            alone &= alone - 1;
+            let r = PreparedRay::new(&rays[i]).expect("a valid ray");
+            let mut hit = r.no_hit();
+            if traverse::<N, L, T, V, ANY, false>(
+                &self.nodes,
+                &self.leaves,
+                &r,
+                &mut hit,
+                &mut TraversalStats::default(),
+            ) {
+                hits[i] = r.to_ray_units(hit);
+                found |= 1 << i;
+            }
+        }
+        found
+    }
+
+    /// A run of rays in packets of K consecutive rays, answers into `closest` and `any`,
+    /// each where given: the answers of [`WideBvh::answer_run`], bit for bit.
+    #[inline(always)]
+    fn packet_run<L: lanes::Lanes<N>, P: lanes::Lanes<K>, T: lanes::Lanes<4>, const K: usize>(
+        &self,
+        rays: &[crate::Ray],
+        closest: Option<&mut [Option<Hit>]>,
+        any: Option<&mut [bool]>,
+    ) {
+        let mut hits = [Hit::none(0.0); K];
+        if let Some(out) = closest {
+            for (rays, out) in rays.chunks(K).zip(out.chunks_mut(K)) {
+                let found = self.packet::<L, P, T, K, false>(rays, &mut hits);
+                for (i, o) in out.iter_mut().enumerate() {
+                    *o = if found >> i & 1 != 0 {
+                        Some(hits[i])
+                    } else {
+                        None
+                    };
+                }
+            }
+        }
+        if let Some(out) = any {
+            for (rays, out) in rays.chunks(K).zip(out.chunks_mut(K)) {
+                let found = self.packet::<L, P, T, K, true>(rays, &mut hits);
+                for (i, o) in out.iter_mut().enumerate() {
+                    *o = found >> i & 1 != 0;
+                }
+            }
+        }
+    }
+}
+
 /// The answers of a run: the closest hit in the units of the ray given, or whether any.
 fn closest_answer(r: &PreparedRay, hit: Option<Hit>) -> Option<Hit> {
     hit.map(|h| r.to_ray_units(h))
@@ -423,7 +506,7 @@ fn any_answer(_: &PreparedRay, hit: Option<Hit>) -> bool {
 /// the generic traversal inlined into it uses the ISA's instructions.
 #[cfg(target_arch = "x86_64")]
 mod simd {
-    use super::lanes::{Avx2, Sse};
+    use super::lanes::{Avx2, Avx2Pair, Avx512, Sse};
     use super::*;
 
     /// # Safety
@@ -470,6 +553,37 @@ mod simd {
     many!(avx2_many, "avx2", 8, Avx2, Sse);
     many!(avx512_many, "avx2,avx512f,avx512vl", 8, Avx2, Sse);
 
+    /// Runs of rays in packets: (ISA, width, packet lanes) -> function.
+    macro_rules! packets {
+        ($name:ident, $feature:literal, $n:literal, $l:ty, $p:ty, $t:ty, $k:literal) => {
+            /// # Safety
+            /// The machine must have the ISA of the target features ([`Isa::available`]).
+            #[target_feature(enable = $feature)]
+            pub(super) unsafe fn $name<V: Leaves>(
+                t: &WideBvh<$n, V>,
+                rays: &[crate::Ray],
+                closest: Option<&mut [Option<Hit>]>,
+                any: Option<&mut [bool]>,
+            ) {
+                t.packet_run::<$l, $p, $t, $k>(rays, closest, any)
+            }
+        };
+    }
+    packets!(sse_p8, "sse4.1", 4, Sse, Scalar<8>, Sse, 8);
+    packets!(sse_p16, "sse4.1", 4, Sse, Scalar<16>, Sse, 16);
+    packets!(avx2_p8, "avx2", 8, Avx2, Avx2, Sse, 8);
+    packets!(avx2_p16, "avx2", 8, Avx2, Avx2Pair, Sse, 16);
+    packets!(avx512_p8, "avx2,avx512f,avx512vl", 8, Avx2, Avx2, Sse, 8);
+    packets!(
+        avx512_p16,
+        "avx2,avx512f,avx512vl",
+        8,
+        Avx2,
+        Avx512,
+        Sse,
+        16
+    );
+
     /// # Safety
     /// The machine must have AVX2, AVX-512F and AVX-512VL ([`Isa::available`]).
     #[target_feature(enable = "avx2,avx512f,avx512vl")]
@@ -484,6 +598,26 @@ mod simd {
 }
 
 impl<V: Leaves> WideBvh<4, V> {
+    /// Runs of rays in packets of `k` (8 or 16; any other size traces single rays).
+    fn packets(
+        &self,
+        rays: &[crate::Ray],
+        closest: Option<&mut [Option<Hit>]>,
+        any: Option<&mut [bool]>,
+        k: usize,
+    ) {
+        match (self.isa, k) {
+            // SAFETY: as in `query`.
+            #[cfg(target_arch = "x86_64")]
+            (Isa::Sse, 8) => unsafe { simd::sse_p8(self, rays, closest, any) },
+            #[cfg(target_arch = "x86_64")]
+            (Isa::Sse, 16) => unsafe { simd::sse_p16(self, rays, closest, any) },
+            (_, 8) => self.packet_run::<Scalar<4>, Scalar<8>, Scalar<4>, 8>(rays, closest, any),
+            (_, 16) => self.packet_run::<Scalar<4>, Scalar<16>, Scalar<4>, 16>(rays, closest, any),
+            _ => self.many(rays, closest, any),
+        }
+    }
+
     fn many(
         &self,
         rays: &[crate::Ray],
@@ -516,6 +650,30 @@ impl<V: Leaves> WideBvh<4, V> {
 }
 
 impl<V: Leaves> WideBvh<8, V> {
+    /// Runs of rays in packets of `k` (8 or 16; any other size traces single rays).
+    fn packets(
+        &self,
+        rays: &[crate::Ray],
+        closest: Option<&mut [Option<Hit>]>,
+        any: Option<&mut [bool]>,
+        k: usize,
+    ) {
+        match (self.isa, k) {
+            // SAFETY: as in `query`.
+            #[cfg(target_arch = "x86_64")]
+            (Isa::Avx2, 8) => unsafe { simd::avx2_p8(self, rays, closest, any) },
+            #[cfg(target_arch = "x86_64")]
+            (Isa::Avx2, 16) => unsafe { simd::avx2_p16(self, rays, closest, any) },
+            #[cfg(target_arch = "x86_64")]
+            (Isa::Avx512, 8) => unsafe { simd::avx512_p8(self, rays, closest, any) },
+            #[cfg(target_arch = "x86_64")]
+            (Isa::Avx512, 16) => unsafe { simd::avx512_p16(self, rays, closest, any) },
+            (_, 8) => self.packet_run::<Scalar<8>, Scalar<8>, Scalar<4>, 8>(rays, closest, any),
+            (_, 16) => self.packet_run::<Scalar<8>, Scalar<16>, Scalar<4>, 16>(rays, closest, any),
+            _ => self.many(rays, closest, any),
+        }
+    }
+
     fn many(
         &self,
         rays: &[crate::Ray],
@@ -583,6 +741,28 @@ macro_rules! wide_query {
             #[inline(never)]
             fn any_hits_into(&self, _prims: &Q, rays: &[crate::Ray], out: &mut [bool]) {
                 self.many(rays, None, Some(out))
+            }
+
+            #[inline(never)]
+            fn closest_hits_packed_into(
+                &self,
+                _prims: &Q,
+                rays: &[crate::Ray],
+                out: &mut [Option<Hit>],
+                packet: usize,
+            ) {
+                self.packets(rays, Some(out), None, packet)
+            }
+
+            #[inline(never)]
+            fn any_hits_packed_into(
+                &self,
+                _prims: &Q,
+                rays: &[crate::Ray],
+                out: &mut [bool],
+                packet: usize,
+            ) {
+                self.packets(rays, None, Some(out), packet)
             }
         }
     };

@@ -72,7 +72,7 @@ impl<L> RayLanes<L> {
 /// the exact ones times `1 + 2 gamma(3)` (Ize 2013, "Robust BVH Ray Traversal", the slack
 /// [`crate::Aabb::intersect`] multiplies its far distance by): the scaling's own rounding and
 /// the product's take two more `u`. Folded into the reciprocal, it costs a node nothing.
-const FAR_INV_SCALE: f32 =
+pub(crate) const FAR_INV_SCALE: f32 =
     1.0 + 2.0 * (5.0 * f32::EPSILON * 0.5) / (1.0 - 5.0 * f32::EPSILON * 0.5);
 
 /// The slab test of [`crate::Aabb::intersect`] on all N children, conservative as it is: the

@@ -5,7 +5,7 @@ use arbor_bvh::{Primitives, SahCosts};
 use serde::Serialize;
 
 use super::{build_accel, load_scene, BuildArgs};
-use arbor_bench::trace::{strided, trace, trace_indexed, write_answers};
+use arbor_bench::trace::{packet_options, strided, trace, trace_with, write_answers};
 use arbor_bench::workloads::{generate, ray_hash, Frame, Workload};
 
 #[derive(clap::Args)]
@@ -29,6 +29,18 @@ pub struct Args {
     /// Print one JSON object instead of text.
     #[arg(long)]
     pub json: bool,
+    /// Rays a packet: 1 traces single rays; 8 or 16 trace packets of neighbouring rays (the
+    /// whole primary workload in tiles of 4 x 2 or 4 x 4 pixels; other rays in the order
+    /// given). The answers are the same.
+    #[arg(long, default_value_t = 1, value_parser = parse_packet)]
+    pub packet: usize,
+}
+
+fn parse_packet(s: &str) -> Result<usize, String> {
+    match s.parse::<usize>() {
+        Ok(n @ (1 | 8 | 16)) => Ok(n),
+        _ => Err(format!("'{s}': a packet holds 1, 8 or 16 rays")),
+    }
 }
 
 /// What `arbor trace --json` prints: a public contract, extend it, never break it.
@@ -65,6 +77,8 @@ struct Report {
     width: usize,
     /// The instruction set the node tests ran on: `scalar`, `sse`, `avx2` or `avx512`.
     isa: String,
+    /// Rays a packet (`--packet`): 1 for single rays.
+    packet: usize,
 }
 
 pub fn run(a: Args) -> Result<()> {
@@ -84,7 +98,8 @@ pub fn run(a: Args) -> Result<()> {
     let index = g.flat_index();
     let shadow = a.workload.is_shadow();
     // One warm-up, then the timed runs; the counted pass is separate and untimed.
-    let run = || trace_indexed(&accel, g, &rays, shadow, false, &index);
+    let options = packet_options(a.packet, &rays, a.workload);
+    let run = || trace_with(&accel, g, &rays, shadow, &options, &index);
     let mut traced = pool.install(run);
     let mut times = Vec::with_capacity(a.runs);
     for _ in 0..a.runs {
@@ -132,6 +147,7 @@ pub fn run(a: Args) -> Result<()> {
         prim_tests_per_ray: counted.stats.prim_tests as f64 / n,
         width: accel.width(),
         isa: accel.isa().to_string(),
+        packet: a.packet,
     };
     if a.json {
         println!("{}", serde_json::to_string(&report)?);
@@ -156,8 +172,16 @@ pub fn run(a: Args) -> Result<()> {
             r.build_ms, r.nodes, r.width, r.isa, r.bytes, r.sah_cost
         );
         println!(
-            "  trace {:.1} ms (median of {}) on {} threads: {:.2} Mrays/s",
-            r.trace_ms, r.runs, r.threads, r.mrays_per_s
+            "  trace {:.1} ms (median of {}) on {} threads{}: {:.2} Mrays/s",
+            r.trace_ms,
+            r.runs,
+            r.threads,
+            if r.packet > 1 {
+                format!(", packets of {}", r.packet)
+            } else {
+                String::new()
+            },
+            r.mrays_per_s
         );
         println!(
             "  {:.1} box tests and {:.1} primitive tests per ray",

@@ -1,0 +1,399 @@
+//! Packet traversal: K coherent rays (K = 8 or 16, the lanes of AVX2 or AVX-512) go down a
+//! wide tree together, as in Wald, Slusallek, Benthin and Wagner 2001 ("Interactive Rendering
+//! with Coherent Ray Tracing"), over the wide nodes the single rays use. Each child box is
+//! tested against all the packet's rays at once (one lane a ray), so a node costs a packet
+//! about what it costs one ray, and camera rays through neighbouring pixels, which visit
+//! nearly the same nodes, share that cost. An active mask says which rays a node or leaf is
+//! for: a ray leaves it where its box test fails or where its closest hit is already nearer.
+//!
+//! The rays of a packet share the signs of their directions, so the near and far planes of
+//! a box are chosen once a packet ([`super::traverse`] does it once a ray); a ray of another
+//! octant is traced alone ([`super::WideBvh`]'s packet runs). Children are visited in the
+//! order of the first active ray's entry distance, and each keeps every ray's own, so a ray
+//! whose hit comes nearer than a child drops out of it when it is popped.
+//!
+//! Answers are exactly the single rays': each lane of the box test computes what the single
+//! ray's does (the same rounding, so it is conservative as that is), and a triangle is
+//! decided for each ray by the single-ray test's operations, in lanes across rays where the
+//! packet shares the watertight test's axes (and by the single-ray test itself otherwise),
+//! its distance by the same double-precision code; ties are settled by [`Hit::accepts`],
+//! whatever the order of testing.
+
+use super::lanes::Lanes;
+use super::leaves::Leaves;
+use super::node::{WideNode, EMPTY, LEAF};
+use super::traverse::{prefetch_lines, FAR_INV_SCALE, STACK};
+use crate::bvh::traverse::cull_limit;
+use crate::query::stack::Stack;
+use crate::{Hit, PreparedRay};
+
+/// The packet sizes the wide trees trace: the lanes of AVX2 (8) and of AVX-512 (16).
+pub const PACKET_SIZES: [usize; 2] = [8, 16];
+
+/// Up to K rays that travel together, prepared in lanes: one octant, one set of the
+/// watertight test's axes, directions in the range [`PreparedRay::new`] leaves unscaled.
+pub(crate) struct Packet<'a, L, const K: usize> {
+    /// The rays given (at most K): lane `i` is `rays[i]`.
+    rays: &'a [crate::Ray],
+    /// The lanes that hold a ray of the packet; the others are ignored.
+    pub lanes: u32,
+    pub org: [L; 3],
+    pub inv: [L; 3],
+    inv_far: [L; 3],
+    pub tmin: L,
+    pub tmin_of: [f32; K],
+    pub tmax_of: [f32; K],
+    /// Rows of [`WideNode::planes`] every ray enters and leaves a box by, per axis.
+    near: [usize; 3],
+    far: [usize; 3],
+    /// The watertight test's `kx, ky, kz`, which every ray shares.
+    pub axes: [usize; 3],
+    pub sx: L,
+    pub sy: L,
+    /// Per axis, whether the rays' directions are negative.
+    pub negative: [bool; 3],
+    /// The origins and directions in double precision, `[axis][lane]`, for the hits'
+    /// distances.
+    pub org64: [[f64; K]; 3],
+    pub dir64: [[f64; K]; 3],
+    /// The rays prepared one by one, made the first time a test needs them (a ray on an
+    /// edge, a leaf of other primitives).
+    prepared: std::cell::OnceCell<[PreparedRay; K]>,
+}
+
+/// What [`Packet::new`] makes of up to K rays.
+pub(crate) struct Gathered<'a, L, const K: usize> {
+    pub packet: Packet<'a, L, K>,
+    /// The lanes with a valid ray ([`crate::Ray::is_valid`]).
+    pub valid: u32,
+}
+
+/// Direction components outside `[LOW, HIGH]` (bar zero) are rescaled by
+/// [`PreparedRay::new`]: such a ray is traced alone.
+const LOW: f32 = 1.0 / (1u128 << 120) as f32;
+const HIGH: f32 = (1u128 << 120) as f32;
+
+impl<'a, L: Lanes<K>, const K: usize> Packet<'a, L, K> {
+    /// Prepare up to K rays in lanes, computing per lane exactly what [`PreparedRay::new`]
+    /// computes for each (the same operations: reciprocals, the dominant axis, the shear):
+    /// the packet is the valid rays that share the first valid ray's octant and axes and need
+    /// no rescaling; the others are left to be traced alone. (Plain loops and calls, no
+    /// closures: a closure does not inherit the ISA of the function it is written in.)
+    #[inline(always)]
+    pub fn new(rays: &'a [crate::Ray]) -> Gathered<'a, L, K> {
+        debug_assert!(rays.len() <= K);
+        let mut rows = [[0f32; K]; 8];
+        for (i, r) in rays.iter().enumerate() {
+            rows[0][i] = r.origin.x;
+            rows[1][i] = r.origin.y;
+            rows[2][i] = r.origin.z;
+            rows[3][i] = r.dir.x;
+            rows[4][i] = r.dir.y;
+            rows[5][i] = r.dir.z;
+            rows[6][i] = r.tmin;
+            rows[7][i] = r.tmax;
+        }
+        let present = if rays.len() >= 32 {
+            u32::MAX
+        } else {
+            (1u32 << rays.len()) - 1
+        };
+        let o = [L::load(&rows[0]), L::load(&rows[1]), L::load(&rows[2])];
+        let d = [L::load(&rows[3]), L::load(&rows[4]), L::load(&rows[5])];
+        let (tmin, tmax) = (L::load(&rows[6]), L::load(&rows[7]));
+        let a = [d[0].abs(), d[1].abs(), d[2].abs()];
+        let (zero, inf) = (L::splat(0.0), L::splat(f32::INFINITY));
+        // Valid: a finite origin and direction, a non-zero direction, tmin <= tmax.
+        let finite = o[0].abs().lt_mask(inf)
+            & o[1].abs().lt_mask(inf)
+            & o[2].abs().lt_mask(inf)
+            & a[0].lt_mask(inf)
+            & a[1].lt_mask(inf)
+            & a[2].lt_mask(inf);
+        let zero_dir = a[0].eq_mask(zero) & a[1].eq_mask(zero) & a[2].eq_mask(zero);
+        let valid = present & finite & !zero_dir & tmin.le_mask(tmax);
+        // Rescaled by `PreparedRay::new`: a component below LOW but not zero, or above HIGH.
+        let (low, high) = (L::splat(LOW), L::splat(HIGH));
+        let mut rescaled = 0;
+        for c in a {
+            rescaled |= (c.lt_mask(low) & !c.eq_mask(zero)) | high.lt_mask(c);
+        }
+        // The dominant axis and the swap, as `PreparedRay::prepare` chooses them.
+        let x_dominates = a[1].le_mask(a[0]) & a[2].le_mask(a[0]);
+        let y_below_z = a[1].lt_mask(a[2]);
+        let kz_of = |i: usize| {
+            if x_dominates >> i & 1 != 0 {
+                0
+            } else {
+                1 + (y_below_z >> i & 1) as usize
+            }
+        };
+        let sign = [d[0].sign_mask(), d[1].sign_mask(), d[2].sign_mask()];
+        let candidates = valid & !rescaled;
+        let (first, kz) = match candidates {
+            0 => (0, 0),
+            c => {
+                let f = c.trailing_zeros() as usize;
+                (f, kz_of(f))
+            }
+        };
+        let (kx, ky) = ([1, 2, 0][kz], [2, 0, 1][kz]);
+        let dz_negative = d[kz].lt_mask(zero);
+        let swap = if dz_negative >> first & 1 != 0 {
+            kx ^ ky
+        } else {
+            0
+        };
+        let (kx, ky) = (kx ^ swap, ky ^ swap);
+        // The packet: the candidates of the first one's octant, dominant axis and swap.
+        let same = |m: u32| if m >> first & 1 != 0 { m } else { !m };
+        let kz_mask = match kz {
+            0 => x_dominates,
+            1 => !x_dominates & !y_below_z,
+            _ => !x_dominates & y_below_z,
+        };
+        let lanes = candidates
+            & same(sign[0])
+            & same(sign[1])
+            & same(sign[2])
+            & kz_mask
+            & same(dz_negative);
+        let one = L::splat(1.0);
+        let inv = [one.div(d[0]), one.div(d[1]), one.div(d[2])];
+        let far_scale = L::splat(FAR_INV_SCALE);
+        let negative = |axis: usize| (sign[axis] >> first & 1) as usize;
+        let (nx, ny, nz) = (3 * negative(0), 3 * negative(1), 3 * negative(2));
+        let mut org64 = [[0f64; K]; 3];
+        let mut dir64 = [[0f64; K]; 3];
+        for axis in 0..3 {
+            for i in 0..K {
+                org64[axis][i] = rows[axis][i] as f64;
+                dir64[axis][i] = rows[3 + axis][i] as f64;
+            }
+        }
+        let packet = Packet {
+            rays,
+            lanes,
+            inv_far: [
+                inv[0].mul(far_scale),
+                inv[1].mul(far_scale),
+                inv[2].mul(far_scale),
+            ],
+            inv,
+            org: o,
+            tmin,
+            tmin_of: rows[6],
+            tmax_of: rows[7],
+            near: [nx, 1 + ny, 2 + nz],
+            far: [3 - nx, 4 - ny, 5 - nz],
+            axes: [kx, ky, kz],
+            sx: d[kx].div(d[kz]),
+            sy: d[ky].div(d[kz]),
+            negative: [nx != 0, ny != 0, nz != 0],
+            org64,
+            dir64,
+            prepared: std::cell::OnceCell::new(),
+        };
+        Gathered { packet, valid }
+    }
+
+    /// Ray `i` of the packet prepared on its own: what the lanes hold for it.
+    #[inline]
+    pub fn prepared(&self, i: usize) -> &PreparedRay {
+        &self.prepared.get_or_init(|| {
+            let fill = PreparedRay::new(&self.rays[self.lanes.trailing_zeros() as usize])
+                .expect("a lane of the packet holds a valid ray");
+            std::array::from_fn(|k| {
+                let r = self.rays.get(k).and_then(PreparedRay::new).unwrap_or(fill);
+                debug_assert!(self.lanes >> k & 1 == 0 || r.t_unit == 1.0);
+                r
+            })
+        })[i]
+    }
+}
+
+/// A node or leaf to visit, for the rays in `mask`, with each ray's entry distance.
+#[derive(Clone, Copy)]
+struct Entry<const K: usize> {
+    node: u32,
+    count: u32,
+    mask: u32,
+    /// The entry distance of the first ray in `mask`: the order of visits.
+    key: f32,
+    t: [f32; K],
+}
+
+/// Closest hits (or with `ANY`, any hits) of the packet's rays, continuing from `hits`;
+/// returns the mask of the rays whose hit was updated.
+#[inline(always)]
+pub(crate) fn traverse_packet<
+    const N: usize,
+    const K: usize,
+    L: Lanes<K>,
+    T: Lanes<4>,
+    V: Leaves,
+    const ANY: bool,
+>(
+    nodes: &[WideNode<N>],
+    leaves: &V,
+    p: &Packet<L, K>,
+    hits: &mut [Hit; K],
+) -> u32 {
+    if nodes.is_empty() {
+        return 0;
+    }
+    let mut limits = [0f32; K];
+    for (l, h) in limits.iter_mut().zip(hits.iter()) {
+        *l = cull_limit(h.t);
+    }
+    let mut limit = L::load(&limits);
+    // The rays still searching: all of them for the closest hit, those without a hit yet for
+    // any hit.
+    let mut active = p.lanes;
+    let mut found = 0u32;
+    let mut stack: Stack<Entry<K>, STACK> = Stack::new();
+    let mut next = Entry {
+        node: 0,
+        count: 0,
+        mask: active,
+        key: 0.0,
+        t: [0.0; K],
+    };
+    loop {
+        if next.count > 0 {
+            let f = leaves.intersect_packet::<L, T, K, ANY>(
+                next.node & !LEAF,
+                next.count,
+                p,
+                hits,
+                next.mask,
+            );
+            if f != 0 {
+                found |= f;
+                if ANY {
+                    active &= !f;
+                    if active == 0 {
+                        return found;
+                    }
+                } else {
+                    let mut m = f;
+                    while m != 0 {
+                        let i = m.trailing_zeros() as usize;
+                        m &= m - 1;
+                        limits[i] = cull_limit(hits[i].t);
+                    }
+                    limit = L::load(&limits);
+                }
+            }
+        } else {
+            let node = &nodes[next.node as usize];
+            prefetch_lines(
+                (node as *const WideNode<N> as *const u8).wrapping_add(192),
+                64,
+            );
+            let planes = node.planes();
+            let mask = next.mask & active;
+            let mut pushed = 0;
+            for j in 0..N {
+                // An unused slot is never entered: skip its test (collapsed trees leave a
+                // few in most nodes).
+                if node.child[j] == EMPTY {
+                    continue;
+                }
+                // Plain calls, no closures: a closure does not inherit the ISA of the
+                // function it is written in, so its vector operations would not inline.
+                let (nx, fx) = slab(planes, p, 0, j);
+                let (ny, fy) = slab(planes, p, 1, j);
+                let (nz, fz) = slab(planes, p, 2, j);
+                let near = p.tmin.max_nan(nx).max_nan(nz.max_nan(ny));
+                let far = limit.min_nan(fx).min_nan(fz.min_nan(fy));
+                let m = near.le_mask(far) & mask;
+                if m != 0 {
+                    let mut e = Entry {
+                        node: node.child[j],
+                        count: node.count[j],
+                        mask: m,
+                        key: 0.0,
+                        t: [0.0; K],
+                    };
+                    near.store(&mut e.t);
+                    e.key = e.t[m.trailing_zeros() as usize];
+                    leaves.prefetch_entry(nodes, e.node, e.count);
+                    stack.push(e);
+                    pushed += 1;
+                }
+            }
+            if !ANY && pushed > 1 {
+                stack.sort_top_by_descending(pushed, |e| e.key);
+            }
+        }
+        // Pop the next entry some ray still needs: one whose box it enters before its hit.
+        loop {
+            let Some(e) = stack.pop() else {
+                return found;
+            };
+            let m = e.mask & active & L::load(&e.t).le_mask(limit);
+            if m != 0 {
+                next = Entry { mask: m, ..e };
+                break;
+            }
+        }
+    }
+}
+
+/// The entry and exit distances of every ray of the packet through child `j`'s slab on
+/// `axis`, as [`super::traverse`] computes them for one ray.
+#[inline(always)]
+fn slab<const N: usize, const K: usize, L: Lanes<K>>(
+    planes: &[[f32; N]; 6],
+    p: &Packet<L, K>,
+    axis: usize,
+    j: usize,
+) -> (L, L) {
+    // SAFETY: the rows are 0 to 5 (`Packet::new`) and `j < N` (the caller's loop).
+    let (near, far) = unsafe {
+        (
+            *planes.get_unchecked(p.near[axis]).get_unchecked(j),
+            *planes.get_unchecked(p.far[axis]).get_unchecked(j),
+        )
+    };
+    (
+        L::splat(near).sub(p.org[axis]).mul(p.inv[axis]),
+        L::splat(far).sub(p.org[axis]).mul(p.inv_far[axis]),
+    )
+}
+
+/// A packet's test of a leaf's primitives one ray at a time, by the single-ray test: the
+/// leaves of any primitive, and triangle blocks whose packet does not share its axes.
+#[inline(always)]
+pub(crate) fn leaf_by_rays<
+    V: Leaves + ?Sized,
+    L: Lanes<K>,
+    T: Lanes<4>,
+    const K: usize,
+    const ANY: bool,
+>(
+    leaves: &V,
+    first: u32,
+    count: u32,
+    p: &Packet<L, K>,
+    hits: &mut [Hit; K],
+    mask: u32,
+) -> u32 {
+    let mut found = 0;
+    let mut m = mask;
+    while m != 0 {
+        let i = m.trailing_zeros() as usize;
+        m &= m - 1;
+        if leaves.intersect::<T, ANY, false>(
+            first,
+            count,
+            p.prepared(i),
+            &mut hits[i],
+            &mut crate::TraversalStats::default(),
+        ) {
+            found |= 1 << i;
+        }
+    }
+    found
+}
