@@ -155,30 +155,45 @@ fn run_packets<T: Copy + Send + Sync>(
     let none = Ray::new(Vec3::ZERO, Vec3::ZERO);
     in_pool(options, || {
         let mut answers = vec![fill; rays.len()];
+        let columns = width.div_ceil(tile_w);
         rays.par_chunks(band)
             .zip(answers.par_chunks_mut(band))
-            .for_each(|(rays, out)| {
-                let columns = width.div_ceil(tile_w);
-                let mut tiled = Vec::with_capacity(columns * k);
-                let mut from = Vec::with_capacity(columns * k);
-                for c in 0..columns {
-                    for y in 0..tile_h {
-                        for x in c * tile_w..(c + 1) * tile_w {
-                            let i = y * width + x;
-                            let pixel = (x < width).then(|| rays.get(i)).flatten();
-                            tiled.push(*pixel.unwrap_or(&none));
-                            from.push(pixel.map(|_| i));
+            .for_each_init(
+                || (Vec::new(), Vec::new()),
+                |(tiled, got), (rays, out)| {
+                    // The band's pixels tile by tile, each tile row by row; a lane past the
+                    // image's edge gets no ray.
+                    tiled.clear();
+                    for c in 0..columns {
+                        let x0 = c * tile_w;
+                        for y in 0..tile_h {
+                            let row = y * width;
+                            for x in x0..x0 + tile_w {
+                                tiled.push(match rays.get(row + x) {
+                                    Some(r) if x < width => *r,
+                                    _ => none,
+                                });
+                            }
                         }
                     }
-                }
-                let mut got = vec![fill; tiled.len()];
-                each(&tiled, &mut got);
-                for (i, g) in from.into_iter().zip(got) {
-                    if let Some(i) = i {
-                        out[i] = g;
+                    got.clear();
+                    got.resize(tiled.len(), fill);
+                    each(tiled, got);
+                    let mut lanes = got.iter();
+                    for c in 0..columns {
+                        let x0 = c * tile_w;
+                        for y in 0..tile_h {
+                            let row = y * width;
+                            for x in x0..x0 + tile_w {
+                                let g = lanes.next().expect("a lane a pixel");
+                                if let Some(o) = out.get_mut(row + x).filter(|_| x < width) {
+                                    *o = *g;
+                                }
+                            }
+                        }
                     }
-                }
-            });
+                },
+            );
         Batched {
             answers,
             stats: TraversalStats::default(),
