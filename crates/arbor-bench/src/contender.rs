@@ -94,11 +94,14 @@ pub enum ContenderId {
     Brute,
     /// An arbor tree from a builder, with or without `--optimize`, of a width (2, 4 or 8),
     /// its node tests on an ISA (`None`: the best the machine has for the width).
+    /// `packet` rays traced together (1: single rays; 8 or 16: packets, primary rays in
+    /// tiles of 4 x 2 or 4 x 4 pixels).
     Arbor {
         builder: BuilderKind,
         optimize: bool,
         width: usize,
         isa: Option<Isa>,
+        packet: usize,
     },
     Peer(PeerId),
 }
@@ -114,6 +117,7 @@ impl ContenderId {
                 optimize,
                 width,
                 isa,
+                packet,
             } => {
                 // The binary tree keeps the name it always had.
                 let mut n = format!("arbor-{builder}{}", if *optimize { "+opt" } else { "" });
@@ -122,6 +126,9 @@ impl ContenderId {
                 }
                 if let Some(isa) = isa {
                     n.push_str(&format!("-{isa}"));
+                }
+                if *packet > 1 {
+                    n.push_str(&format!("-packet{packet}"));
                 }
                 n
             }
@@ -137,6 +144,19 @@ impl ContenderId {
 
     pub fn is_arbor(&self) -> bool {
         matches!(self, ContenderId::Arbor { .. })
+    }
+
+    /// An arbor contender that traces packets (its rows compare with Embree's packets).
+    pub fn is_arbor_packet(&self) -> bool {
+        matches!(self, ContenderId::Arbor { packet, .. } if *packet > 1)
+    }
+
+    /// A peer that traces packets.
+    pub fn is_peer_packet(&self) -> bool {
+        matches!(
+            self,
+            ContenderId::Peer(PeerId::EmbreeMediumPacket16 | PeerId::Embree4MediumPacket16)
+        )
     }
 
     pub fn is_brute(&self) -> bool {

@@ -86,6 +86,66 @@ fn peers_note(r: &Results) -> String {
     )
 }
 
+/// The packets' table: per scene, arbor's fastest packets on the primary workload against its
+/// own single rays and against Embree's packets, at `threads`; nothing when no packets ran.
+fn packets_md(m: &mut String, r: &Results, threads: usize) {
+    let w = crate::workloads::Workload::Primary.to_string();
+    let rows: Vec<_> = r
+        .scenes
+        .iter()
+        .filter_map(|s| s.best_arbor_packet(&w, threads).map(|p| (s, p)))
+        .collect();
+    if rows.is_empty() {
+        return;
+    }
+    let _ = writeln!(
+        m,
+        "## Packets: primary rays ({threads} thread)
+"
+    );
+    let _ = writeln!(
+        m,
+        "Arbor's fastest packets (consecutive pixels' rays in tiles, traced together) against its \
+         fastest single rays and against the faster of Embree's 16-ray packets \
+         (`rtcIntersect16` over 4x4 tiles), in the same run. Every packet answer equals the \
+         single-ray answer.\n"
+    );
+    let _ = writeln!(
+        m,
+        "| scene | arbor packets | Mrays/s | × arbor single rays | Embree packets | Mrays/s | ÷ Embree packets |\n|---|---|---:|---:|---|---:|---:|"
+    );
+    let (mut over_single, mut over_embree) = (Vec::new(), Vec::new());
+    for (s, (c, rate)) in rows {
+        let single = s.best_arbor(&w, threads);
+        let embree = s.embree_packet(&w, threads);
+        let x_single = single.map_or("–".into(), |(_, r)| {
+            over_single.push(rate / r);
+            format!("{:.2}", rate / r)
+        });
+        let (e_name, e_rate, x_embree) = match embree {
+            Some((e, er)) => {
+                over_embree.push(rate / er);
+                (e.name(), fmt_rate(er), format!("{:.2}", rate / er))
+            }
+            None => ("–".into(), "–".into(), "–".into()),
+        };
+        let _ = writeln!(
+            m,
+            "| {} | {} | {} | {x_single} | {e_name} | {e_rate} | {x_embree} |",
+            s.scene,
+            c.short_name(),
+            fmt_rate(rate)
+        );
+    }
+    let med = |v: &[f64]| median(v).map_or("–".into(), |x| format!("**{x:.2}**"));
+    let _ = writeln!(
+        m,
+        "| **median over scenes** | | | {} | | | {} |\n",
+        med(&over_single),
+        med(&over_embree)
+    );
+}
+
 pub fn report_md(r: &Results, charts_note: &str) -> String {
     let threads = r.threads();
     let one = threads.first().copied().unwrap_or(1);
@@ -174,6 +234,7 @@ pub fn report_md(r: &Results, charts_note: &str) -> String {
         let _ = writeln!(m, "{line}");
     }
     let _ = writeln!(m);
+    packets_md(&mut m, r, one);
     if !charts_note.is_empty() {
         let _ = writeln!(m, "## Charts\n\n{charts_note}\n");
     }

@@ -172,11 +172,31 @@ impl SceneResult {
             .max_by(|a, b| a.1.total_cmp(&b.1))
     }
 
-    /// The arbor contender with the highest median rate on a workload at a thread count.
+    /// The arbor contender tracing single rays with the highest median rate on a workload at
+    /// a thread count.
     pub fn best_arbor(&self, workload: &str, threads: usize) -> Option<(ContenderId, f64)> {
+        self.best_of(workload, threads, |c| c.is_arbor() && !c.is_arbor_packet())
+    }
+
+    /// The arbor contender tracing packets with the highest median rate.
+    pub fn best_arbor_packet(&self, workload: &str, threads: usize) -> Option<(ContenderId, f64)> {
+        self.best_of(workload, threads, ContenderId::is_arbor_packet)
+    }
+
+    /// The faster of Embree's packet contenders.
+    pub fn embree_packet(&self, workload: &str, threads: usize) -> Option<(ContenderId, f64)> {
+        self.best_of(workload, threads, ContenderId::is_peer_packet)
+    }
+
+    fn best_of(
+        &self,
+        workload: &str,
+        threads: usize,
+        keep: impl Fn(&ContenderId) -> bool,
+    ) -> Option<(ContenderId, f64)> {
         self.contenders()
             .into_iter()
-            .filter(ContenderId::is_arbor)
+            .filter(|c| keep(c))
             .filter_map(|c| self.rate(c, workload, threads).map(|r| (c, r)))
             .max_by(|a, b| a.1.total_cmp(&b.1))
     }

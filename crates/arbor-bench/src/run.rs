@@ -21,7 +21,7 @@ use crate::median;
 use crate::memory;
 use crate::report;
 use crate::results::{BuildTime, Built, Rate, Results, Row, SceneResult, Traced};
-use crate::trace::{agreement, strided, trace, Answer};
+use crate::trace::{agreement, packet_options, strided, trace, trace_with, Answer};
 use crate::workloads::{generate, Frame, Workload};
 
 /// What to measure.
@@ -38,6 +38,8 @@ pub struct Plan {
     pub isas: Vec<Option<Isa>>,
     pub workloads: Vec<Workload>,
     pub threads: Vec<usize>,
+    /// Packet sizes (8, 16) the widest tree also traces the primary workload in.
+    pub packets: Vec<usize>,
     pub runs: usize,
     pub peers: bool,
     /// Rays of each workload brute force traces (every k-th); its rate is extrapolated.
@@ -52,7 +54,8 @@ pub struct Plan {
 }
 
 enum Engine {
-    Arbor(Accel<SceneGeometry>),
+    /// A tree, and the rays it traces together (1: single rays).
+    Arbor(Accel<SceneGeometry>, usize),
     Brute,
     #[cfg(feature = "peers")]
     Peer(Box<dyn crate::peers::Peer>),
@@ -68,9 +71,14 @@ struct Contender {
 }
 
 impl Contender {
-    fn trace(&self, g: &SceneGeometry, rays: &[Ray], shadow: bool) -> Vec<Answer> {
+    fn trace(&self, g: &SceneGeometry, rays: &[Ray], workload: Workload) -> Vec<Answer> {
+        let shadow = workload.is_shadow();
         match &self.engine {
-            Engine::Arbor(a) => trace(a, g, rays, shadow, false).answers,
+            Engine::Arbor(a, 1) => trace(a, g, rays, shadow, false).answers,
+            Engine::Arbor(a, packet) => {
+                let options = packet_options(*packet, rays, workload);
+                trace_with(a, g, rays, shadow, &options, &|h| h.prim).answers
+            }
             Engine::Brute => trace(&Brute, g, rays, shadow, false).answers,
             #[cfg(feature = "peers")]
             Engine::Peer(p) => p.trace(rays, shadow),
@@ -156,7 +164,17 @@ fn build_contenders(
             optimize,
             ..BuildOptions::new(builder)
         };
-        for (width, isa) in arbor_variants(plan) {
+        // Each variant traces single rays; the widest tree on the best ISA also traces each
+        // packet size asked for (primary rays only, as Embree's packets do).
+        let widest = plan.widths.iter().copied().filter(|&w| w > 2).max();
+        let mut variants: Vec<(usize, Option<Isa>, usize)> = arbor_variants(plan)
+            .into_iter()
+            .map(|(w, i)| (w, i, 1))
+            .collect();
+        if let Some(w) = widest {
+            variants.extend(plan.packets.iter().map(|&p| (w, None, p)));
+        }
+        for (width, isa, packet) in variants {
             let kind = match width {
                 2 => AccelKind::Bvh2,
                 4 => AccelKind::Bvh4,
@@ -185,9 +203,10 @@ fn build_contenders(
                         optimize,
                         width,
                         isa,
+                        packet,
                     },
-                    engine: Engine::Arbor(accel),
-                    primary_only: false,
+                    engine: Engine::Arbor(accel, packet),
+                    primary_only: packet > 1,
                     max_rays: None,
                 },
             });
@@ -240,7 +259,6 @@ fn time_workload(
     bar: &ProgressBar,
 ) -> Timed {
     let g = &scene.geometry;
-    let shadow = workload.is_shadow();
     let mut timed = Timed {
         times: vec![Vec::new(); active.len()],
         answers: vec![Vec::new(); active.len()],
@@ -249,7 +267,7 @@ fn time_workload(
         for (k, c) in active.iter().enumerate() {
             let r = rays[k];
             let start = Instant::now();
-            let answers = pool.install(|| c.trace(g, r, shadow));
+            let answers = pool.install(|| c.trace(g, r, workload));
             let secs = start.elapsed().as_secs_f64();
             bar.inc(1);
             if run == 0 {
@@ -317,7 +335,7 @@ fn summarise(
             _ => reference.clone(),
         };
         let (box_tests, prim_tests) = match &c.engine {
-            Engine::Arbor(a) => {
+            Engine::Arbor(a, _) => {
                 let s = pool.install(|| trace(a, g, all_rays, shadow, true)).stats;
                 let n = all_rays.len().max(1) as f64;
                 (Some(s.box_tests as f64 / n), Some(s.prim_tests as f64 / n))

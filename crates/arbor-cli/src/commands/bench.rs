@@ -26,6 +26,10 @@ pub struct Args {
     /// (each lowered to one that fits the width and the machine; a row per distinct one).
     #[arg(long, default_value = "best,scalar")]
     pub isas: String,
+    /// Packet sizes, comma-separated (8, 16; "" for none): the widest tree on the best ISA
+    /// also traces the primary workload in packets of each, beside Embree's packets.
+    #[arg(long, default_value = "16")]
+    pub packets: String,
     /// Workloads, comma-separated.
     #[arg(long, default_value = "primary,incoherent,shadow")]
     pub workloads: String,
@@ -100,6 +104,12 @@ pub fn run_cmd(a: Args) -> Result<()> {
     if widths.is_empty() || isas.is_empty() {
         bail!("--widths and --isas must name at least one");
     }
+    let packets = list(&a.packets)
+        .map(|p| match p {
+            "8" | "16" => Ok(p.parse::<usize>().expect("digits")),
+            _ => bail!("--packets: `{p}` is not 8 or 16"),
+        })
+        .collect::<Result<Vec<_>>>()?;
     let workloads = list(&a.workloads)
         .map(|w| w.parse::<Workload>().map_err(anyhow::Error::msg))
         .collect::<Result<Vec<_>>>()?;
@@ -122,6 +132,7 @@ pub fn run_cmd(a: Args) -> Result<()> {
         isas,
         workloads,
         threads,
+        packets,
         runs: a.runs,
         peers: a.peers,
         brute_rays: a.brute_rays,
