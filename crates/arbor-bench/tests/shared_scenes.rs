@@ -1,15 +1,19 @@
 //! Every shared scene, every workload: the generated rays hash to the reference of
 //! WORKLOADS.md, the answers match its checksums within tolerance, the tree validates, and on
-//! a strided sample the BVH answers exactly as brute force does.
+//! a strided sample the BVH answers exactly as brute force does; packets of rays answer
+//! exactly as single rays do.
 //!
 //! The scenes live in `../shared/scenes` (or `$ARBOR_SCENES`); when they are absent the test
 //! says so loudly and checks nothing.
 
 mod common;
 
-use arbor_bench::trace::{strided, trace};
-use arbor_bench::workloads::{generate, ray_hash, Frame, Workload};
-use arbor_bvh::{Accel, AccelKind, Brute, BuildOptions, BuilderKind, Bvh, Isa, Layout, Primitives};
+use arbor_bench::trace::{packet_options, strided, trace, trace_with};
+use arbor_bench::workloads::{generate, ray_hash, Frame, Workload, PRIMARY_SIDE};
+use arbor_bvh::{
+    Accel, AccelKind, BatchOptions, Brute, BuildOptions, BuilderKind, Bvh, Isa, Layout, Primitives,
+    PACKET_SIZES,
+};
 use arbor_render::{Scene, SceneGeometry};
 
 /// A workload's reference: ray hash, hits and t_sum (0 for shadow rays, which have no t).
@@ -137,6 +141,7 @@ fn check_scene(dir: &std::path::Path, name: &str, reference: &[Expected; 3]) {
             (format!("{k} {}", accel.isa()), accel)
         })
         .collect();
+    let fastest = Accel::build(AccelKind::Bvh, g, &BuildOptions::default()).unwrap();
     for (w, &(hash, hits, t_sum)) in Workload::ALL.into_iter().zip(reference) {
         let rays = generate(w, &frame);
         assert_eq!(ray_hash(&rays), hash, "{name} {w}: ray hash");
@@ -170,6 +175,47 @@ fn check_scene(dir: &std::path::Path, name: &str, reference: &[Expected; 3]) {
             let got = trace(accel, g, &sample, w.is_shadow(), false);
             for (i, (x, y)) in got.answers.iter().zip(&expected).enumerate() {
                 assert_eq!(x, y, "{name} {w} {label}: ray {}", i * stride);
+            }
+        }
+        // Packets: the whole workload on the fastest tree (the primary image in tiles), and a
+        // band of it on every width and ISA (the primary image's middle rows, the first rays
+        // of the others): the single rays' answers, ray by ray, so the checksums too.
+        for k in PACKET_SIZES {
+            let options = packet_options(k, &rays, w);
+            let got = trace_with(&fastest, g, &rays, w.is_shadow(), &options, &|h| h.prim);
+            assert_eq!(got.checksum(), all.checksum(), "{name} {w} packets of {k}");
+            for (i, (x, y)) in got.answers.iter().zip(&all.answers).enumerate() {
+                assert_eq!(x, y, "{name} {w} packets of {k}: ray {i}");
+            }
+            let (band, options) = match w {
+                Workload::Primary => (
+                    384 * PRIMARY_SIDE..640 * PRIMARY_SIDE,
+                    BatchOptions::default().packets(k).image(PRIMARY_SIDE),
+                ),
+                _ => (0..BUILDER_SAMPLE, BatchOptions::default().packets(k)),
+            };
+            for (label, accel) in &wide {
+                let got = trace_with(
+                    accel,
+                    g,
+                    &rays[band.clone()],
+                    w.is_shadow(),
+                    &options,
+                    &|h| h.prim,
+                );
+                for (i, (x, y)) in got
+                    .answers
+                    .iter()
+                    .zip(&all.answers[band.clone()])
+                    .enumerate()
+                {
+                    assert_eq!(
+                        x,
+                        y,
+                        "{name} {w} {label} packets of {k}: ray {}",
+                        band.start + i
+                    );
+                }
             }
         }
         // Every other tree: exactly the default tree's answers on a larger sample.

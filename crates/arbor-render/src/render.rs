@@ -19,6 +19,10 @@ pub struct RenderOptions {
     /// the number of threads.
     pub seed: u64,
     pub progress: bool,
+    /// Rays traced together: 1 traces camera and shadow rays one by one; 8 or 16 traces a
+    /// tile's camera rays in packets of neighbouring pixels (4 x 4 pixels for 16 at one
+    /// sample a pixel) and their shadow rays in packets. The image is the same, bit for bit.
+    pub packet: usize,
 }
 
 impl RenderOptions {
@@ -32,6 +36,7 @@ impl RenderOptions {
             max_depth: s.max_depth,
             seed: 0,
             progress: false,
+            packet: DEFAULT_PACKET,
         }
     }
 
@@ -91,6 +96,28 @@ fn limit(var: &str, default: u64) -> u64 {
 
 const TILE: u32 = 16;
 
+/// Rays a packet unless told otherwise: the lanes of AVX-512. Measured on the default scene
+/// and Sibenik (see the README's figures), packets render faster than single rays.
+pub const DEFAULT_PACKET: usize = 16;
+
+/// The pixels of the tile at `(x0, y0)` (clipped to `w x h`) in blocks of 4 x 4 (each
+/// block row by row), so that a run of 16 camera rays at one sample a pixel is a block of
+/// neighbours: a packet.
+fn tile_pixels(x0: u32, y0: u32, w: u32, h: u32) -> Vec<(u32, u32)> {
+    let (x1, y1) = ((x0 + TILE).min(w), (y0 + TILE).min(h));
+    let mut out = Vec::with_capacity(((x1 - x0) * (y1 - y0)) as usize);
+    for by in (y0..y1).step_by(4) {
+        for bx in (x0..x1).step_by(4) {
+            for y in by..(by + 4).min(y1) {
+                for x in bx..(bx + 4).min(x1) {
+                    out.push((x, y));
+                }
+            }
+        }
+    }
+    out
+}
+
 /// The most camera rays traced as one batch (unless one pixel has more samples): a tile's
 /// pixels are traced in groups of at most this many rays, so memory does not grow with the
 /// samples per pixel.
@@ -146,19 +173,26 @@ pub fn render_with(camera: &Camera, integrator: &dyn Integrator, opt: &RenderOpt
         ProgressBar::hidden()
     };
     let (accel, prims) = integrator.scene();
-    let tiles: Vec<(u32, u32, Vec<Vec3>)> = (0..tx * ty)
+    let (blockers, blocker_prims) = integrator.shadow_scene();
+    let batch = BatchOptions::default().packets(opt.packet);
+    // Each tile's pixels, and their colours in that order.
+    type Tile = (Vec<(u32, u32)>, Vec<Vec3>);
+    let tiles: Vec<Tile> = (0..tx * ty)
         .into_par_iter()
         .map(|t| {
             let (x0, y0) = ((t % tx) * TILE, (t / tx) * TILE);
             // Every pixel's stream first gives its samples' positions in the pixel; the camera
             // rays of a group of the tile's pixels are then traced as one batch; the same
-            // stream goes on to give the shading samples, sample by sample.
-            let coords: Vec<(u32, u32)> = (y0..(y0 + TILE).min(h))
-                .flat_map(|y| (x0..(x0 + TILE).min(w)).map(move |x| (x, y)))
-                .collect();
+            // stream goes on to give the shading samples, sample by sample. The shadow rays
+            // of each sample's hits are traced as one batch too, between the samples' two
+            // steps ([`Integrator::begin`], [`Integrator::finish`]): each pixel's stream is
+            // read in the same order as if its samples were shaded one after another.
+            let coords = tile_pixels(x0, y0, w, h);
             let group = (BATCH_RAYS / spp as usize).max(1);
             let mut out = Vec::with_capacity(coords.len());
             let mut rays = Vec::with_capacity(group.min(coords.len()) * spp as usize);
+            let mut shadows = Vec::new();
+            let mut pending = Vec::new();
             for pixels in coords.chunks(group) {
                 rays.clear();
                 let mut streams: Vec<SplitMix64> = pixels
@@ -182,30 +216,40 @@ pub fn render_with(camera: &Camera, integrator: &dyn Integrator, opt: &RenderOpt
                     })
                     .collect();
                 let hits = accel
-                    .closest_hits(prims, &rays, &BatchOptions::default())
+                    .closest_hits(prims, &rays, &batch)
                     .expect("a batch on the current pool")
                     .answers;
-                out.extend(streams.iter_mut().enumerate().map(|(i, rng)| {
-                    let at = i * spp as usize..(i + 1) * spp as usize;
-                    let sum = rays[at.clone()]
-                        .iter()
-                        .zip(&hits[at])
-                        .fold(Vec3::ZERO, |sum, (ray, hit)| {
-                            sum + integrator.radiance_of(ray, hit.as_ref(), rng)
-                        });
-                    sum / spp as f32
-                }));
+                let mut sums = vec![Vec3::ZERO; pixels.len()];
+                for s in 0..spp as usize {
+                    shadows.clear();
+                    pending.clear();
+                    for (i, rng) in streams.iter_mut().enumerate() {
+                        let at = i * spp as usize + s;
+                        pending.push(integrator.begin(
+                            &rays[at],
+                            hits[at].as_ref(),
+                            rng,
+                            &mut shadows,
+                        ));
+                    }
+                    let blocked = blockers
+                        .any_hits(blocker_prims, &shadows, &batch)
+                        .expect("a batch on the current pool")
+                        .answers;
+                    for ((p, rng), sum) in pending.drain(..).zip(&mut streams).zip(&mut sums) {
+                        *sum += integrator.finish(p, &blocked, rng);
+                    }
+                }
+                out.extend(sums.into_iter().map(|sum| sum / spp as f32));
             }
             bar.inc(1);
-            (x0, y0, out)
+            (coords, out)
         })
         .collect();
     bar.finish_and_clear();
     let mut pixels = vec![Vec3::ZERO; (w * h) as usize];
-    for (x0, y0, tile) in tiles {
-        let tw = (x0 + TILE).min(w) - x0;
-        for (i, p) in tile.into_iter().enumerate() {
-            let (x, y) = (x0 + i as u32 % tw, y0 + i as u32 / tw);
+    for (coords, tile) in tiles {
+        for ((x, y), p) in coords.into_iter().zip(tile) {
             pixels[(y * w + x) as usize] = p;
         }
     }

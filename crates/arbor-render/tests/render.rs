@@ -200,3 +200,46 @@ fn an_instanced_scene_renders_as_its_flattened_scene_does() {
         "a dark picture tests nothing: {lit} lit pixels"
     );
 }
+
+/// Camera rays in packets of neighbouring pixels and shadow rays in packets give the image
+/// single rays give, bit for bit: at one sample a pixel (packets of 4 x 4 pixels) and at
+/// four, for triangles in SIMD blocks (an OBJ-like torus scene), mixed primitives (the
+/// default scene, with area, point and directional lights) and instances, on every width
+/// and ISA this machine has.
+#[test]
+fn packets_give_the_image_of_single_rays() {
+    use arbor_bvh::Isa;
+    for name in ["default", "soup:3000", "instances:9"] {
+        let scene = Scene::load(name).unwrap();
+        for kind in [AccelKind::Bvh4, AccelKind::Bvh8] {
+            for isa in Isa::ALL.into_iter().filter(|i| i.available()) {
+                let accel = Accel::build_on(
+                    kind,
+                    &scene.geometry,
+                    &scene.geometry.top_level_options(&BuildOptions::default()),
+                    Layout::Ordered,
+                    isa,
+                )
+                .unwrap();
+                for spp in [1, 4] {
+                    let opt = |packet| RenderOptions {
+                        width: 37,
+                        height: 23,
+                        spp,
+                        packet,
+                        ..RenderOptions::for_scene(&scene)
+                    };
+                    let single = bits(&render(&scene, &accel, &opt(1)));
+                    let distinct: std::collections::HashSet<_> = single.iter().collect();
+                    assert!(distinct.len() > 100, "{name}: a lit, varied image");
+                    for packet in [8, 16] {
+                        assert!(
+                            bits(&render(&scene, &accel, &opt(packet))) == single,
+                            "{name} {kind} {isa} {spp} spp, packets of {packet}"
+                        );
+                    }
+                }
+            }
+        }
+    }
+}

@@ -238,6 +238,7 @@ fn hit_distances<L: Lanes<K>, const K: usize>(
 ) -> u32 {
     let (p0, n) = triangle.plane_f64();
     // A loop over arrays with no branches, which the compiler turns into vector code.
+    #[allow(clippy::needless_range_loop)] // eight arrays, one index
     for i in 0..K {
         let (ox, oy, oz) = (p.org64[0][i], p.org64[1][i], p.org64[2][i]);
         let (dx, dy, dz) = (p.dir64[0][i], p.dir64[1][i], p.dir64[2][i]);

@@ -429,7 +429,7 @@ impl<const N: usize, V: Leaves> WideBvh<N, V> {
         rays: &[crate::Ray],
         hits: &mut [Hit; K],
     ) -> u32 {
-        let g = packet::Packet::<P, K>::new(rays);
+        let g = packet::Packet::<P, K>::gather(rays);
         let p = &g.packet;
         for (h, &tmax) in hits.iter_mut().zip(&p.tmax_of) {
             *h = Hit::none(tmax);

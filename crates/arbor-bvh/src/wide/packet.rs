@@ -61,7 +61,7 @@ pub(crate) struct Packet<'a, L, const K: usize> {
     prepared: std::cell::OnceCell<[PreparedRay; K]>,
 }
 
-/// What [`Packet::new`] makes of up to K rays.
+/// What [`Packet::gather`] makes of up to K rays.
 pub(crate) struct Gathered<'a, L, const K: usize> {
     pub packet: Packet<'a, L, K>,
     /// The lanes with a valid ray ([`crate::Ray::is_valid`]).
@@ -80,7 +80,7 @@ impl<'a, L: Lanes<K>, const K: usize> Packet<'a, L, K> {
     /// no rescaling; the others are left to be traced alone. (Plain loops and calls, no
     /// closures: a closure does not inherit the ISA of the function it is written in.)
     #[inline(always)]
-    pub fn new(rays: &'a [crate::Ray]) -> Gathered<'a, L, K> {
+    pub fn gather(rays: &'a [crate::Ray]) -> Gathered<'a, L, K> {
         debug_assert!(rays.len() <= K);
         let mut rows = [[0f32; K]; 8];
         for (i, r) in rays.iter().enumerate() {
@@ -350,7 +350,7 @@ fn slab<const N: usize, const K: usize, L: Lanes<K>>(
     axis: usize,
     j: usize,
 ) -> (L, L) {
-    // SAFETY: the rows are 0 to 5 (`Packet::new`) and `j < N` (the caller's loop).
+    // SAFETY: the rows are 0 to 5 (`Packet::gather`) and `j < N` (the caller's loop).
     let (near, far) = unsafe {
         (
             *planes.get_unchecked(p.near[axis]).get_unchecked(j),

@@ -138,3 +138,11 @@ pub fn build_accel(scene: &mut Scene, args: &BuildArgs) -> Result<(Accel<SceneGe
     })?;
     Ok((accel, start.elapsed().as_secs_f64() * 1e3))
 }
+
+/// A `--packet` value: 1 (single rays), 8 or 16.
+pub(crate) fn parse_packet(s: &str) -> Result<usize, String> {
+    match s.parse::<usize>() {
+        Ok(n @ (1 | 8 | 16)) => Ok(n),
+        _ => Err(format!("'{s}': a packet holds 1, 8 or 16 rays")),
+    }
+}

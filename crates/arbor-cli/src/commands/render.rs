@@ -35,6 +35,10 @@ pub struct Args {
     /// Seed of the per-pixel random streams.
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
+    /// Rays traced together: 16 or 8 trace camera rays in packets of neighbouring pixels and
+    /// shadow rays in packets; 1 traces every ray alone. The image is the same.
+    #[arg(long, default_value_t = arbor_render::render::DEFAULT_PACKET, value_parser = super::parse_packet)]
+    pub packet: usize,
     /// Put the camera at X,Y,Z (default: the scene's; an OBJ is framed from outside).
     #[arg(long, value_name = "X,Y,Z", value_parser = parse_point, allow_hyphen_values = true)]
     pub camera: Option<Vec3>,
@@ -107,6 +111,7 @@ pub fn run(a: Args) -> Result<()> {
     opt.spp = a.spp.unwrap_or(opt.spp);
     opt.max_depth = a.max_depth.unwrap_or(opt.max_depth);
     opt.seed = a.seed;
+    opt.packet = a.packet;
     opt.progress = true;
     // The image lives in memory as 12 bytes a pixel until it is written.
     opt.check().map_err(anyhow::Error::msg)?;

@@ -4,7 +4,7 @@ use anyhow::{Context, Result};
 use arbor_bvh::{Primitives, SahCosts};
 use serde::Serialize;
 
-use super::{build_accel, load_scene, BuildArgs};
+use super::{build_accel, load_scene, parse_packet, BuildArgs};
 use arbor_bench::trace::{packet_options, strided, trace, trace_with, write_answers};
 use arbor_bench::workloads::{generate, ray_hash, Frame, Workload};
 
@@ -34,13 +34,6 @@ pub struct Args {
     /// given). The answers are the same.
     #[arg(long, default_value_t = 1, value_parser = parse_packet)]
     pub packet: usize,
-}
-
-fn parse_packet(s: &str) -> Result<usize, String> {
-    match s.parse::<usize>() {
-        Ok(n @ (1 | 8 | 16)) => Ok(n),
-        _ => Err(format!("'{s}': a packet holds 1, 8 or 16 rays")),
-    }
 }
 
 /// What `arbor trace --json` prints: a public contract, extend it, never break it.

@@ -4,7 +4,7 @@
 
 use arbor_bvh::{Hit, Query, Ray, SplitMix64, Triangle, Vec3};
 
-use super::{offset_ray_origin, Integrator};
+use super::{offset_ray_origin, Integrator, Pending};
 use crate::{Material, Scene, SceneGeometry};
 
 /// The Whitted integrator over a scene and any structure built over its geometry.
@@ -25,6 +25,58 @@ impl Integrator for Whitted<'_> {
     fn radiance_of(&self, ray: &Ray, hit: Option<&Hit>, rng: &mut SplitMix64) -> Vec3 {
         self.shade(ray, hit, 0, rng)
     }
+
+    fn shadow_scene(&self) -> (&dyn Query<SceneGeometry>, &SceneGeometry) {
+        self.shadows.unwrap_or((self.accel, &self.scene.geometry))
+    }
+
+    fn begin(
+        &self,
+        ray: &Ray,
+        hit: Option<&Hit>,
+        rng: &mut SplitMix64,
+        shadows: &mut Vec<Ray>,
+    ) -> Pending {
+        let first = shadows.len();
+        let mut lights = Vec::new();
+        if let Some(h) = hit {
+            let s = self.surface(ray, h);
+            if lit(s.material) {
+                self.light_samples(&s, rng, |shadow, l, e| {
+                    shadows.push(shadow);
+                    lights.push((l, e));
+                });
+            }
+        }
+        Pending {
+            ray: *ray,
+            hit: hit.copied(),
+            lights,
+            shadows: first..shadows.len(),
+        }
+    }
+
+    fn finish(&self, pending: Pending, blocked: &[bool], rng: &mut SplitMix64) -> Vec3 {
+        let visible = pending
+            .lights
+            .iter()
+            .zip(&blocked[pending.shadows.clone()])
+            .filter(|(_, &b)| !b)
+            .map(|(sample, _)| *sample);
+        let mut visible = Some(visible);
+        self.shade_with(
+            &pending.ray,
+            pending.hit.as_ref(),
+            0,
+            rng,
+            &mut |s, view, _| self.reflected(s, view, visible.take().into_iter().flatten()),
+        )
+    }
+}
+
+/// Whether a material reflects light from the lights (so its shading traces shadow rays).
+fn lit(m: &Material) -> bool {
+    m.diffuse != Vec3::ZERO || m.specular != Vec3::ZERO
 }
 
 /// What shading needs to know of a hit.
@@ -49,14 +101,29 @@ impl Whitted<'_> {
     /// The light arriving along `ray`, whose closest hit is `hit` (`None`: it leaves the
     /// scene).
     fn shade(&self, ray: &Ray, hit: Option<&Hit>, depth: u32, rng: &mut SplitMix64) -> Vec3 {
+        self.shade_with(ray, hit, depth, rng, &mut |s, view, rng| {
+            self.direct(s, view, rng)
+        })
+    }
+
+    /// [`Whitted::shade`] with the direct light at the hit given by `direct(surface, view,
+    /// rng)`: traced there and then, or from shadow rays traced before.
+    fn shade_with(
+        &self,
+        ray: &Ray,
+        hit: Option<&Hit>,
+        depth: u32,
+        rng: &mut SplitMix64,
+        direct: &mut dyn FnMut(&Surface, Vec3, &mut SplitMix64) -> Vec3,
+    ) -> Vec3 {
         let Some(hit) = hit else {
             return self.scene.settings.background;
         };
         let s = self.surface(ray, hit);
         let m = s.material;
         let mut color = m.emission + m.ambient.unwrap_or(m.diffuse) * self.scene.settings.ambient;
-        if m.diffuse != Vec3::ZERO || m.specular != Vec3::ZERO {
-            color += self.direct(&s, -ray.dir.normalize(), rng);
+        if lit(m) {
+            color += direct(&s, -ray.dir.normalize(), rng);
         }
         if depth >= self.max_depth.min(crate::render::MAX_RENDER_DEPTH) {
             return color;
@@ -120,22 +187,61 @@ impl Whitted<'_> {
     /// The light the surface reflects towards `view` (unit, towards the viewer) from every
     /// light, with shadow rays: the Phong model of [`crate::material`].
     fn direct(&self, s: &Surface, view: Vec3, rng: &mut SplitMix64) -> Vec3 {
-        let (blockers, g) = self.shadows.unwrap_or((self.accel, &self.scene.geometry));
-        let m = s.material;
+        let (blockers, g) = self.shadow_scene();
+        let mut visible = Vec::new();
+        self.light_samples(s, rng, |shadow, l, e| {
+            if !blockers.any_hit(g, &shadow) {
+                visible.push((l, e));
+            }
+        });
+        self.reflected(s, view, visible)
+    }
+
+    /// Every light's samples at the surface, in order: `each(shadow ray, l, e)` for each
+    /// sample in front of it ([`crate::Light::samples`], which draws from `rng` the same
+    /// whatever the shadow rays find).
+    fn light_samples(
+        &self,
+        s: &Surface,
+        rng: &mut SplitMix64,
+        mut each: impl FnMut(Ray, Vec3, Vec3),
+    ) {
         let origin = offset_ray_origin(s.p, s.n);
+        for light in &self.scene.lights {
+            // The sample's ray, between `samples` asking whether it is free and handing over
+            // the sample (it asks, then hands over, for each sample in front).
+            let shadow = std::cell::Cell::new(None);
+            light.samples(
+                s.p,
+                s.n,
+                rng,
+                |dir, tmax| {
+                    shadow.set(Some(Ray::segment(origin, dir, 0.0, tmax)));
+                    true
+                },
+                |l, e| each(shadow.take().expect("a sample's ray"), l, e),
+            );
+        }
+    }
+
+    /// The Phong model's light towards `view` from the visible light samples `(l, e)`, summed
+    /// in order.
+    fn reflected(
+        &self,
+        s: &Surface,
+        view: Vec3,
+        visible: impl IntoIterator<Item = (Vec3, Vec3)>,
+    ) -> Vec3 {
+        let m = s.material;
         let (mut diffuse, mut specular) = (Vec3::ZERO, Vec3::ZERO);
         let glossy = m.specular != Vec3::ZERO;
-        for light in &self.scene.lights {
-            let visible =
-                |dir: Vec3, tmax: f32| !blockers.any_hit(g, &Ray::segment(origin, dir, 0.0, tmax));
-            light.samples(s.p, s.n, rng, visible, |l, e| {
-                let cos = s.n.dot(l);
-                diffuse += e * cos;
-                if glossy {
-                    let r = s.n * (2.0 * cos) - l;
-                    specular += e * r.dot(view).max(0.0).powf(m.shininess);
-                }
-            });
+        for (l, e) in visible {
+            let cos = s.n.dot(l);
+            diffuse += e * cos;
+            if glossy {
+                let r = s.n * (2.0 * cos) - l;
+                specular += e * r.dot(view).max(0.0).powf(m.shininess);
+            }
         }
         (m.diffuse * diffuse + m.specular * specular) / std::f32::consts::PI
     }
