@@ -146,6 +146,39 @@ fn packets_md(m: &mut String, r: &Results, threads: usize) {
     );
 }
 
+/// The renderer's table: single rays against packets, per scene.
+fn renders_md(m: &mut String, r: &Results) {
+    let Some(first) = r.renders.first() else {
+        return;
+    };
+    let _ = writeln!(
+        m,
+        "## The renderer: single rays against packets\n\n`arbor render` of each scene at \
+         {}x{}, {} samples a pixel, {} thread(s), the whole image (camera rays, shadow rays, \
+         reflections, shading); each size rendered in turn, median of {} after a warm-up. \
+         Packets trace the camera rays in 4 x 4 pixel tiles and each sample's shadow rays \
+         together.\n",
+        first.width, first.height, first.spp, first.threads, r.runs
+    );
+    let _ = writeln!(
+        m,
+        "| scene | rays a packet | seconds | × single rays | image |\n|---|---:|---:|---:|---|"
+    );
+    for t in &r.renders {
+        let single = t.seconds.first().map_or(f64::NAN, |s| s.1);
+        for &(p, secs) in &t.seconds {
+            let _ = writeln!(
+                m,
+                "| {} | {p} | {secs:.3} | {:.2} | {} |",
+                t.scene,
+                single / secs,
+                if t.identical { "identical" } else { "DIFFERS" }
+            );
+        }
+    }
+    let _ = writeln!(m);
+}
+
 pub fn report_md(r: &Results, charts_note: &str) -> String {
     let threads = r.threads();
     let one = threads.first().copied().unwrap_or(1);
@@ -235,6 +268,7 @@ pub fn report_md(r: &Results, charts_note: &str) -> String {
     }
     let _ = writeln!(m);
     packets_md(&mut m, r, one);
+    renders_md(&mut m, r);
     if !charts_note.is_empty() {
         let _ = writeln!(m, "## Charts\n\n{charts_note}\n");
     }

@@ -218,8 +218,25 @@ pub struct Results {
     /// The peer libraries that ran, with their versions (empty without `--peers`).
     pub peers: Vec<PeerVersion>,
     pub scenes: Vec<SceneResult>,
+    /// The renderer's time with single rays and with each packet size, per scene (empty
+    /// unless packets ran).
+    pub renders: Vec<RenderTime>,
     #[serde(skip)]
     pub rows: Vec<Row>,
+}
+
+/// The renderer's time on one scene: single rays, then packets of each size, timed in turn.
+#[derive(Clone, Debug, Serialize)]
+pub struct RenderTime {
+    pub scene: String,
+    pub width: u32,
+    pub height: u32,
+    pub spp: u32,
+    pub threads: usize,
+    /// `(rays a packet, median seconds)`; the first is 1 (single rays).
+    pub seconds: Vec<(usize, f64)>,
+    /// Whether every image was bit-identical to the single rays' one.
+    pub identical: bool,
 }
 
 impl Results {

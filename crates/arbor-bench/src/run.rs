@@ -488,6 +488,7 @@ pub fn run(plan: &Plan) -> Result<Results> {
         runs: plan.runs,
         peers: peer_versions(plan),
         scenes: Vec::new(),
+        renders: Vec::new(),
         rows: Vec::new(),
     };
     #[cfg(feature = "peers")]
@@ -502,9 +503,88 @@ pub fn run(plan: &Plan) -> Result<Results> {
         // Write as we go, so a long run that is stopped still leaves its results.
         report::write_all(&plan.out, &results)?;
     }
+    if !plan.packets.is_empty() {
+        results.renders = render_times(plan, &bar)?;
+    }
     bar.finish_and_clear();
     report::write_all(&plan.out, &results)?;
     Ok(results)
+}
+
+/// Interiors, in the order the renderer's timing prefers one of them.
+const INTERIORS: [&str; 3] = ["sibenik", "conference", "dabrovic-sponza"];
+
+/// The renderer with single rays against each packet size, in turn, `plan.runs` times after
+/// a warm-up: the built-in default scene and the first interior of the plan's scenes, at
+/// 640 x 480 and 4 samples a pixel, on the plan's first thread count.
+fn render_times(plan: &Plan, bar: &ProgressBar) -> Result<Vec<crate::results::RenderTime>> {
+    let interior = INTERIORS
+        .iter()
+        .find_map(|name| plan.scenes.iter().find(|s| s.contains(name)));
+    let threads = plan.threads.first().copied().unwrap_or(1);
+    let pool = pool(threads)?;
+    let sizes: Vec<usize> = std::iter::once(1)
+        .chain(plan.packets.iter().copied())
+        .collect();
+    let mut out = Vec::new();
+    for spec in std::iter::once(&"default".to_string()).chain(interior) {
+        bar.set_message(format!("rendering {spec}"));
+        let scene = Scene::load(spec).with_context(|| format!("cannot load {spec}"))?;
+        let accel = pool.install(|| {
+            Accel::build(
+                AccelKind::Bvh,
+                &scene.geometry,
+                &scene.geometry.top_level_options(&BuildOptions::default()),
+            )
+        })?;
+        let options = |packet| arbor_render::RenderOptions {
+            width: 640,
+            height: 480,
+            spp: 4,
+            packet,
+            ..arbor_render::RenderOptions::for_scene(&scene)
+        };
+        let mut times = vec![Vec::new(); sizes.len()];
+        let mut first: Option<arbor_render::Image> = None;
+        let mut identical = true;
+        for run in 0..=plan.runs {
+            for (k, &packet) in sizes.iter().enumerate() {
+                let start = Instant::now();
+                let image = pool.install(|| arbor_render::render(&scene, &accel, &options(packet)));
+                let secs = start.elapsed().as_secs_f64();
+                match &first {
+                    None => first = Some(image),
+                    Some(f) => identical &= same_bits(f, &image),
+                }
+                if run > 0 {
+                    times[k].push(secs);
+                }
+            }
+        }
+        out.push(crate::results::RenderTime {
+            scene: scene.name.clone(),
+            width: 640,
+            height: 480,
+            spp: 4,
+            threads,
+            seconds: sizes
+                .iter()
+                .zip(&times)
+                .map(|(&p, t)| (p, median(t).expect("one run at least")))
+                .collect(),
+            identical,
+        });
+    }
+    Ok(out)
+}
+
+/// Whether two images hold the same bits.
+fn same_bits(a: &arbor_render::Image, b: &arbor_render::Image) -> bool {
+    a.pixels.len() == b.pixels.len()
+        && a.pixels
+            .iter()
+            .zip(&b.pixels)
+            .all(|(x, y)| x.to_array().map(f32::to_bits) == y.to_array().map(f32::to_bits))
 }
 
 #[cfg(feature = "peers")]
