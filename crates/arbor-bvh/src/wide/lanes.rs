@@ -31,6 +31,19 @@ pub(crate) trait Lanes<const N: usize>: Copy {
     fn store(self, out: &mut [f32; N]);
     /// Bit `i` set where lane `i`'s sign bit is (-0 and NaNs with it included).
     fn sign_mask(self) -> u32;
+    /// The least of the lanes in `mask` (not empty), as a fold of `min` would find it.
+    #[inline(always)]
+    fn masked_min(self, mask: u32) -> f32 {
+        let mut lanes = [0f32; N];
+        self.store(&mut lanes);
+        let (mut m, mut least) = (mask, f32::INFINITY);
+        while m != 0 {
+            let i = m.trailing_zeros() as usize;
+            m &= m - 1;
+            least = least.min(lanes[i]);
+        }
+        least
+    }
 }
 
 /// The scalar reference: one lane at a time.
@@ -324,6 +337,10 @@ mod x86_wide {
         #[inline(always)]
         fn store(self, out: &mut [f32; 16]) {
             unsafe { _mm512_storeu_ps(out.as_mut_ptr(), self.0) }
+        }
+        #[inline(always)]
+        fn masked_min(self, mask: u32) -> f32 {
+            unsafe { _mm512_mask_reduce_min_ps(mask as __mmask16, self.0) }
         }
         #[inline(always)]
         fn sign_mask(self) -> u32 {

@@ -9,8 +9,8 @@
 //! The rays of a packet share the signs of their directions, so the near and far planes of
 //! a box are chosen once a packet ([`super::traverse`] does it once a ray); a ray of another
 //! octant is traced alone ([`super::WideBvh`]'s packet runs). Children are visited in the
-//! order of the first active ray's entry distance, and each keeps every ray's own, so a ray
-//! whose hit comes nearer than a child drops out of it when it is popped.
+//! order of their least entry distance over the packet's rays, and a ray whose hit comes
+//! nearer than that drops out of a child when it is popped.
 //!
 //! Answers are exactly the single rays': each lane of the box test computes what the single
 //! ray's does (the same rounding, so it is conservative as that is), and a triangle is
@@ -212,15 +212,16 @@ impl<'a, L: Lanes<K>, const K: usize> Packet<'a, L, K> {
     }
 }
 
-/// A node or leaf to visit, for the rays in `mask`, with each ray's entry distance.
+/// A node or leaf to visit, for the rays in `mask`, which enter its box no nearer than
+/// `t`. (The least entry distance only, not each ray's: an entry of 16 bytes moves and sorts
+/// in a few instructions, where one with every ray's distance, 80 bytes for 16 rays, made a
+/// tenth of the packets' time.)
 #[derive(Clone, Copy)]
-struct Entry<const K: usize> {
+struct Entry {
     node: u32,
     count: u32,
     mask: u32,
-    /// The entry distance of the first ray in `mask`: the order of visits.
-    key: f32,
-    t: [f32; K],
+    t: f32,
 }
 
 /// Closest hits (or with `ANY`, any hits) of the packet's rays, continuing from `hits`;
@@ -251,13 +252,12 @@ pub(crate) fn traverse_packet<
     // any hit.
     let mut active = p.lanes;
     let mut found = 0u32;
-    let mut stack: Stack<Entry<K>, STACK> = Stack::new();
+    let mut stack: Stack<Entry, STACK> = Stack::new();
     let mut next = Entry {
         node: 0,
         count: 0,
         mask: active,
-        key: 0.0,
-        t: [0.0; K],
+        t: 0.0,
     };
     loop {
         if next.count > 0 {
@@ -309,30 +309,28 @@ pub(crate) fn traverse_packet<
                 let far = limit.min_nan(fx).min_nan(fz.min_nan(fy));
                 let m = near.le_mask(far) & mask;
                 if m != 0 {
-                    let mut e = Entry {
+                    let e = Entry {
                         node: node.child[j],
                         count: node.count[j],
                         mask: m,
-                        key: 0.0,
-                        t: [0.0; K],
+                        t: near.masked_min(m),
                     };
-                    near.store(&mut e.t);
-                    e.key = e.t[m.trailing_zeros() as usize];
                     leaves.prefetch_entry(nodes, e.node, e.count);
                     stack.push(e);
                     pushed += 1;
                 }
             }
             if !ANY && pushed > 1 {
-                stack.sort_top_by_descending(pushed, |e| e.key);
+                stack.sort_top_by_descending(pushed, |e| e.t);
             }
         }
-        // Pop the next entry some ray still needs: one whose box it enters before its hit.
+        // Pop the next entry some ray still needs: one whose box it may enter before its hit
+        // (a ray whose hit is nearer than every ray's entry is done with it).
         loop {
             let Some(e) = stack.pop() else {
                 return found;
             };
-            let m = e.mask & active & L::load(&e.t).le_mask(limit);
+            let m = e.mask & active & L::splat(e.t).le_mask(limit);
             if m != 0 {
                 next = Entry { mask: m, ..e };
                 break;
