@@ -289,8 +289,8 @@ pub fn every_structure(
     Ok(out)
 }
 
-/// Panics where a structure's closest hit or any hit of a ray differs from brute force's;
-/// returns how many rays hit.
+/// Panics where a structure's closest hit or any hit of a ray differs from brute force's,
+/// one ray at a time or in packets; returns how many rays hit.
 pub fn assert_like_brute(
     mesh: &TriangleMesh,
     structures: &[(String, Accel<TriangleMesh>)],
@@ -312,6 +312,22 @@ pub fn assert_like_brute(
             assert_eq!(s.any_hit(mesh, ray), want.is_some(), "{name}, {ray:?}");
         }
         hits += usize::from(want.is_some());
+    }
+    // The same rays in packets (of whatever octants, axes and ranges the bytes give): the
+    // same answers.
+    let want: Vec<Option<Hit>> = rays.iter().map(|r| Brute.closest_hit(mesh, r)).collect();
+    let want_any: Vec<bool> = want.iter().map(Option::is_some).collect();
+    for (name, s) in structures {
+        for k in arbor_bvh::PACKET_SIZES {
+            let mut got = vec![None; rays.len()];
+            s.closest_hits_packed_into(mesh, rays, &mut got, k);
+            for (i, (g, w)) in got.iter().zip(&want).enumerate() {
+                assert_eq!(g, w, "{name}, packets of {k}, {:?}", rays[i]);
+            }
+            let mut any = vec![false; rays.len()];
+            s.any_hits_packed_into(mesh, rays, &mut any, k);
+            assert_eq!(any, want_any, "{name}, any-hit packets of {k}");
+        }
     }
     hits
 }
