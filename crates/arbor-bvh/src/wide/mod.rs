@@ -569,11 +569,10 @@ mod simd {
             }
         };
     }
-    packets!(sse_p8, "sse4.1", 4, Sse, Scalar<8>, Sse, 8);
-    packets!(sse_p16, "sse4.1", 4, Sse, Scalar<16>, Sse, 16);
+    // Packets of 8 run on AVX2's lanes on AVX-512 machines too (the same lanes; one copy of
+    // the code fewer to compile), and 4-wide trees trace packets in the scalar lanes.
     packets!(avx2_p8, "avx2", 8, Avx2, Avx2, Sse, 8);
     packets!(avx2_p16, "avx2", 8, Avx2, Avx2Pair, Sse, 16);
-    packets!(avx512_p8, "avx2,avx512f,avx512vl", 8, Avx2, Avx2, Sse, 8);
     packets!(
         avx512_p16,
         "avx2,avx512f,avx512vl",
@@ -607,11 +606,6 @@ impl<V: Leaves> WideBvh<4, V> {
         k: usize,
     ) {
         match (self.isa, k) {
-            // SAFETY: as in `query`.
-            #[cfg(target_arch = "x86_64")]
-            (Isa::Sse, 8) => unsafe { simd::sse_p8(self, rays, closest, any) },
-            #[cfg(target_arch = "x86_64")]
-            (Isa::Sse, 16) => unsafe { simd::sse_p16(self, rays, closest, any) },
             (_, 8) => self.packet_run::<Scalar<4>, Scalar<8>, Scalar<4>, 8>(rays, closest, any),
             (_, 16) => self.packet_run::<Scalar<4>, Scalar<16>, Scalar<4>, 16>(rays, closest, any),
             _ => self.many(rays, closest, any),
@@ -661,11 +655,9 @@ impl<V: Leaves> WideBvh<8, V> {
         match (self.isa, k) {
             // SAFETY: as in `query`.
             #[cfg(target_arch = "x86_64")]
-            (Isa::Avx2, 8) => unsafe { simd::avx2_p8(self, rays, closest, any) },
+            (Isa::Avx2 | Isa::Avx512, 8) => unsafe { simd::avx2_p8(self, rays, closest, any) },
             #[cfg(target_arch = "x86_64")]
             (Isa::Avx2, 16) => unsafe { simd::avx2_p16(self, rays, closest, any) },
-            #[cfg(target_arch = "x86_64")]
-            (Isa::Avx512, 8) => unsafe { simd::avx512_p8(self, rays, closest, any) },
             #[cfg(target_arch = "x86_64")]
             (Isa::Avx512, 16) => unsafe { simd::avx512_p16(self, rays, closest, any) },
             (_, 8) => self.packet_run::<Scalar<8>, Scalar<8>, Scalar<4>, 8>(rays, closest, any),
