@@ -222,7 +222,7 @@ fn sheared_corner<L: Lanes<K>, const K: usize>(
 }
 
 /// [`Triangle::hit_distance`] for every ray of a packet at once, given each ray's edge
-/// functions `[u, v, w]` of the triangle: the distances into `t` and the barycentrics into
+/// functions `v`, `w` and their sum `det`: the distances into `t` and the barycentrics into
 /// `bu`, `bv`; returns the mask of the rays for which the scalar function returns a hit.
 /// The same operations in the same order, a lane a ray: the distance to the plane in
 /// double precision (whose normal is computed once), the triangle's box test up to the
@@ -231,7 +231,7 @@ fn sheared_corner<L: Lanes<K>, const K: usize>(
 fn hit_distances<L: Lanes<K>, const K: usize>(
     triangle: &Triangle,
     p: &Packet<L, K>,
-    [u, v, w]: [L; 3],
+    [v, w, det]: [L; 3],
     t: &mut [f32; K],
     bu: &mut [f32; K],
     bv: &mut [f32; K],
@@ -259,7 +259,6 @@ fn hit_distances<L: Lanes<K>, const K: usize>(
         .min_nan(fz)
         .mul(L::splat(crate::geometry::FAR_SCALE));
     let inside = tnear.le_mask(limit.min_nan(tfar));
-    let det = u.add(v).add(w);
     v.div(det).store(bu);
     w.div(det).store(bv);
     // A NaN distance is no hit.
@@ -419,8 +418,14 @@ impl Leaves for TriangleBlocks {
                 let triangle = block.triangle(lane);
                 let id = block.id[lane];
                 if pass != 0 {
-                    pass &=
-                        hit_distances(&triangle, p, [u, v, w], &mut hit_t, &mut hit_u, &mut hit_v);
+                    pass &= hit_distances(
+                        &triangle,
+                        p,
+                        [v, w, det],
+                        &mut hit_t,
+                        &mut hit_u,
+                        &mut hit_v,
+                    );
                 }
                 while pass != 0 {
                     let i = pass.trailing_zeros() as usize;

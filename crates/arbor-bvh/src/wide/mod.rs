@@ -474,11 +474,7 @@ impl<const N: usize, V: Leaves> WideBvh<N, V> {
             for (rays, out) in rays.chunks(K).zip(out.chunks_mut(K)) {
                 let found = self.packet::<L, P, T, K, false>(rays, &mut hits);
                 for (i, o) in out.iter_mut().enumerate() {
-                    *o = if found >> i & 1 != 0 {
-                        Some(hits[i])
-                    } else {
-                        None
-                    };
+                    *o = (found >> i & 1 != 0).then_some(hits[i]);
                 }
             }
         }

@@ -57,19 +57,19 @@ impl Integrator for Whitted<'_> {
     }
 
     fn finish(&self, pending: Pending, blocked: &[bool], rng: &mut SplitMix64) -> Vec3 {
-        let visible = pending
-            .lights
-            .iter()
-            .zip(&blocked[pending.shadows.clone()])
-            .filter(|(_, &b)| !b)
-            .map(|(sample, _)| *sample);
-        let mut visible = Some(visible);
+        let samples = pending.lights.iter().zip(&blocked[pending.shadows.clone()]);
         self.shade_with(
             &pending.ray,
             pending.hit.as_ref(),
             0,
             rng,
-            &mut |s, view, _| self.reflected(s, view, visible.take().into_iter().flatten()),
+            &mut |s, view, _| {
+                let mut sum = Reflected::default();
+                for (&(l, e), _) in samples.clone().filter(|(_, &b)| !b) {
+                    sum.add(s, view, l, e);
+                }
+                sum.light(s)
+            },
         )
     }
 }
@@ -188,13 +188,13 @@ impl Whitted<'_> {
     /// light, with shadow rays: the Phong model of [`crate::material`].
     fn direct(&self, s: &Surface, view: Vec3, rng: &mut SplitMix64) -> Vec3 {
         let (blockers, g) = self.shadow_scene();
-        let mut visible = Vec::new();
+        let mut sum = Reflected::default();
         self.light_samples(s, rng, |shadow, l, e| {
             if !blockers.any_hit(g, &shadow) {
-                visible.push((l, e));
+                sum.add(s, view, l, e);
             }
         });
-        self.reflected(s, view, visible)
+        sum.light(s)
     }
 
     /// Every light's samples at the surface, in order: `each(shadow ray, l, e)` for each
@@ -223,27 +223,31 @@ impl Whitted<'_> {
             );
         }
     }
+}
 
-    /// The Phong model's light towards `view` from the visible light samples `(l, e)`, summed
-    /// in order.
-    fn reflected(
-        &self,
-        s: &Surface,
-        view: Vec3,
-        visible: impl IntoIterator<Item = (Vec3, Vec3)>,
-    ) -> Vec3 {
-        let m = s.material;
-        let (mut diffuse, mut specular) = (Vec3::ZERO, Vec3::ZERO);
-        let glossy = m.specular != Vec3::ZERO;
-        for (l, e) in visible {
-            let cos = s.n.dot(l);
-            diffuse += e * cos;
-            if glossy {
-                let r = s.n * (2.0 * cos) - l;
-                specular += e * r.dot(view).max(0.0).powf(m.shininess);
-            }
+/// The Phong model's sums over a surface's visible light samples, added in order.
+#[derive(Default)]
+struct Reflected {
+    diffuse: Vec3,
+    specular: Vec3,
+}
+
+impl Reflected {
+    /// Add a visible sample: `l` the unit direction to it, `e` its irradiance; `view` the
+    /// unit direction towards the viewer.
+    fn add(&mut self, s: &Surface, view: Vec3, l: Vec3, e: Vec3) {
+        let cos = s.n.dot(l);
+        self.diffuse += e * cos;
+        if s.material.specular != Vec3::ZERO {
+            let r = s.n * (2.0 * cos) - l;
+            self.specular += e * r.dot(view).max(0.0).powf(s.material.shininess);
         }
-        (m.diffuse * diffuse + m.specular * specular) / std::f32::consts::PI
+    }
+
+    /// The light the surface reflects towards the viewer.
+    fn light(&self, s: &Surface) -> Vec3 {
+        let m = s.material;
+        (m.diffuse * self.diffuse + m.specular * self.specular) / std::f32::consts::PI
     }
 }
 
