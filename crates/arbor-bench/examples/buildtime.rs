@@ -62,8 +62,14 @@ fn main() {
                     Isa::best(),
                 );
             });
+            let wide_sah = WideBvh::<8, TriangleBlocks>::over_triangles(
+                &bvh,
+                &scene.geometry.triangles,
+                Isa::best(),
+            )
+            .sah_cost(SahCosts::default());
             println!(
-                "{:10} input {input_ms:.2} ms, bvh8 collapse and blocks {wide_ms:.2} ms",
+                "{:10} input {input_ms:.2} ms, bvh8 collapse and blocks {wide_ms:.2} ms, bvh8 SAH {wide_sah:.3}",
                 ""
             );
         }

@@ -16,8 +16,8 @@ impl SplitRule for Median<'_> {
         let o = self.options;
         if n <= o.max_leaf_size {
             let area = bounds.area();
-            let (l, _) = range_bounds(&prims[..k]);
-            let (r, _) = range_bounds(&prims[k..]);
+            let l = range_bounds(&prims[..k]).bounds();
+            let r = range_bounds(&prims[k..]).bounds();
             let c = o.costs;
             let cost = c.traversal
                 + c.intersection * (l.area() * k as f32 + r.area() * (n - k) as f32) / area;

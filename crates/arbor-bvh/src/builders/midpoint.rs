@@ -17,6 +17,6 @@ impl SplitRule for Midpoint<'_> {
         let mid = (centroid_bounds.min[axis] + centroid_bounds.max[axis]) * 0.5;
         // An empty side (possible when rounding puts `mid` on an extreme) is handled by the
         // driver's median fallback.
-        Decision::Split(partition(prims, |p| p.centroid[axis] < mid))
+        Decision::Partitioned(partition(prims, |p| p.centroid[axis] < mid))
     }
 }

@@ -18,8 +18,12 @@ pub use optimize::{optimize, optimize_rounds, Optimized};
 pub use sah::MAX_BINS;
 
 use glam::Vec3;
+use rayon::prelude::*;
 
 use crate::{Aabb, Bvh, Primitives, SahCosts};
+
+/// Inputs at least this large are read and checked in parallel, in chunks this large.
+const PARALLEL_INPUT: usize = 1 << 14;
 
 /// What builders see of the primitives.
 #[derive(Clone, Debug, Default)]
@@ -61,19 +65,30 @@ impl BuildInput {
         if boxes.len() >= u32::MAX as usize {
             return Err(BuildError::TooMany(boxes.len()));
         }
-        for (index, (b, c)) in boxes.iter().zip(&centroids).enumerate() {
+        let check = |(index, (b, c)): (usize, (&Aabb, &Vec3))| {
             if !b.is_finite() {
-                return Err(BuildError::NonFiniteBox { index, bounds: *b });
-            }
-            if !c.is_finite() {
-                return Err(BuildError::NonFiniteCentroid {
+                Err(BuildError::NonFiniteBox { index, bounds: *b })
+            } else if !c.is_finite() {
+                Err(BuildError::NonFiniteCentroid {
                     index,
                     centroid: *c,
-                });
+                })
+            } else if b.is_empty() {
+                Err(BuildError::EmptyBox { index, bounds: *b })
+            } else {
+                Ok(())
             }
-            if b.is_empty() {
-                return Err(BuildError::EmptyBox { index, bounds: *b });
-            }
+        };
+        // The first bad primitive is reported, however the work was split.
+        if let Some(e) = boxes
+            .par_iter()
+            .zip(&centroids)
+            .enumerate()
+            .with_min_len(PARALLEL_INPUT)
+            .map(check)
+            .find_map_first(Result::err)
+        {
+            return Err(e);
         }
         Ok(Self { boxes, centroids })
     }
@@ -81,10 +96,12 @@ impl BuildInput {
     /// The boxes and centroids of a primitive set.
     pub fn from_primitives<P: Primitives + ?Sized>(prims: &P) -> Result<Self, BuildError> {
         let n = prims.len();
-        Self::new(
-            (0..n).map(|i| prims.bounds(i)).collect(),
-            (0..n).map(|i| prims.centroid(i)).collect(),
-        )
+        let (boxes, centroids) = (0..n)
+            .into_par_iter()
+            .with_min_len(PARALLEL_INPUT)
+            .map(|i| (prims.bounds(i), prims.centroid(i)))
+            .unzip();
+        Self::new(boxes, centroids)
     }
 
     pub fn len(&self) -> usize {

@@ -1,10 +1,14 @@
 //! Binned SAH (Wald 2007, "On fast Construction of SAH-based Bounding Volume Hierarchies"):
 //! centroids are sorted into equal-width bins along each axis, and the split planes between
 //! bins are scored by the surface area heuristic; the best plane of the three axes wins, and
-//! a leaf is made when no split is cheaper than testing every primitive. Small ranges are
-//! swept exactly.
+//! a leaf is made when no split is cheaper than testing every primitive.
+//!
+//! Small ranges are binned too, with as many bins as primitives (up to the limit). Sweeping
+//! ranges of 32 or fewer exactly, as this builder once did, took a fifth of its time for
+//! SAH costs within 0.6 % either way on the shared scenes (better on dabrovic-sponza, worse
+//! on conference).
 
-use glam::Vec3A;
+use glam::{Vec3, Vec3A};
 use rayon::prelude::*;
 
 use super::topdown::{partition, sah_prefers_leaf, without_sah, Decision, PrimRef, SplitRule};
@@ -51,25 +55,47 @@ impl Bin {
     }
 }
 
-/// Which bin a centroid coordinate falls in: the same expression for binning and for the
-/// final partition, so both agree exactly.
-#[inline(always)]
-fn bin_of(c: f32, min: f32, scale: f32, last: usize) -> usize {
-    (((c - min) * scale) as usize).min(last)
+/// Which bin a centroid falls in on each axis: the same expression for binning and for the
+/// final partition, so both agree exactly. All three axes at once in SIMD registers.
+#[derive(Clone, Copy)]
+struct Binner {
+    min: Vec3A,
+    scale: Vec3A,
+    last: Vec3A,
 }
 
-/// Ranges this small are split by the full sweep instead: exact where equal-width bins would
-/// lump clustered centroids together, and no slower.
-const SWEEP_BELOW: usize = 32;
+impl Binner {
+    #[inline(always)]
+    fn bins(&self, c: Vec3) -> [usize; 3] {
+        // Clamped as floats (`max` makes a NaN 0), the conversion needs none of the
+        // saturating `as`'s fix-ups, which had been an eighth of the build's instructions.
+        let f = ((Vec3A::from(c) - self.min) * self.scale)
+            .min(self.last)
+            .max(Vec3A::ZERO);
+        truncate(f)
+    }
+}
+
+/// The integer parts of three floats in `[0, last]`.
+#[cfg(target_arch = "x86_64")]
+#[inline(always)]
+fn truncate(f: Vec3A) -> [usize; 3] {
+    use std::arch::x86_64::{_mm_cvttps_epi32, _mm_storeu_si128};
+    let mut out = [0i32; 4];
+    // SAFETY: SSE2 is part of x86-64, so the instruction is always there; `out` is 16
+    // writable bytes.
+    unsafe { _mm_storeu_si128(out.as_mut_ptr().cast(), _mm_cvttps_epi32(f.into())) };
+    [out[0] as usize, out[1] as usize, out[2] as usize]
+}
+
+#[cfg(not(target_arch = "x86_64"))]
+#[inline(always)]
+fn truncate(f: Vec3A) -> [usize; 3] {
+    [f.x as usize, f.y as usize, f.z as usize]
+}
 
 impl SplitRule for BinnedSah<'_> {
     fn split(&self, prims: &mut [PrimRef], bounds: &Aabb, cb: &Aabb) -> Decision {
-        if prims.len() <= SWEEP_BELOW {
-            return super::sweep::Sweep {
-                options: self.options,
-            }
-            .split(prims, bounds, cb);
-        }
         // A small range gains nothing from more bins than primitives. The bin arrays are
         // sized at compile time to the next power of two, so small ranges do not pay for
         // clearing (and moving) 64 bins per axis.
@@ -106,37 +132,48 @@ impl BinnedSah<'_> {
                 0.0
             }
         });
-        let last = bins - 1;
-        let bin_all = |chunk: &[PrimRef]| {
-            let mut b = [[EMPTY_BIN; B]; 3];
+        let binner = Binner {
+            min: cb.min.into(),
+            scale: Vec3A::from_array(scale),
+            last: Vec3A::splat((bins - 1) as f32),
+        };
+        let bin_into = |b: &mut [[Bin; B]; 3], chunk: &[PrimRef]| {
             for p in chunk {
                 let (min, max) = (Vec3A::from(p.bounds.min), Vec3A::from(p.bounds.max));
-                for (a, axis) in b.iter_mut().enumerate() {
-                    let slot = &mut axis[bin_of(p.centroid[a], cb.min[a], scale[a], last)];
+                for (axis, i) in b.iter_mut().zip(binner.bins(p.centroid)) {
+                    let slot = &mut axis[i];
                     slot.grow(min, max);
                     slot.count += 1;
                 }
             }
-            b
         };
         // Unions and sums do not depend on the order they are taken in, so the parallel
         // result is exactly the sequential one.
-        let binned = if n >= PARALLEL_BINNING {
-            prims.par_chunks(PARALLEL_BINNING / 4).map(bin_all).reduce(
-                || [[EMPTY_BIN; B]; 3],
-                |mut x, y| {
-                    for (xa, ya) in x.iter_mut().zip(&y) {
-                        for (bx, by) in xa[..bins].iter_mut().zip(&ya[..bins]) {
-                            bx.grow(by.min, by.max);
-                            bx.count += by.count;
+        let mut binned = [[EMPTY_BIN; B]; 3];
+        if n >= PARALLEL_BINNING {
+            binned = prims
+                .par_chunks(PARALLEL_BINNING / 4)
+                .map(|chunk| {
+                    let mut b = [[EMPTY_BIN; B]; 3];
+                    bin_into(&mut b, chunk);
+                    b
+                })
+                .reduce(
+                    || [[EMPTY_BIN; B]; 3],
+                    |mut x, y| {
+                        for (xa, ya) in x.iter_mut().zip(&y) {
+                            for (bx, by) in xa[..bins].iter_mut().zip(&ya[..bins]) {
+                                bx.grow(by.min, by.max);
+                                bx.count += by.count;
+                            }
                         }
-                    }
-                    x
-                },
-            )
+                        x
+                    },
+                );
         } else {
-            bin_all(prims)
-        };
+            // Binned in place: returning the bins from a closure had copied them.
+            bin_into(&mut binned, prims);
+        }
         // Score planes by `A_L N_L + A_R N_R` (half areas); normalise only the winner.
         let mut best = (f32::INFINITY, 0usize, 0usize); // (score, axis, first bin going right)
         let mut right_score = [0f32; B];
@@ -177,8 +214,6 @@ impl BinnedSah<'_> {
             return Decision::Leaf;
         }
         let (_, a, plane) = best;
-        Decision::Split(partition(prims, |p| {
-            bin_of(p.centroid[a], cb.min[a], scale[a], last) < plane
-        }))
+        Decision::Partitioned(partition(prims, |p| binner.bins(p.centroid)[a] < plane))
     }
 }

@@ -98,7 +98,9 @@ fn boxes_whose_area_overflows_a_float() {
 
 #[test]
 fn same_tree_whatever_the_thread_count() {
-    let pts: Vec<Vec3> = (0..20000)
+    // More primitives than one chunk of the parallel passes (input, bounds, compaction) and
+    // than the parallel binning threshold, so both paths are compared.
+    let pts: Vec<Vec3> = (0..70000)
         .map(|i| {
             let f = i as f32;
             Vec3::new(
@@ -120,7 +122,28 @@ fn same_tree_whatever_the_thread_count() {
             .build()
             .unwrap()
             .install(|| Bvh::build(&input, &BuildOptions::new(b)));
+        four.validate(&input.boxes).unwrap();
         assert_eq!(one, four, "{b}");
+    }
+}
+
+#[test]
+fn the_first_bad_primitive_is_named_however_the_check_is_split() {
+    let mut boxes = vec![Aabb::new(Vec3::ZERO, Vec3::ONE); 100_000];
+    let mut centroids = vec![Vec3::splat(0.5); 100_000];
+    boxes[90_000] = Aabb::EMPTY;
+    centroids[70_000].y = f32::NAN;
+    boxes[40_001].max.x = f32::INFINITY;
+    for threads in [1, 4] {
+        let err = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap()
+            .install(|| BuildInput::new(boxes.clone(), centroids.clone()));
+        assert!(
+            matches!(err, Err(BuildError::NonFiniteBox { index: 40_001, .. })),
+            "{threads} threads: {err:?}"
+        );
     }
 }
 

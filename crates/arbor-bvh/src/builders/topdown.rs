@@ -11,7 +11,8 @@
 //! left subtree's slice, then the right's). Parallel tasks write disjoint slices; the result
 //! depends only on the input, never on scheduling. A final pass drops the unused slots.
 
-use glam::Vec3;
+use glam::{Vec3, Vec3A};
+use rayon::prelude::*;
 
 use crate::bvh::{Node, Nodes};
 use crate::{Aabb, BuildInput, Bvh};
@@ -33,11 +34,71 @@ pub(crate) const MEDIAN_DEPTH: usize = 64;
 /// Ranges at least this large are built as parallel tasks.
 const PARALLEL_THRESHOLD: usize = 2048;
 
+/// The chunk of the whole-array passes (input copy, bounds, compaction) a task takes.
+const PARALLEL_PASS: usize = 1 << 14;
+
+/// The box of a range's primitives and the box of their centroids: what every split rule
+/// starts from. Grown in SIMD registers: the partition grows two of them per primitive.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct RangeBounds {
+    min: Vec3A,
+    max: Vec3A,
+    centroid_min: Vec3A,
+    centroid_max: Vec3A,
+}
+
+impl RangeBounds {
+    pub const EMPTY: RangeBounds = RangeBounds {
+        min: Vec3A::INFINITY,
+        max: Vec3A::NEG_INFINITY,
+        centroid_min: Vec3A::INFINITY,
+        centroid_max: Vec3A::NEG_INFINITY,
+    };
+
+    /// The union of the primitives' boxes.
+    pub fn bounds(&self) -> Aabb {
+        Aabb::new(self.min.into(), self.max.into())
+    }
+
+    /// The union of the primitives' centroids.
+    pub fn centroids(&self) -> Aabb {
+        Aabb::new(self.centroid_min.into(), self.centroid_max.into())
+    }
+
+    pub fn union(self, o: RangeBounds) -> RangeBounds {
+        RangeBounds {
+            min: self.min.min(o.min),
+            max: self.max.max(o.max),
+            centroid_min: self.centroid_min.min(o.centroid_min),
+            centroid_max: self.centroid_max.max(o.centroid_max),
+        }
+    }
+
+    #[inline(always)]
+    fn grow(&mut self, p: &PrimRef) {
+        let c = Vec3A::from(p.centroid);
+        self.min = self.min.min(p.bounds.min.into());
+        self.max = self.max.max(p.bounds.max.into());
+        self.centroid_min = self.centroid_min.min(c);
+        self.centroid_max = self.centroid_max.max(c);
+    }
+}
+
 /// What a split rule decides for a range of primitives.
 pub(crate) enum Decision {
     Leaf,
     /// The range was reordered; the first `k` primitives go left.
     Split(usize),
+    /// As `Split`, with the bounds of both sides already known (from the partition pass),
+    /// so the driver need not read the range again.
+    Partitioned(Partitioned),
+}
+
+/// A range split in two, with the bounds of each side.
+pub(crate) struct Partitioned {
+    pub k: usize,
+    pub left: RangeBounds,
+    pub right: RangeBounds,
 }
 
 /// The part of a top-down builder that differs between methods.
@@ -45,6 +106,15 @@ pub(crate) trait SplitRule: Sync {
     /// Decide for `prims`, whose boxes' union is `bounds` and whose centroids' union is
     /// `centroid_bounds`. May reorder `prims`.
     fn split(&self, prims: &mut [PrimRef], bounds: &Aabb, centroid_bounds: &Aabb) -> Decision;
+}
+
+impl PrimRef {
+    /// A placeholder for scratch arrays.
+    pub const NONE: PrimRef = PrimRef {
+        bounds: Aabb::EMPTY,
+        centroid: Vec3::ZERO,
+        index: u32::MAX,
+    };
 }
 
 /// A slot never written: `count == u32::MAX` marks it.
@@ -60,20 +130,33 @@ pub(crate) fn build(input: &BuildInput, rule: &impl SplitRule) -> Bvh {
     if n == 0 {
         return Bvh::default();
     }
+    // The passes over the whole input run in parallel too: at two threads, done one after
+    // another they had been a sixth of conference's build.
     let mut prims: Vec<PrimRef> = (0..n)
+        .into_par_iter()
+        .with_min_len(PARALLEL_PASS)
         .map(|i| PrimRef {
             bounds: input.boxes[i],
             centroid: input.centroids[i],
             index: i as u32,
         })
         .collect();
+    let bounds = prims
+        .par_chunks(PARALLEL_PASS)
+        .map(range_bounds)
+        .reduce(|| RangeBounds::EMPTY, RangeBounds::union);
     // Slot 0 is the root; slots 1.. hold its descendants, children pairs adjacent.
-    let mut slots = vec![UNUSED; 2 * n - 1];
+    let mut slots = Vec::with_capacity(2 * n - 1);
+    slots.par_extend(rayon::iter::repeat_n(UNUSED, 2 * n - 1).with_min_len(PARALLEL_PASS));
     let (root, rest) = slots.split_first_mut().expect("n > 0");
-    build_range(rule, &mut prims, 0, root, 1, rest, 0);
+    build_range(rule, &mut prims, bounds, 0, root, 1, rest, 0);
     Bvh {
         nodes: compact(&slots),
-        order: prims.iter().map(|p| p.index).collect(),
+        order: prims
+            .par_iter()
+            .with_min_len(PARALLEL_PASS)
+            .map(|p| p.index)
+            .collect(),
     }
 }
 
@@ -83,28 +166,49 @@ pub(crate) fn build(input: &BuildInput, rule: &impl SplitRule) -> Bvh {
 fn build_range(
     rule: &impl SplitRule,
     prims: &mut [PrimRef],
+    range: RangeBounds,
     offset: usize,
     node: &mut Node,
     base: usize,
     region: &mut [Node],
     depth: usize,
 ) {
-    let (bounds, cbounds) = range_bounds(prims);
+    let (bounds, cbounds) = (range.bounds(), range.centroids());
     let n = prims.len();
-    let k = if n <= 1 {
+    let median = |prims: &mut [PrimRef]| {
+        let k = median_split(prims, cbounds.longest_axis());
+        Partitioned {
+            k,
+            left: range_bounds(&prims[..k]),
+            right: range_bounds(&prims[k..]),
+        }
+    };
+    let split = if n <= 1 {
         None
     } else if depth >= MEDIAN_DEPTH || cbounds.extent() == glam::Vec3::ZERO {
-        Some(median_split(prims, cbounds.longest_axis()))
+        Some(median(prims))
     } else {
         match rule.split(prims, &bounds, &cbounds) {
             Decision::Leaf => None,
-            Decision::Split(k) if k == 0 || k >= n => {
-                Some(median_split(prims, cbounds.longest_axis()))
+            Decision::Split(k) | Decision::Partitioned(Partitioned { k, .. })
+                if k == 0 || k >= n =>
+            {
+                Some(median(prims))
             }
-            Decision::Split(k) => Some(k),
+            Decision::Split(k) => Some(Partitioned {
+                k,
+                left: range_bounds(&prims[..k]),
+                right: range_bounds(&prims[k..]),
+            }),
+            Decision::Partitioned(p) => Some(p),
         }
     };
-    let Some(k) = k else {
+    let Some(Partitioned {
+        k,
+        left: left_range,
+        right: right_range,
+    }) = split
+    else {
         *node = Node::leaf(bounds, offset as u32, n as u32);
         return;
     };
@@ -118,6 +222,7 @@ fn build_range(
         build_range(
             rule,
             left,
+            left_range,
             offset,
             &mut left_node[0],
             lbase,
@@ -129,6 +234,7 @@ fn build_range(
         build_range(
             rule,
             right,
+            right_range,
             offset + k,
             &mut right_node[0],
             rbase,
@@ -145,44 +251,92 @@ fn build_range(
 }
 
 /// Drop the unused slots, keeping the order of the used ones (so parents stay before their
-/// children and sibling pairs stay adjacent): two sequential passes.
+/// children and sibling pairs stay adjacent): a count per chunk, then each chunk's ranks and
+/// nodes in parallel.
 fn compact(slots: &[Node]) -> Nodes {
-    let mut rank = Vec::with_capacity(slots.len());
-    let mut used = 0u32;
-    for s in slots {
-        rank.push(used);
-        used += u32::from(s.count != u32::MAX);
-    }
-    slots
+    let used = |s: &Node| s.count != u32::MAX;
+    let counts: Vec<usize> = slots
+        .par_chunks(PARALLEL_PASS)
+        .map(|c| c.iter().filter(|s| used(s)).count())
+        .collect();
+    let mut rank = vec![0u32; slots.len()];
+    let mut first_rank = 0;
+    let starts: Vec<usize> = counts
         .iter()
-        .filter(|s| s.count != u32::MAX)
-        .map(|s| {
-            let mut n = *s;
-            if !n.is_leaf() {
-                n.first = rank[n.first as usize];
-            }
-            n
+        .map(|c| {
+            first_rank += c;
+            first_rank - c
         })
-        .collect()
+        .collect();
+    rank.par_chunks_mut(PARALLEL_PASS)
+        .zip(slots.par_chunks(PARALLEL_PASS))
+        .zip(&starts)
+        .for_each(|((ranks, chunk), &start)| {
+            let mut r = start as u32;
+            for (rank, s) in ranks.iter_mut().zip(chunk) {
+                *rank = r;
+                r += u32::from(used(s));
+            }
+        });
+    let mut nodes = Nodes::filled(first_rank, UNUSED);
+    let mut rest: &mut [Node] = &mut nodes;
+    let mut outs = Vec::with_capacity(counts.len());
+    for &c in &counts {
+        let (out, tail) = rest.split_at_mut(c);
+        outs.push(out);
+        rest = tail;
+    }
+    outs.into_par_iter()
+        .zip(slots.par_chunks(PARALLEL_PASS))
+        .for_each(|(out, chunk)| {
+            for (o, s) in out.iter_mut().zip(chunk.iter().filter(|s| used(s))) {
+                *o = *s;
+                if !o.is_leaf() {
+                    o.first = rank[o.first as usize];
+                }
+            }
+        });
+    nodes
 }
 
 /// The union of the boxes and of the centroids of `prims`.
-pub(crate) fn range_bounds(prims: &[PrimRef]) -> (Aabb, Aabb) {
-    prims.iter().fold((Aabb::EMPTY, Aabb::EMPTY), |(b, c), p| {
-        (b.union(p.bounds), c.union_point(p.centroid))
-    })
+pub(crate) fn range_bounds(prims: &[PrimRef]) -> RangeBounds {
+    let mut r = RangeBounds::EMPTY;
+    for p in prims {
+        r.grow(p);
+    }
+    r
 }
 
-/// Move the primitives satisfying `left` to the front; returns their count.
-pub(crate) fn partition(prims: &mut [PrimRef], left: impl Fn(&PrimRef) -> bool) -> usize {
-    let mut k = 0;
-    for i in 0..prims.len() {
-        if left(&prims[i]) {
-            prims.swap(i, k);
-            k += 1;
+/// Move the primitives satisfying `left` to the front, and take the bounds of both sides on
+/// the way, so the children's passes need not read the range again (as Embree's builders
+/// do). Hoare's scheme from both ends: each misplaced pair costs one swap.
+pub(crate) fn partition(prims: &mut [PrimRef], left: impl Fn(&PrimRef) -> bool) -> Partitioned {
+    let (mut l, mut r) = (RangeBounds::EMPTY, RangeBounds::EMPTY);
+    let (mut i, mut j) = (0, prims.len());
+    loop {
+        while i < j && left(&prims[i]) {
+            l.grow(&prims[i]);
+            i += 1;
         }
+        while i < j && !left(&prims[j - 1]) {
+            r.grow(&prims[j - 1]);
+            j -= 1;
+        }
+        if i >= j {
+            break;
+        }
+        prims.swap(i, j - 1);
+        l.grow(&prims[i]);
+        r.grow(&prims[j - 1]);
+        i += 1;
+        j -= 1;
     }
-    k
+    Partitioned {
+        k: i,
+        left: l,
+        right: r,
+    }
 }
 
 /// Object median on `axis`: the lower half by centroid (ties by index, so the split is the
@@ -194,7 +348,7 @@ pub(crate) fn median_split(prims: &mut [PrimRef], axis: usize) -> usize {
 }
 
 /// Order by centroid on `axis`, ties by index: a total order, the same on every run.
-pub(crate) fn by_centroid(a: &PrimRef, b: &PrimRef, axis: usize) -> std::cmp::Ordering {
+fn by_centroid(a: &PrimRef, b: &PrimRef, axis: usize) -> std::cmp::Ordering {
     a.centroid[axis]
         .total_cmp(&b.centroid[axis])
         .then(a.index.cmp(&b.index))

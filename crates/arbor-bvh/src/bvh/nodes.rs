@@ -51,6 +51,14 @@ impl Nodes {
         }
     }
 
+    /// `n` nodes, each `node`, to be overwritten in place (in parallel, through the slice).
+    pub fn filled(n: usize, node: Node) -> Self {
+        Self {
+            lines: vec![Line([node; 2]); n / 2 + 1],
+            len: n,
+        }
+    }
+
     pub fn push(&mut self, node: Node) {
         let slot = self.len + 1;
         if slot / 2 == self.lines.len() {
