@@ -1,4 +1,4 @@
-//! Median build time of each builder over a scene: `cargo run --release --example buildtime -- SCENE [RUNS]`.
+//! Median build time of each builder over a scene, from its primitives (the input included): `cargo run --release --example buildtime -- SCENE [RUNS]`.
 //! With `WIDE=1`, also the median time of the 8-wide collapse with its triangle blocks, and
 //! of the build's input (boxes and centroids), which a traced tree pays as well.
 use arbor_bvh::{
@@ -29,16 +29,17 @@ fn main() {
         let mut bvh = Bvh::default();
         for _ in 0..runs {
             let t = std::time::Instant::now();
-            bvh = Bvh::build(&input, &opt);
+            bvh = Bvh::build_primitives(&scene.geometry, &opt).expect("build");
             times.push(t.elapsed().as_secs_f64() * 1e3);
         }
         times.sort_by(f64::total_cmp);
         println!(
-            "{:10} {:8.2} ms (min {:.2})  SAH {:.3}",
+            "{:10} {:8.2} ms (min {:.2})  SAH {:.3}  references {:.3} per primitive",
             b.name(),
             times[runs / 2],
             times[0],
-            bvh.sah_cost(SahCosts::default())
+            bvh.sah_cost(SahCosts::default()),
+            bvh.order.len() as f64 / input.len().max(1) as f64
         );
         if std::env::var("WIDE").is_ok() {
             let median = |f: &dyn Fn()| {

@@ -21,6 +21,16 @@ pub trait Primitives: Sync {
     /// non-finite box so that building refuses it.
     fn bounds(&self, i: usize) -> Aabb;
 
+    /// For spatial splits (`sbvh`): the boxes of primitive `i`'s parts on either side of the
+    /// plane `x[axis] = pos`, each within `within` (the box of the part already cut out), or
+    /// `None` when the primitive is not to be split: it then goes whole to one side. Must be
+    /// conservative: every point of the primitive on a side lies in that side's box. `None`
+    /// unless overridden (spheres and instances stay whole).
+    fn split_bounds(&self, i: usize, axis: usize, pos: f32, within: &Aabb) -> Option<(Aabb, Aabb)> {
+        let _ = (i, axis, pos, within);
+        None
+    }
+
     /// The point builders sort and split primitive `i` by; the box centre unless overridden.
     fn centroid(&self, i: usize) -> Vec3 {
         self.bounds(i).center()
@@ -132,6 +142,10 @@ impl Primitives for TriangleMesh {
 
     fn centroid(&self, i: usize) -> Vec3 {
         self.triangles[i].centroid()
+    }
+
+    fn split_bounds(&self, i: usize, axis: usize, pos: f32, within: &Aabb) -> Option<(Aabb, Aabb)> {
+        Some(self.triangles[i].split_bounds(axis, pos, within))
     }
 
     #[inline(always)]

@@ -11,6 +11,7 @@ mod optimize;
 mod ploc;
 pub(crate) mod reinsert;
 mod sah;
+mod sbvh;
 mod sweep;
 mod topdown;
 
@@ -125,6 +126,9 @@ pub enum BuilderKind {
     Sah,
     /// Full-sweep SAH over the sorted centroids.
     Sweep,
+    /// Binned SAH with spatial splits (Stich, Friedrich and Dietrich 2009): a primitive may be
+    /// cut between children, so it can sit in several leaves.
+    Sbvh,
     /// Morton codes, radix sort, Karras' radix tree; leaves collapsed by the SAH.
     Lbvh,
     /// Parallel locally-ordered clustering over the Morton order.
@@ -140,6 +144,7 @@ impl BuilderKind {
         BuilderKind::Median,
         BuilderKind::Sah,
         BuilderKind::Sweep,
+        BuilderKind::Sbvh,
         BuilderKind::Lbvh,
         BuilderKind::Ploc,
         BuilderKind::Insertion,
@@ -151,6 +156,7 @@ impl BuilderKind {
             BuilderKind::Median => "median",
             BuilderKind::Sah => "sah",
             BuilderKind::Sweep => "sweep",
+            BuilderKind::Sbvh => "sbvh",
             BuilderKind::Lbvh => "lbvh",
             BuilderKind::Ploc => "ploc",
             BuilderKind::Insertion => "insertion",
@@ -170,6 +176,11 @@ pub enum Builder {
         bins: usize,
     },
     Sweep,
+    /// Binned SAH with spatial splits, adding at most `duplication` percent more references
+    /// than primitives.
+    Sbvh {
+        duplication: u32,
+    },
     Lbvh,
     /// PLOC, each cluster searching `radius` neighbours on either side.
     Ploc {
@@ -185,6 +196,10 @@ impl Builder {
     /// The neighbourhood of `ploc` unless told otherwise: Meister and Bittner (2018) find
     /// radii from 10 to 25 give about the same quality.
     pub const DEFAULT_PLOC_RADIUS: usize = 16;
+    /// The reference budget of `sbvh` unless told otherwise, in percent of the primitives:
+    /// about what the issue asked for and Embree's high quality allows (its default split
+    /// factor lets a build grow by 20 to 30 %).
+    pub const DEFAULT_DUPLICATION: u32 = 30;
 
     /// A builder with its default parameters.
     pub fn new(kind: BuilderKind) -> Self {
@@ -195,6 +210,9 @@ impl Builder {
                 bins: Self::DEFAULT_BINS,
             },
             BuilderKind::Sweep => Builder::Sweep,
+            BuilderKind::Sbvh => Builder::Sbvh {
+                duplication: Self::DEFAULT_DUPLICATION,
+            },
             BuilderKind::Lbvh => Builder::Lbvh,
             BuilderKind::Ploc => Builder::Ploc {
                 radius: Self::DEFAULT_PLOC_RADIUS,
@@ -210,6 +228,7 @@ impl Builder {
             Builder::Median => BuilderKind::Median,
             Builder::Sah { .. } => BuilderKind::Sah,
             Builder::Sweep => BuilderKind::Sweep,
+            Builder::Sbvh { .. } => BuilderKind::Sbvh,
             Builder::Lbvh => BuilderKind::Lbvh,
             Builder::Ploc { .. } => BuilderKind::Ploc,
             Builder::Insertion => BuilderKind::Insertion,
@@ -276,9 +295,17 @@ impl BuildOptions {
 }
 
 impl Bvh {
-    /// Build a tree over checked input.
+    /// Build a tree over checked input. `sbvh` sees only boxes here, so it cuts a box, not
+    /// the primitive in it: [`Bvh::build_primitives`] clips triangles.
     pub fn build(input: &BuildInput, options: &BuildOptions) -> Bvh {
-        let bvh = Self::build_unoptimized(input, options);
+        Self::build_split(input, options, &|i, axis, pos, within| {
+            let _ = i;
+            Some(split_box(within, axis, pos))
+        })
+    }
+
+    fn build_split(input: &BuildInput, options: &BuildOptions, split: &sbvh::SplitFn) -> Bvh {
+        let bvh = Self::build_unoptimized(input, options, split);
         if options.optimize {
             optimize(&bvh, options.costs).bvh
         } else {
@@ -286,25 +313,43 @@ impl Bvh {
         }
     }
 
-    fn build_unoptimized(input: &BuildInput, options: &BuildOptions) -> Bvh {
+    fn build_unoptimized(input: &BuildInput, options: &BuildOptions, split: &sbvh::SplitFn) -> Bvh {
         match options.builder {
             Builder::Midpoint => topdown::build(input, &midpoint::Midpoint { options }),
             Builder::Median => topdown::build(input, &median::Median { options }),
             Builder::Sah { bins } => topdown::build(input, &sah::BinnedSah { options, bins }),
             Builder::Sweep => topdown::build(input, &sweep::Sweep { options }),
+            Builder::Sbvh { duplication } => {
+                sbvh::build(input, options, Builder::DEFAULT_BINS, duplication, split)
+            }
             Builder::Lbvh => lbvh::build(input, options),
             Builder::Ploc { radius } => ploc::build(input, options, radius),
             Builder::Insertion => insertion::build(input, options),
         }
     }
 
-    /// Build a tree over a primitive set, refusing non-finite boxes.
+    /// Build a tree over a primitive set, refusing non-finite boxes. `sbvh` cuts primitives
+    /// by [`Primitives::split_bounds`].
     pub fn build_primitives<P: Primitives + ?Sized>(
         prims: &P,
         options: &BuildOptions,
     ) -> Result<Bvh, BuildError> {
-        Ok(Self::build(&BuildInput::from_primitives(prims)?, options))
+        let input = BuildInput::from_primitives(prims)?;
+        Ok(Self::build_split(
+            &input,
+            options,
+            &|i, axis, pos, within| prims.split_bounds(i as usize, axis, pos, within),
+        ))
     }
+}
+
+/// The parts of a box on either side of a plane (empty where the box does not reach).
+fn split_box(b: &Aabb, axis: usize, pos: f32) -> (Aabb, Aabb) {
+    let (mut left, mut right) = (*b, *b);
+    left.max[axis] = left.max[axis].min(pos);
+    right.min[axis] = right.min[axis].max(pos);
+    let nonempty = |x: Aabb| if x.is_empty() { Aabb::EMPTY } else { x };
+    (nonempty(left), nonempty(right))
 }
 
 #[cfg(test)]

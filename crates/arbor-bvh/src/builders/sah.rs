@@ -96,124 +96,151 @@ fn truncate(f: Vec3A) -> [usize; 3] {
 
 impl SplitRule for BinnedSah<'_> {
     fn split(&self, prims: &mut [PrimRef], bounds: &Aabb, cb: &Aabb) -> Decision {
-        // A small range gains nothing from more bins than primitives. The bin arrays are
-        // sized at compile time to the next power of two, so small ranges do not pay for
-        // clearing (and moving) 64 bins per axis.
-        let bins = self.bins.clamp(2, MAX_BINS).min(prims.len().max(4));
-        match bins {
-            0..=4 => self.split_with::<4>(prims, bounds, cb, bins),
-            5..=8 => self.split_with::<8>(prims, bounds, cb, bins),
-            9..=16 => self.split_with::<16>(prims, bounds, cb, bins),
-            17..=32 => self.split_with::<32>(prims, bounds, cb, bins),
-            _ => self.split_with::<MAX_BINS>(prims, bounds, cb, bins),
-        }
-    }
-}
-
-impl BinnedSah<'_> {
-    fn split_with<const B: usize>(
-        &self,
-        prims: &mut [PrimRef],
-        bounds: &Aabb,
-        cb: &Aabb,
-        bins: usize,
-    ) -> Decision {
         let o = self.options;
         let n = prims.len();
         let area = bounds.area();
         if area <= 0.0 {
             return without_sah(n, o.max_leaf_size);
         }
-        let ext = cb.extent();
-        let scale = [0, 1, 2].map(|a| {
-            if ext[a] > 0.0 {
-                bins as f32 / ext[a]
-            } else {
-                0.0
-            }
-        });
-        let binner = Binner {
-            min: cb.min.into(),
-            scale: Vec3A::from_array(scale),
-            last: Vec3A::splat((bins - 1) as f32),
-        };
-        let bin_into = |b: &mut [[Bin; B]; 3], chunk: &[PrimRef]| {
-            for p in chunk {
-                let (min, max) = (Vec3A::from(p.bounds.min), Vec3A::from(p.bounds.max));
-                for (axis, i) in b.iter_mut().zip(binner.bins(p.centroid)) {
-                    let slot = &mut axis[i];
-                    slot.grow(min, max);
-                    slot.count += 1;
-                }
-            }
-        };
-        // Unions and sums do not depend on the order they are taken in, so the parallel
-        // result is exactly the sequential one.
-        let mut binned = [[EMPTY_BIN; B]; 3];
-        if n >= PARALLEL_BINNING {
-            binned = prims
-                .par_chunks(PARALLEL_BINNING / 4)
-                .map(|chunk| {
-                    let mut b = [[EMPTY_BIN; B]; 3];
-                    bin_into(&mut b, chunk);
-                    b
-                })
-                .reduce(
-                    || [[EMPTY_BIN; B]; 3],
-                    |mut x, y| {
-                        for (xa, ya) in x.iter_mut().zip(&y) {
-                            for (bx, by) in xa[..bins].iter_mut().zip(&ya[..bins]) {
-                                bx.grow(by.min, by.max);
-                                bx.count += by.count;
-                            }
-                        }
-                        x
-                    },
-                );
-        } else {
-            // Binned in place: returning the bins from a closure had copied them.
-            bin_into(&mut binned, prims);
-        }
-        // Score planes by `A_L N_L + A_R N_R` (half areas); normalise only the winner.
-        let mut best = (f32::INFINITY, 0usize, 0usize); // (score, axis, first bin going right)
-        let mut right_score = [0f32; B];
-        for (a, axis) in binned.iter().enumerate() {
-            if ext[a] <= 0.0 {
-                continue;
-            }
-            let mut acc = EMPTY_BIN;
-            for i in (1..bins).rev() {
-                acc.grow(axis[i].min, axis[i].max);
-                acc.count += axis[i].count;
-                right_score[i] = if acc.count > 0 {
-                    Bin::half_area(acc.min, acc.max) * acc.count as f32
-                } else {
-                    0.0
-                };
-            }
-            let mut left = EMPTY_BIN;
-            for i in 1..bins {
-                left.grow(axis[i - 1].min, axis[i - 1].max);
-                left.count += axis[i - 1].count;
-                if left.count == 0 || left.count as usize == n {
-                    continue;
-                }
-                let score = Bin::half_area(left.min, left.max) * left.count as f32 + right_score[i];
-                if score < best.0 {
-                    best = (score, a, i);
-                }
-            }
-        }
-        if !best.0.is_finite() {
+        let Some(best) = self.best_object_split(prims, cb) else {
             // Every centroid in one bin on every axis.
             return without_sah(n, o.max_leaf_size);
-        }
+        };
         let c = o.costs;
-        let cost = c.traversal + c.intersection * best.0 / (0.5 * area);
+        let cost = c.traversal + c.intersection * best.score / (0.5 * area);
         if sah_prefers_leaf(n, cost, c, o.max_leaf_size) {
             return Decision::Leaf;
         }
-        let (_, a, plane) = best;
-        Decision::Partitioned(partition(prims, |p| binner.bins(p.centroid)[a] < plane))
+        Decision::Partitioned(partition(prims, |p| best.goes_left(p)))
     }
+}
+
+/// The best plane between bins of one axis, as [`BinnedSah::best_object_split`] finds it.
+#[derive(Clone, Copy)]
+pub(crate) struct ObjectSplit {
+    /// `A_L N_L + A_R N_R`, with half areas.
+    pub score: f32,
+    axis: usize,
+    /// The first bin going right.
+    plane: usize,
+    binner: Binner,
+    /// The boxes of the two sides.
+    pub left: Aabb,
+    pub right: Aabb,
+}
+
+impl ObjectSplit {
+    /// Whether `p` goes left: by its centroid's bin, as the binning counted it.
+    #[inline(always)]
+    pub fn goes_left(&self, p: &PrimRef) -> bool {
+        self.binner.bins(p.centroid)[self.axis] < self.plane
+    }
+}
+
+impl BinnedSah<'_> {
+    /// The best split plane between centroid bins over the three axes, or `None` when no
+    /// plane separates the centroids (or no split has a finite score).
+    pub(crate) fn best_object_split(&self, prims: &[PrimRef], cb: &Aabb) -> Option<ObjectSplit> {
+        // A small range gains nothing from more bins than primitives. The bin arrays are
+        // sized at compile time to the next power of two, so small ranges do not pay for
+        // clearing (and moving) 64 bins per axis.
+        let bins = self.bins.clamp(2, MAX_BINS).min(prims.len().max(4));
+        match bins {
+            0..=4 => best_with::<4>(prims, cb, bins),
+            5..=8 => best_with::<8>(prims, cb, bins),
+            9..=16 => best_with::<16>(prims, cb, bins),
+            17..=32 => best_with::<32>(prims, cb, bins),
+            _ => best_with::<MAX_BINS>(prims, cb, bins),
+        }
+    }
+}
+
+fn best_with<const B: usize>(prims: &[PrimRef], cb: &Aabb, bins: usize) -> Option<ObjectSplit> {
+    let n = prims.len();
+    let ext = cb.extent();
+    let scale = [0, 1, 2].map(|a| {
+        if ext[a] > 0.0 {
+            bins as f32 / ext[a]
+        } else {
+            0.0
+        }
+    });
+    let binner = Binner {
+        min: cb.min.into(),
+        scale: Vec3A::from_array(scale),
+        last: Vec3A::splat((bins - 1) as f32),
+    };
+    let bin_into = |b: &mut [[Bin; B]; 3], chunk: &[PrimRef]| {
+        for p in chunk {
+            let (min, max) = (Vec3A::from(p.bounds.min), Vec3A::from(p.bounds.max));
+            for (axis, i) in b.iter_mut().zip(binner.bins(p.centroid)) {
+                let slot = &mut axis[i];
+                slot.grow(min, max);
+                slot.count += 1;
+            }
+        }
+    };
+    // Unions and sums do not depend on the order they are taken in, so the parallel
+    // result is exactly the sequential one.
+    let mut binned = [[EMPTY_BIN; B]; 3];
+    if n >= PARALLEL_BINNING {
+        binned = prims
+            .par_chunks(PARALLEL_BINNING / 4)
+            .map(|chunk| {
+                let mut b = [[EMPTY_BIN; B]; 3];
+                bin_into(&mut b, chunk);
+                b
+            })
+            .reduce(
+                || [[EMPTY_BIN; B]; 3],
+                |mut x, y| {
+                    for (xa, ya) in x.iter_mut().zip(&y) {
+                        for (bx, by) in xa[..bins].iter_mut().zip(&ya[..bins]) {
+                            bx.grow(by.min, by.max);
+                            bx.count += by.count;
+                        }
+                    }
+                    x
+                },
+            );
+    } else {
+        // Binned in place: returning the bins from a closure had copied them.
+        bin_into(&mut binned, prims);
+    }
+    // Score planes by `A_L N_L + A_R N_R` (half areas); normalise only the winner.
+    let mut best: Option<ObjectSplit> = None;
+    let mut right = [EMPTY_BIN; B];
+    for (a, axis) in binned.iter().enumerate() {
+        if ext[a] <= 0.0 {
+            continue;
+        }
+        let mut acc = EMPTY_BIN;
+        for i in (1..bins).rev() {
+            acc.grow(axis[i].min, axis[i].max);
+            acc.count += axis[i].count;
+            right[i] = acc;
+        }
+        let mut left = EMPTY_BIN;
+        for i in 1..bins {
+            left.grow(axis[i - 1].min, axis[i - 1].max);
+            left.count += axis[i - 1].count;
+            if left.count == 0 || left.count as usize == n {
+                continue;
+            }
+            let r = &right[i];
+            let score = Bin::half_area(left.min, left.max) * left.count as f32
+                + Bin::half_area(r.min, r.max) * r.count as f32;
+            if score < best.map_or(f32::INFINITY, |b| b.score) {
+                best = Some(ObjectSplit {
+                    score,
+                    axis: a,
+                    plane: i,
+                    binner,
+                    left: Aabb::new(left.min.into(), left.max.into()),
+                    right: Aabb::new(r.min.into(), r.max.into()),
+                });
+            }
+        }
+    }
+    best
 }

@@ -35,6 +35,12 @@ pub enum ValidationError {
     ChildNotEnclosed { parent: usize, child: usize },
     #[error("the box of leaf {node} does not enclose primitive {prim}")]
     PrimitiveNotEnclosed { node: usize, prim: u32 },
+    #[error("primitive {0} is in no leaf")]
+    PrimitiveMissing(u32),
+    #[error("primitive {prim} is in leaf {node} twice")]
+    PrimitiveTwiceInLeaf { node: usize, prim: u32 },
+    #[error("the box of leaf {node} does not meet the box of its primitive {prim}")]
+    PrimitiveNotMet { node: usize, prim: u32 },
     #[error("node {parent} has its children at {child}, not after it (refit needs children after parents)")]
     ChildBeforeParent { parent: usize, child: usize },
     #[error("depth {0} exceeds the traversal stack's limit")]
@@ -47,9 +53,16 @@ impl Bvh {
     /// reached exactly once, every parent box encloses its children's boxes, every leaf box
     /// encloses its primitives' boxes, children come after their parent, and the depth fits
     /// traversal's stack.
+    ///
+    /// A tree with spatial splits (`sbvh`, whose order is longer than the primitives) holds
+    /// a primitive's pieces in several leaves: then every primitive must be in some leaf,
+    /// in none twice, and each leaf's box must meet the boxes of its primitives (it encloses
+    /// the piece, which the tree does not keep). That the pieces cover the primitive is what
+    /// the tests of queries against brute force check.
     pub fn validate(&self, boxes: &[Aabb]) -> Result<(), ValidationError> {
         let n = boxes.len();
-        if self.order.len() != n {
+        let references = self.order.len() > n;
+        if self.order.len() < n || (n == 0 && references) {
             return Err(ValidationError::OrderLength {
                 order: self.order.len(),
                 expected: n,
@@ -60,10 +73,13 @@ impl Bvh {
             let slot = seen
                 .get_mut(p as usize)
                 .ok_or(ValidationError::OrderNotPermutation(p))?;
-            if *slot {
+            if *slot && !references {
                 return Err(ValidationError::OrderNotPermutation(p));
             }
             *slot = true;
+        }
+        if let Some(p) = seen.iter().position(|&s| !s) {
+            return Err(ValidationError::PrimitiveMissing(p as u32));
         }
         if (n == 0) != self.nodes.is_empty() {
             return Err(ValidationError::EmptyMismatch);
@@ -73,7 +89,8 @@ impl Bvh {
         }
         let len = self.nodes.len();
         let mut reached = vec![false; len];
-        let mut covered = vec![false; n];
+        let slots = self.order.len();
+        let mut covered = vec![false; slots];
         let (mut n_reached, mut n_covered) = (0, 0);
         let mut stack = vec![(0usize, 1usize)];
         while let Some((i, depth)) = stack.pop() {
@@ -91,13 +108,23 @@ impl Bvh {
                     node.first as usize,
                     node.first as usize + node.count as usize,
                 );
-                if end > n {
+                if end > slots {
                     return Err(ValidationError::LeafOutOfRange {
                         node: i,
                         first,
                         end,
-                        len: n,
+                        len: slots,
                     });
+                }
+                if references {
+                    let mut here: Vec<u32> = self.order[first..end].to_vec();
+                    here.sort_unstable();
+                    if let Some(w) = here.windows(2).find(|w| w[0] == w[1]) {
+                        return Err(ValidationError::PrimitiveTwiceInLeaf {
+                            node: i,
+                            prim: w[0],
+                        });
+                    }
                 }
                 for (s, (slot, &p)) in covered[first..end]
                     .iter_mut()
@@ -108,7 +135,14 @@ impl Bvh {
                         return Err(ValidationError::SlotCoveredTwice(first + s));
                     }
                     n_covered += 1;
-                    if !b.contains(&boxes[p as usize]) {
+                    let prim_box = &boxes[p as usize];
+                    if references {
+                        let meets =
+                            b.min.cmple(prim_box.max).all() && prim_box.min.cmple(b.max).all();
+                        if !meets {
+                            return Err(ValidationError::PrimitiveNotMet { node: i, prim: p });
+                        }
+                    } else if !b.contains(prim_box) {
                         return Err(ValidationError::PrimitiveNotEnclosed { node: i, prim: p });
                     }
                 }
@@ -137,10 +171,10 @@ impl Bvh {
                 len,
             });
         }
-        if n_covered != n {
+        if n_covered != slots {
             return Err(ValidationError::SlotsUncovered {
                 covered: n_covered,
-                len: n,
+                len: slots,
             });
         }
         Ok(())

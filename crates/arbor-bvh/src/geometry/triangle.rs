@@ -18,6 +18,56 @@ impl Triangle {
         Aabb::from_points(self.v)
     }
 
+    /// The boxes of the triangle's parts on either side of the plane `x[axis] = pos`, each
+    /// within `within` (the box of the part already cut out, for a triangle split before):
+    /// the spatial splits of `sbvh` (Stich, Friedrich and Dietrich 2009). A side the triangle
+    /// does not reach gets [`Aabb::EMPTY`].
+    ///
+    /// Conservative: a point of the triangle on one side lies in that side's box. The points
+    /// where edges cross the plane are rounded, so each is widened by a few units in the last
+    /// place of the edge's coordinates before the boxes are grown by it.
+    pub fn split_bounds(&self, axis: usize, pos: f32, within: &Aabb) -> (Aabb, Aabb) {
+        let (mut left, mut right) = (Aabb::EMPTY, Aabb::EMPTY);
+        for k in 0..3 {
+            let (p, q) = (self.v[k], self.v[(k + 1) % 3]);
+            if p[axis] <= pos {
+                left = left.union_point(p);
+            }
+            if p[axis] >= pos {
+                right = right.union_point(p);
+            }
+            if (p[axis] < pos && pos < q[axis]) || (q[axis] < pos && pos < p[axis]) {
+                let t = (pos - p[axis]) / (q[axis] - p[axis]);
+                let mut x = p + (q - p) * t;
+                x[axis] = pos;
+                let slack = p.abs().max(q.abs()) * (8.0 * f32::EPSILON);
+                let mut lo = x - slack;
+                let mut hi = x + slack;
+                (lo[axis], hi[axis]) = (pos, pos);
+                let crossing = Aabb::new(lo, hi);
+                left = left.union(crossing);
+                right = right.union(crossing);
+            }
+        }
+        let clip = |b: Aabb, lo: f32, hi: f32| {
+            if b.is_empty() {
+                return Aabb::EMPTY;
+            }
+            let mut c = Aabb::new(b.min.max(within.min), b.max.min(within.max));
+            c.min[axis] = c.min[axis].max(lo);
+            c.max[axis] = c.max[axis].min(hi);
+            if c.is_empty() {
+                Aabb::EMPTY
+            } else {
+                c
+            }
+        };
+        (
+            clip(left, f32::NEG_INFINITY, pos),
+            clip(right, pos, f32::INFINITY),
+        )
+    }
+
     /// The mean of the corners. Corners near the largest float, whose sum overflows, get the
     /// mean in double precision (fuzzing found one), so a finite triangle has a finite centroid.
     pub fn centroid(&self) -> Vec3 {

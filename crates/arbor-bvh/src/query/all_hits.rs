@@ -1,5 +1,6 @@
-//! All hits along a ray: every primitive the segment crosses, nearest first, each once (every
-//! primitive sits in one leaf), at most a given number.
+//! All hits along a ray: every primitive the segment crosses, nearest first, each once, at
+//! most a given number. (A primitive in several leaves, cut by spatial splits, is listed
+//! once.)
 //!
 //! The traversal visits every box the segment enters, culling only by the segment's own end
 //! or, once `max_hits` hits are held, by the farthest of them: a farther box can add nothing.
@@ -43,7 +44,13 @@ impl Held {
         let at = self
             .hits
             .partition_point(|x| h.accepts(x.t, x.instance, x.prim));
-        if at < self.cap {
+        // A primitive cut by spatial splits sits in several leaves, and gives the same hit
+        // in each: that hit is then already held, right where this one would go.
+        let held = self
+            .hits
+            .get(at)
+            .is_some_and(|x| (x.t, x.instance, x.prim) == (h.t, h.instance, h.prim));
+        if at < self.cap && !held {
             self.hits.insert(at, h);
             self.hits.truncate(self.cap);
         }

@@ -92,7 +92,15 @@ impl WindingNumbers {
 
     /// As [`WindingNumbers::new`], expanding a subtree only where the point is more than
     /// `beta` (at least 1) times its radius away: larger is slower and more accurate.
+    ///
+    /// A tree with spatial splits holds some triangles in several leaves, which would count
+    /// them more than once: over such a tree the numbers are taken over a `sah` tree instead.
     pub fn with_beta(bvh: &Bvh, mesh: &TriangleMesh, beta: f64) -> Self {
+        if bvh.order.len() > mesh.triangles.len() {
+            if let Ok(once) = Bvh::build_primitives(mesh, &BuildOptions::default()) {
+                return Self::with_beta(&once, mesh, beta);
+            }
+        }
         let mut w = Self::tree(bvh, mesh, beta);
         if bvh.nodes.is_empty() {
             return w;

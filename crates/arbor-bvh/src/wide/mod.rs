@@ -283,8 +283,24 @@ impl<const N: usize, V: Leaves> WideBvh<N, V> {
     /// built over (in the caller's order): every node is reached once and stored after its
     /// parent, every primitive is in exactly one leaf, every child box encloses its
     /// children's boxes or its primitives' boxes.
+    ///
+    /// Collapsed from a tree with spatial splits (its leaves hold more references than there
+    /// are primitives), a primitive may be in several leaves (and twice in one, where the
+    /// collapse merged a subtree that held two of its pieces: harmless, the second test finds
+    /// what the first did), and a slot's box need only meet the boxes of its primitives (it
+    /// encloses their pieces), as [`Bvh::validate`] checks.
     pub fn validate(&self, boxes: &[Aabb]) -> Result<(), WideValidationError> {
         let len = self.nodes.len();
+        let references: usize = self
+            .nodes
+            .iter()
+            .flat_map(|n| {
+                n.slots()
+                    .filter(|&s| n.is_leaf_slot(s))
+                    .map(|s| n.count[s] as usize)
+            })
+            .sum();
+        let spatial = references > boxes.len();
         let mut reached = vec![false; len];
         let mut covered = vec![false; boxes.len()];
         let mut todo = if len > 0 { vec![0usize] } else { Vec::new() };
@@ -300,10 +316,16 @@ impl<const N: usize, V: Leaves> WideBvh<N, V> {
                 if node.is_leaf_slot(s) {
                     for id in self.leaves.ids(node.child[s] & !LEAF, node.count[s]) {
                         match covered.get_mut(id as usize) {
-                            Some(c) if !*c => *c = true,
+                            Some(c) if !*c || spatial => *c = true,
                             _ => return Err(WideValidationError::SlotCoverage(id as usize)),
                         }
-                        if !b.contains(&boxes[id as usize]) {
+                        let prim = &boxes[id as usize];
+                        let holds = if spatial {
+                            b.min.cmple(prim.max).all() && prim.min.cmple(b.max).all()
+                        } else {
+                            b.contains(prim)
+                        };
+                        if !holds {
                             return Err(WideValidationError::NotEnclosed { node: n, slot: s });
                         }
                     }

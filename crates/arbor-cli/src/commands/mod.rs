@@ -33,6 +33,10 @@ pub struct BuildArgs {
     /// Neighbour search radius for `--builder ploc`.
     #[arg(long, default_value_t = Builder::DEFAULT_PLOC_RADIUS)]
     pub ploc_radius: usize,
+    /// Extra references `--builder sbvh` may make by cutting primitives, in percent of the
+    /// primitives.
+    #[arg(long, default_value_t = Builder::DEFAULT_DUPLICATION)]
+    pub duplication: u32,
     /// Largest leaf (default: 3 for midpoint, 8 for the SAH-driven builders).
     #[arg(long)]
     pub max_leaf: Option<usize>,
@@ -54,6 +58,9 @@ impl BuildArgs {
             Builder::Sah { .. } => Builder::Sah { bins: self.bins },
             Builder::Ploc { .. } => Builder::Ploc {
                 radius: self.ploc_radius,
+            },
+            Builder::Sbvh { .. } => Builder::Sbvh {
+                duplication: self.duplication,
             },
             b => b,
         };
@@ -81,6 +88,10 @@ impl BuildArgs {
             arbor_bvh::MAX_BINS
         );
         anyhow::ensure!(self.ploc_radius >= 1, "--ploc-radius must be at least 1");
+        anyhow::ensure!(
+            self.duplication <= 1000,
+            "--duplication must be between 0 and 1000 (percent of the primitives)"
+        );
         anyhow::ensure!(self.max_leaf != Some(0), "--max-leaf must be at least 1");
         Ok(())
     }

@@ -182,6 +182,13 @@ impl Primitives for SceneGeometry {
         }
     }
 
+    fn split_bounds(&self, i: usize, axis: usize, pos: f32, within: &Aabb) -> Option<(Aabb, Aabb)> {
+        // Triangles are clipped; spheres and instances stay whole.
+        self.triangles
+            .get(i)
+            .map(|t| t.split_bounds(axis, pos, within))
+    }
+
     fn centroid(&self, i: usize) -> Vec3 {
         match self.triangles.get(i) {
             Some(t) => t.centroid(),
