@@ -145,7 +145,7 @@ impl Primitives for TriangleMesh {
     }
 
     fn split_bounds(&self, i: usize, axis: usize, pos: f32, within: &Aabb) -> Option<(Aabb, Aabb)> {
-        Some(self.triangles[i].split_bounds(axis, pos, within))
+        self.triangles[i].split_bounds(axis, pos, within)
     }
 
     #[inline(always)]

@@ -21,12 +21,16 @@ impl Triangle {
     /// The boxes of the triangle's parts on either side of the plane `x[axis] = pos`, each
     /// within `within` (the box of the part already cut out, for a triangle split before):
     /// the spatial splits of `sbvh` (Stich, Friedrich and Dietrich 2009). A side the triangle
-    /// does not reach gets [`Aabb::EMPTY`].
+    /// does not reach gets [`Aabb::EMPTY`]. `None` for a degenerate triangle: it is never
+    /// hit, so cutting it would only spend the reference budget.
     ///
     /// Conservative: a point of the triangle on one side lies in that side's box. The points
     /// where edges cross the plane are rounded, so each is widened by a few units in the last
     /// place of the edge's coordinates before the boxes are grown by it.
-    pub fn split_bounds(&self, axis: usize, pos: f32, within: &Aabb) -> (Aabb, Aabb) {
+    pub fn split_bounds(&self, axis: usize, pos: f32, within: &Aabb) -> Option<(Aabb, Aabb)> {
+        if self.is_degenerate() {
+            return None;
+        }
         let (mut left, mut right) = (Aabb::EMPTY, Aabb::EMPTY);
         for k in 0..3 {
             let (p, q) = (self.v[k], self.v[(k + 1) % 3]);
@@ -62,10 +66,10 @@ impl Triangle {
                 c
             }
         };
-        (
+        Some((
             clip(left, f32::NEG_INFINITY, pos),
             clip(right, pos, f32::INFINITY),
-        )
+        ))
     }
 
     /// The mean of the corners. Corners near the largest float, whose sum overflows, get the

@@ -183,10 +183,10 @@ impl Primitives for SceneGeometry {
     }
 
     fn split_bounds(&self, i: usize, axis: usize, pos: f32, within: &Aabb) -> Option<(Aabb, Aabb)> {
-        // Triangles are clipped; spheres and instances stay whole.
+        // Triangles are clipped (but for degenerate ones); spheres and instances stay whole.
         self.triangles
             .get(i)
-            .map(|t| t.split_bounds(axis, pos, within))
+            .and_then(|t| t.split_bounds(axis, pos, within))
     }
 
     fn centroid(&self, i: usize) -> Vec3 {
