@@ -1,121 +1,135 @@
 //! LBVH (Lauterbach et al. 2009): primitives sorted along the Morton curve, and the binary
-//! radix tree over the sorted codes built as in Karras 2012, "Maximizing Parallelism in the
-//! Construction of BVHs, Octrees, and k-d Trees": every inner node finds its own range and
-//! split from the codes alone, independently of the others, so all are built in parallel.
-//! Equal codes are told apart by their position (Karras' fallback: the index bits extend the
-//! key), which splits a run of equal codes in the middle without any SAH.
-//! Leaves are then collapsed by the SAH.
+//! radix tree over the sorted codes (Karras 2012, "Maximizing Parallelism in the
+//! Construction of BVHs, Octrees, and k-d Trees"), whose leaves are then merged by the SAH.
+//!
+//! The radix tree splits each range of sorted codes where its highest differing bit changes
+//! (found by binary search); equal codes are told apart by their positions, as Karras' index
+//! fallback does, which splits a run of equal codes near its middle without any SAH. Built
+//! top down, each subtree is a parallel task writing its own slice of the node array (as the
+//! top-down builders do), and the same pass computes the boxes and merges leaves on the way
+//! back up: a subtree of at most `max_leaf_size` primitives becomes one leaf when testing
+//! them all costs less than its nodes. No arena, no parent links, no sequential pass over the
+//! tree; the same tree as the bottom-up construction, laid out depth first.
 
-use rayon::prelude::*;
-
-use super::arena::{Arena, ArenaNode, NONE};
 use super::morton::sorted_codes;
-use crate::{Aabb, BuildInput, BuildOptions, Bvh};
+use super::topdown::{compact, unused_slots, MEDIAN_DEPTH, UNUSED};
+use crate::bvh::Node;
+use crate::{Aabb, BuildInput, BuildOptions, Bvh, SahCosts};
 
-/// The length of the common prefix of keys `i` and `j`, or -1 when `j` is out of range.
-fn delta(codes: &[u64], i: i64, j: i64) -> i32 {
-    if j < 0 || j >= codes.len() as i64 {
-        return -1;
-    }
-    let (a, b) = (codes[i as usize], codes[j as usize]);
-    if a == b {
-        64 + (i as u64 ^ j as u64).leading_zeros() as i32
-    } else {
-        (a ^ b).leading_zeros() as i32
-    }
-}
+/// Ranges at least this large build their two halves as parallel tasks.
+const PARALLEL_THRESHOLD: usize = 4096;
 
-/// The children of inner node `i` of the radix tree over `n = codes.len()` keys: inner
-/// nodes are `0..n-1`, leaves are encoded as `n - 1 + k` for key `k`.
-fn children(codes: &[u64], i: i64) -> (u32, u32) {
-    let n = codes.len() as i64;
-    let d: i64 = if delta(codes, i, i + 1) - delta(codes, i, i - 1) >= 0 {
-        1
-    } else {
-        -1
-    };
-    let dmin = delta(codes, i, i - d);
-    let mut lmax = 2i64;
-    while delta(codes, i, i + lmax * d) > dmin {
-        lmax *= 2;
-    }
-    let mut l = 0i64;
-    let mut t = lmax / 2;
-    while t >= 1 {
-        if delta(codes, i, i + (l + t) * d) > dmin {
-            l += t;
-        }
-        t /= 2;
-    }
-    let j = i + l * d;
-    let dnode = delta(codes, i, j);
-    let mut s = 0i64;
-    let mut t = l;
-    loop {
-        t = (t + 1) / 2;
-        if delta(codes, i, i + (s + t) * d) > dnode {
-            s += t;
-        }
-        if t <= 1 {
-            break;
-        }
-    }
-    let gamma = i + s * d + d.min(0);
-    let leaf = |k: i64| (n - 1 + k) as u32;
-    let left = if i.min(j) == gamma {
-        leaf(gamma)
-    } else {
-        gamma as u32
-    };
-    let right = if i.max(j) == gamma + 1 {
-        leaf(gamma + 1)
-    } else {
-        (gamma + 1) as u32
-    };
-    (left, right)
-}
-
-/// The radix tree as an arena: inner nodes `0..n-1` (root 0), then one leaf per primitive
-/// in Morton order.
-pub(crate) fn radix_tree(input: &BuildInput) -> Arena {
-    let n = input.len();
-    if n == 0 {
-        return Arena {
-            root: NONE,
-            ..Default::default()
-        };
-    }
-    let (order, codes) = sorted_codes(input);
-    let mut nodes: Vec<ArenaNode> = Vec::with_capacity(2 * n - 1);
-    let kids: Vec<(u32, u32)> = (0..n as i64 - 1)
-        .into_par_iter()
-        .map(|i| children(&codes, i))
-        .collect();
-    nodes.extend(
-        kids.iter()
-            .map(|&(l, r)| ArenaNode::inner(Aabb::EMPTY, l, r)),
-    );
-    nodes.extend(
-        order
-            .iter()
-            .enumerate()
-            .map(|(k, &p)| ArenaNode::leaf(input.boxes[p as usize], k as u32, 1)),
-    );
-    let mut arena = Arena {
-        nodes,
-        order,
-        root: 0,
-    };
-    for (i, &(l, r)) in kids.iter().enumerate() {
-        arena.link(i as u32, l, r);
-    }
-    if n == 1 {
-        arena.root = 0; // the only node is the leaf at index n - 1 = 0
-    }
-    arena.refit_all();
-    arena
+/// What every subtree reads: the codes and boxes in Morton order, and the leaf rule.
+struct Radix<'a> {
+    codes: &'a [u64],
+    boxes: &'a [Aabb],
+    costs: SahCosts,
+    max_leaf: usize,
 }
 
 pub(crate) fn build(input: &BuildInput, o: &BuildOptions) -> Bvh {
-    radix_tree(input).to_bvh(Some((o.costs, o.max_leaf_size)))
+    use rayon::prelude::*;
+    let n = input.len();
+    if n == 0 {
+        return Bvh::default();
+    }
+    let (order, codes) = sorted_codes(input);
+    // The boxes in Morton order, so each subtree reads a contiguous run.
+    let boxes: Vec<Aabb> = order
+        .par_iter()
+        .with_min_len(1 << 14)
+        .map(|&p| input.boxes[p as usize])
+        .collect();
+    let radix = Radix {
+        codes: &codes,
+        boxes: &boxes,
+        costs: o.costs,
+        max_leaf: o.max_leaf_size,
+    };
+    let mut slots = unused_slots(2 * n - 1);
+    let (root, rest) = slots.split_first_mut().expect("n > 0");
+    radix.subtree(0, n, root, 1, rest, 0);
+    Bvh {
+        nodes: compact(&slots),
+        order,
+    }
+}
+
+impl Radix<'_> {
+    /// Where the range `lo..hi` (at least two keys) splits: the first key of its second
+    /// child. Past [`MEDIAN_DEPTH`] (runs of codes too alike for traversal's stack), the
+    /// middle.
+    fn split(&self, lo: usize, hi: usize, depth: usize) -> usize {
+        let last = hi - 1;
+        let (a, b) = (self.codes[lo], self.codes[last]);
+        if depth >= MEDIAN_DEPTH {
+            return lo + (hi - lo) / 2;
+        }
+        if a == b {
+            // Equal codes: by the positions' highest differing bit, as Karras' `delta`
+            // extends the key with the index.
+            let bit = 63 - ((lo ^ last) as u64).leading_zeros();
+            return (last >> bit) << bit;
+        }
+        let prefix = (a ^ b).leading_zeros();
+        // The last key sharing more than `prefix` leading bits with the first.
+        let (mut at, mut step) = (lo, last - lo);
+        loop {
+            step = step.div_ceil(2);
+            let probe = at + step;
+            if probe < last && (a ^ self.codes[probe]).leading_zeros() > prefix {
+                at = probe;
+            }
+            if step <= 1 {
+                break;
+            }
+        }
+        at + 1
+    }
+
+    /// Build the subtree over keys `lo..hi` into `node`, its descendants into `region`
+    /// (whose first slot is `base`); returns its box and SAH cost (unnormalised).
+    fn subtree(
+        &self,
+        lo: usize,
+        hi: usize,
+        node: &mut Node,
+        base: usize,
+        region: &mut [Node],
+        depth: usize,
+    ) -> (Aabb, f32) {
+        let c = self.costs;
+        let k = hi - lo;
+        if k == 1 {
+            let b = self.boxes[lo];
+            *node = Node::leaf(b, lo as u32, 1);
+            return (b, c.intersection * b.area());
+        }
+        let mid = self.split(lo, hi, depth);
+        let kl = mid - lo;
+        let (children, rest) = region.split_at_mut(2);
+        let (left_node, right_node) = children.split_at_mut(1);
+        let (left_region, right_region) = rest.split_at_mut(2 * (kl - 1));
+        let (lbase, rbase) = (base + 2, base + 2 + 2 * (kl - 1));
+        let mut left = || self.subtree(lo, mid, &mut left_node[0], lbase, left_region, depth + 1);
+        let mut right =
+            || self.subtree(mid, hi, &mut right_node[0], rbase, right_region, depth + 1);
+        let ((lb, lc), (rb, rc)) = if k >= PARALLEL_THRESHOLD {
+            rayon::join(left, right)
+        } else {
+            (left(), right())
+        };
+        let bounds = lb.union(rb);
+        let area = bounds.area();
+        let split_cost = c.traversal * area + lc + rc;
+        let leaf_cost = c.intersection * k as f32 * area;
+        if k <= self.max_leaf && leaf_cost <= split_cost {
+            // One leaf over the whole range: its nodes below are dropped.
+            *node = Node::leaf(bounds, lo as u32, k as u32);
+            region[..2 * (k - 1)].fill(UNUSED);
+            return (bounds, leaf_cost);
+        }
+        *node = Node::inner(bounds, base as u32);
+        (bounds, split_cost)
+    }
 }

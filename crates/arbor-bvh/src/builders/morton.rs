@@ -38,65 +38,90 @@ pub(crate) fn code(p: glam::Vec3, bounds: &Aabb) -> u64 {
 pub(crate) fn sorted_codes(input: &BuildInput) -> (Vec<u32>, Vec<u64>) {
     let cb = input
         .centroids
-        .iter()
-        .fold(Aabb::EMPTY, |b, &c| b.union_point(c));
+        .par_chunks(PARALLEL_CHUNK)
+        .map(|c| c.iter().fold(Aabb::EMPTY, |b, &p| b.union_point(p)))
+        .reduce(|| Aabb::EMPTY, Aabb::union);
     let codes: Vec<u64> = input.centroids.par_iter().map(|&c| code(c, &cb)).collect();
-    let order = radix_sort(&codes);
-    let sorted = order.iter().map(|&i| codes[i as usize]).collect();
-    (order, sorted)
+    sort_pairs(&codes)
 }
 
 /// Digit width of the radix sort: 11 bits, so 63-bit keys take 6 passes.
 const DIGIT: u32 = 11;
 
+/// The least elements a task of the sort's passes takes.
+const PARALLEL_CHUNK: usize = 1 << 14;
+
 /// Least-significant-digit radix sort of `keys`, returning the permutation that sorts them.
-/// Stable, so equal keys keep index order. Passes whose digit is the same for every key are
-/// skipped; the histograms of each pass are counted in parallel.
+/// Stable, so equal keys keep index order.
+#[cfg(test)]
 pub(crate) fn radix_sort(keys: &[u64]) -> Vec<u32> {
+    sort_pairs(keys).0
+}
+
+/// The permutation that sorts `keys` stably, and the sorted keys: a least-significant-digit
+/// radix sort of (key, index) pairs, every pass in parallel. Each chunk of the input counts
+/// its digits; the output is cut into one piece per (digit, chunk), digits in order and
+/// chunks in order within a digit, so each chunk scatters into pieces of its own and the
+/// result is the sequential sort's. Passes whose digit is the same for every key are skipped.
+fn sort_pairs(keys: &[u64]) -> (Vec<u32>, Vec<u64>) {
     let n = keys.len();
-    let mut idx: Vec<u32> = (0..n as u32).collect();
-    let mut tmp = vec![0u32; n];
     let buckets = 1usize << DIGIT;
     let mask = (buckets - 1) as u64;
+    let chunk = (n / (4 * rayon::current_num_threads())).max(PARALLEL_CHUNK);
+    let mut cur: Vec<(u64, u32)> = keys
+        .par_iter()
+        .enumerate()
+        .with_min_len(PARALLEL_CHUNK)
+        .map(|(i, &k)| (k, i as u32))
+        .collect();
+    let mut next = vec![(0u64, 0u32); n];
     let mut shift = 0;
     while shift < 64 {
         let digit = |k: u64| ((k >> shift) & mask) as usize;
-        // The histogram does not depend on the order of `idx`, so count from `keys`.
-        let hist = keys
-            .par_chunks(1 << 16)
+        let counts: Vec<Vec<u32>> = cur
+            .par_chunks(chunk)
             .map(|c| {
                 let mut h = vec![0u32; buckets];
-                for &k in c {
+                for &(k, _) in c {
                     h[digit(k)] += 1;
                 }
                 h
             })
-            .reduce(
-                || vec![0u32; buckets],
-                |mut a, b| {
-                    a.iter_mut().zip(&b).for_each(|(x, y)| *x += y);
-                    a
-                },
-            );
-        if hist.iter().any(|&c| c as usize == n) {
+            .collect();
+        let same_digit =
+            (0..buckets).any(|d| counts.iter().map(|h| h[d] as usize).sum::<usize>() == n);
+        if same_digit {
             shift += DIGIT;
             continue;
         }
-        let mut start = vec![0u32; buckets];
-        let mut sum = 0;
-        for (s, &h) in start.iter_mut().zip(&hist) {
-            *s = sum;
-            sum += h;
+        let mut pieces: Vec<Vec<&mut [(u64, u32)]>> = (0..counts.len())
+            .map(|_| Vec::with_capacity(buckets))
+            .collect();
+        let mut rest: &mut [(u64, u32)] = &mut next;
+        for d in 0..buckets {
+            for (c, h) in counts.iter().enumerate() {
+                let (piece, tail) = std::mem::take(&mut rest).split_at_mut(h[d] as usize);
+                pieces[c].push(piece);
+                rest = tail;
+            }
         }
-        for &i in &idx {
-            let d = digit(keys[i as usize]);
-            tmp[start[d] as usize] = i;
-            start[d] += 1;
-        }
-        std::mem::swap(&mut idx, &mut tmp);
+        cur.par_chunks(chunk)
+            .zip(pieces.into_par_iter())
+            .for_each(|(c, mut out)| {
+                let mut at = vec![0usize; buckets];
+                for &(k, i) in c {
+                    let d = digit(k);
+                    out[d][at[d]] = (k, i);
+                    at[d] += 1;
+                }
+            });
+        std::mem::swap(&mut cur, &mut next);
         shift += DIGIT;
     }
-    idx
+    cur.into_par_iter()
+        .with_min_len(PARALLEL_CHUNK)
+        .map(|(k, i)| (i, k))
+        .unzip()
 }
 
 #[cfg(test)]

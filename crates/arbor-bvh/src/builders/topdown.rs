@@ -118,7 +118,7 @@ impl PrimRef {
 }
 
 /// A slot never written: `count == u32::MAX` marks it.
-const UNUSED: Node = Node {
+pub(crate) const UNUSED: Node = Node {
     min: [0.0; 3],
     first: 0,
     max: [0.0; 3],
@@ -146,8 +146,7 @@ pub(crate) fn build(input: &BuildInput, rule: &impl SplitRule) -> Bvh {
         .map(range_bounds)
         .reduce(|| RangeBounds::EMPTY, RangeBounds::union);
     // Slot 0 is the root; slots 1.. hold its descendants, children pairs adjacent.
-    let mut slots = Vec::with_capacity(2 * n - 1);
-    slots.par_extend(rayon::iter::repeat_n(UNUSED, 2 * n - 1).with_min_len(PARALLEL_PASS));
+    let mut slots = unused_slots(2 * n - 1);
     let (root, rest) = slots.split_first_mut().expect("n > 0");
     build_range(rule, &mut prims, bounds, 0, root, 1, rest, 0);
     Bvh {
@@ -250,10 +249,17 @@ fn build_range(
     }
 }
 
+/// `len` slots marked unused, written in parallel.
+pub(crate) fn unused_slots(len: usize) -> Vec<Node> {
+    let mut slots = Vec::with_capacity(len);
+    slots.par_extend(rayon::iter::repeat_n(UNUSED, len).with_min_len(PARALLEL_PASS));
+    slots
+}
+
 /// Drop the unused slots, keeping the order of the used ones (so parents stay before their
 /// children and sibling pairs stay adjacent): a count per chunk, then each chunk's ranks and
 /// nodes in parallel.
-fn compact(slots: &[Node]) -> Nodes {
+pub(crate) fn compact(slots: &[Node]) -> Nodes {
     let used = |s: &Node| s.count != u32::MAX;
     let counts: Vec<usize> = slots
         .par_chunks(PARALLEL_PASS)
