@@ -18,6 +18,7 @@ use glam::Vec3A;
 use super::sah::BinnedSah;
 use super::topdown::{
     median_split, partition, range_bounds, sah_prefers_leaf, PrimRef, RangeBounds, MEDIAN_DEPTH,
+    UNUSED,
 };
 use crate::bvh::Node;
 use crate::{Aabb, BuildInput, BuildOptions, Bvh};
@@ -87,7 +88,7 @@ pub(crate) fn build(
     };
     let budget = n * duplication as usize / 100;
     let root = ctx.node(refs, range, budget, 0);
-    let mut nodes = vec![Node::leaf(Aabb::EMPTY, 0, 0)];
+    let mut nodes = vec![UNUSED];
     let mut order = Vec::with_capacity(n + budget);
     flatten(root, 0, &mut nodes, &mut order);
     Bvh {
@@ -108,7 +109,7 @@ fn flatten(sub: Sub, at: usize, nodes: &mut Vec<Node>, order: &mut Vec<u32>) {
         Sub::Inner { bounds, children } => {
             let first = nodes.len();
             nodes[at] = Node::inner(bounds, first as u32);
-            nodes.extend([Node::leaf(Aabb::EMPTY, 0, 0); 2]);
+            nodes.extend([UNUSED; 2]);
             let [left, right] = *children;
             flatten(left, first, nodes, order);
             flatten(right, first + 1, nodes, order);
