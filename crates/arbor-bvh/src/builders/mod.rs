@@ -298,9 +298,8 @@ impl Bvh {
     /// Build a tree over checked input. `sbvh` sees only boxes here, so it cuts a box, not
     /// the primitive in it: [`Bvh::build_primitives`] clips triangles.
     pub fn build(input: &BuildInput, options: &BuildOptions) -> Bvh {
-        Self::build_split(input, options, &|i, axis, pos, within| {
-            let _ = i;
-            Some(split_box(within, axis, pos))
+        Self::build_split(input, options, &|_, axis, pos, within| {
+            Some(within.split_at(axis, pos))
         })
     }
 
@@ -341,15 +340,6 @@ impl Bvh {
             &|i, axis, pos, within| prims.split_bounds(i as usize, axis, pos, within),
         ))
     }
-}
-
-/// The parts of a box on either side of a plane (empty where the box does not reach).
-fn split_box(b: &Aabb, axis: usize, pos: f32) -> (Aabb, Aabb) {
-    let (mut left, mut right) = (*b, *b);
-    left.max[axis] = left.max[axis].min(pos);
-    right.min[axis] = right.min[axis].max(pos);
-    let nonempty = |x: Aabb| if x.is_empty() { Aabb::EMPTY } else { x };
-    (nonempty(left), nonempty(right))
 }
 
 #[cfg(test)]

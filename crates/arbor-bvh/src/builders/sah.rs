@@ -11,7 +11,9 @@
 use glam::{Vec3, Vec3A};
 use rayon::prelude::*;
 
-use super::topdown::{partition, sah_prefers_leaf, without_sah, Decision, PrimRef, SplitRule};
+use super::topdown::{
+    half_area, partition, sah_prefers_leaf, without_sah, Decision, PrimRef, SplitRule,
+};
 use crate::{Aabb, BuildOptions};
 
 /// Ranges at least this large are binned in parallel.
@@ -45,13 +47,6 @@ impl Bin {
     fn grow(&mut self, min: Vec3A, max: Vec3A) {
         self.min = self.min.min(min);
         self.max = self.max.max(max);
-    }
-
-    /// Half the surface area, for a box known to be non-empty.
-    #[inline(always)]
-    fn half_area(min: Vec3A, max: Vec3A) -> f32 {
-        let e = max - min;
-        e.x * e.y + e.y * e.z + e.z * e.x
     }
 }
 
@@ -228,8 +223,8 @@ fn best_with<const B: usize>(prims: &[PrimRef], cb: &Aabb, bins: usize) -> Optio
                 continue;
             }
             let r = &right[i];
-            let score = Bin::half_area(left.min, left.max) * left.count as f32
-                + Bin::half_area(r.min, r.max) * r.count as f32;
+            let score = half_area(left.min, left.max) * left.count as f32
+                + half_area(r.min, r.max) * r.count as f32;
             if score < best.map_or(f32::INFINITY, |b| b.score) {
                 best = Some(ObjectSplit {
                     score,

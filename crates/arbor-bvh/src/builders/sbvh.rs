@@ -17,8 +17,8 @@ use glam::Vec3A;
 
 use super::sah::BinnedSah;
 use super::topdown::{
-    median_split, partition, range_bounds, sah_prefers_leaf, PrimRef, RangeBounds, MEDIAN_DEPTH,
-    UNUSED,
+    half_area, median_split, partition, range_bounds, sah_prefers_leaf, Partitioned, PrimRef,
+    RangeBounds, MEDIAN_DEPTH, UNUSED,
 };
 use crate::bvh::Node;
 use crate::{Aabb, BuildInput, BuildOptions, Bvh};
@@ -55,8 +55,8 @@ struct Context<'a> {
     options: &'a BuildOptions,
     object: BinnedSah<'a>,
     split: &'a SplitFn<'a>,
-    /// The root's half surface area, which the overlap test compares against.
-    root_half_area: f32,
+    /// The root's surface area, which the overlap test compares against.
+    root_area: f32,
 }
 
 /// Build a tree with spatial splits, adding at most `duplication` percent more references
@@ -84,7 +84,7 @@ pub(crate) fn build(
         options,
         object: BinnedSah { options, bins },
         split,
-        root_half_area: 0.5 * range.bounds().area(),
+        root_area: range.bounds().area(),
     };
     let budget = n * duplication as usize / 100;
     let root = ctx.node(refs, range, budget, 0);
@@ -171,8 +171,7 @@ impl SpatialBin {
     }
 
     fn half_area(&self) -> f32 {
-        let e = self.max - self.min;
-        e.x * e.y + e.y * e.z + e.z * e.x
+        half_area(self.min, self.max)
     }
 }
 
@@ -196,82 +195,63 @@ impl Context<'_> {
             if n <= o.max_leaf_size && area <= 0.0 {
                 return Self::leaf(&refs, &range);
             }
-            let k = median_split(&mut refs, cb.longest_axis());
-            return self.children(refs, k, None, budget, depth);
+            return self.median(refs, &cb, budget, depth);
         }
         let object = self.object.best_object_split(&refs, &cb);
-        let overlap = object.map_or(0.0, |s| {
-            let lo = s.left.min.max(s.right.min);
-            let hi = s.left.max.min(s.right.max);
-            if lo.cmple(hi).all() {
-                let e = hi - lo;
-                e.x * e.y + e.y * e.z + e.z * e.x
-            } else {
-                0.0
-            }
-        });
-        let spatial = if budget > 0 && overlap > MIN_OVERLAP * self.root_half_area {
+        let overlap = object.map_or(0.0, |s| s.left.intersection(&s.right).area());
+        let spatial = if budget > 0 && overlap > MIN_OVERLAP * self.root_area {
             self.best_spatial(&refs, &bounds)
         } else {
             None
         };
         let object_score = object.map_or(f32::INFINITY, |s| s.score);
-        let spatial_score = spatial.map_or(f32::INFINITY, |s| s.score);
-        let best = object_score.min(spatial_score);
+        let best = spatial.map_or(object_score, |s| s.score.min(object_score));
         if !best.is_finite() {
             if n <= o.max_leaf_size {
                 return Self::leaf(&refs, &range);
             }
-            let k = median_split(&mut refs, cb.longest_axis());
-            return self.children(refs, k, None, budget, depth);
+            return self.median(refs, &cb, budget, depth);
         }
         let c = o.costs;
         let cost = c.traversal + c.intersection * best / (0.5 * area);
         if sah_prefers_leaf(n, cost, c, o.max_leaf_size) {
             return Self::leaf(&refs, &range);
         }
-        if spatial_score < object_score {
-            let s = spatial.expect("a finite spatial score");
+        if let Some(s) = spatial.filter(|s| s.score < object_score) {
             if let Some((left, right)) = self.split_spatially(&refs, &bounds, s) {
                 let added = left.len() + right.len() - n;
                 if added <= budget && left.len() < n && right.len() < n {
-                    return self.pair(left, right, budget - added, depth);
+                    let (lr, rr) = (range_bounds(&left), range_bounds(&right));
+                    return self.pair(left, lr, right, rr, budget - added, depth);
                 }
             }
         }
         let Some(s) = object else {
-            let k = median_split(&mut refs, cb.longest_axis());
-            return self.children(refs, k, None, budget, depth);
+            return self.median(refs, &cb, budget, depth);
         };
         let p = partition(&mut refs, |r| s.goes_left(r));
         if p.k == 0 || p.k >= n {
-            let k = median_split(&mut refs, cb.longest_axis());
-            return self.children(refs, k, None, budget, depth);
+            return self.median(refs, &cb, budget, depth);
         }
-        self.children(refs, p.k, Some((p.left, p.right)), budget, depth)
+        self.children(refs, p, budget, depth)
     }
 
-    /// The children of a node whose references were split at `k`.
-    fn children(
-        &self,
-        mut refs: Vec<PrimRef>,
-        k: usize,
-        ranges: Option<(RangeBounds, RangeBounds)>,
-        budget: usize,
-        depth: usize,
-    ) -> Sub {
-        let right = refs.split_off(k);
-        let (lr, rr) = ranges.unwrap_or_else(|| (range_bounds(&refs), range_bounds(&right)));
-        self.pair_with(refs, lr, right, rr, budget, depth)
+    /// The object median on the longest axis of the centroids: the fallback that always
+    /// halves the references.
+    fn median(&self, mut refs: Vec<PrimRef>, cb: &Aabb, budget: usize, depth: usize) -> Sub {
+        let k = median_split(&mut refs, cb.longest_axis());
+        let p = Partitioned::at(&refs, k);
+        self.children(refs, p, budget, depth)
     }
 
-    fn pair(&self, left: Vec<PrimRef>, right: Vec<PrimRef>, budget: usize, depth: usize) -> Sub {
-        let (lr, rr) = (range_bounds(&left), range_bounds(&right));
-        self.pair_with(left, lr, right, rr, budget, depth)
+    /// The children of a node whose references were partitioned as `p` says.
+    fn children(&self, mut refs: Vec<PrimRef>, p: Partitioned, budget: usize, depth: usize) -> Sub {
+        let right = refs.split_off(p.k);
+        self.pair(refs, p.left, right, p.right, budget, depth)
     }
 
     /// Build both children, sharing the budget in proportion to their sizes.
-    fn pair_with(
+    fn pair(
         &self,
         left: Vec<PrimRef>,
         lr: RangeBounds,

@@ -4,12 +4,12 @@
 //! sorting at every node.
 //!
 //! Each axis sorts 8-byte keys (the centroid's bits in `total_cmp` order, then the index),
-//! not the 40-byte primitives, and only the winning order is applied. Small ranges (the
-//! binned builder sweeps every range below its threshold) keep all of it on the stack.
+//! not the 40-byte primitives, and only the winning order is applied. Small ranges, which are
+//! most of the nodes, keep all of it on the stack.
 
 use glam::Vec3A;
 
-use super::topdown::{sah_prefers_leaf, without_sah, Decision, PrimRef, SplitRule};
+use super::topdown::{half_area, sah_prefers_leaf, without_sah, Decision, PrimRef, SplitRule};
 use crate::{Aabb, BuildOptions};
 
 pub(crate) struct Sweep<'a> {
@@ -94,8 +94,7 @@ impl Grown {
 
     #[inline(always)]
     fn area(&self) -> f32 {
-        let e = self.max - self.min;
-        2.0 * (e.x * e.y + e.y * e.z + e.z * e.x)
+        2.0 * half_area(self.min, self.max)
     }
 }
 

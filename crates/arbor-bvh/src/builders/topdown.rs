@@ -101,6 +101,25 @@ pub(crate) struct Partitioned {
     pub right: RangeBounds,
 }
 
+impl Partitioned {
+    /// `prims` split at `k`, the bounds of each side read from them.
+    pub fn at(prims: &[PrimRef], k: usize) -> Self {
+        Self {
+            k,
+            left: range_bounds(&prims[..k]),
+            right: range_bounds(&prims[k..]),
+        }
+    }
+}
+
+/// Half the surface area of the box `min..max`, for a box known to be non-empty: what the
+/// SAH sweeps over bins compare.
+#[inline(always)]
+pub(crate) fn half_area(min: Vec3A, max: Vec3A) -> f32 {
+    let e = max - min;
+    e.x * e.y + e.y * e.z + e.z * e.x
+}
+
 /// The part of a top-down builder that differs between methods.
 pub(crate) trait SplitRule: Sync {
     /// Decide for `prims`, whose boxes' union is `bounds` and whose centroids' union is
@@ -176,11 +195,7 @@ fn build_range(
     let n = prims.len();
     let median = |prims: &mut [PrimRef]| {
         let k = median_split(prims, cbounds.longest_axis());
-        Partitioned {
-            k,
-            left: range_bounds(&prims[..k]),
-            right: range_bounds(&prims[k..]),
-        }
+        Partitioned::at(prims, k)
     };
     let split = if n <= 1 {
         None
@@ -194,11 +209,7 @@ fn build_range(
             {
                 Some(median(prims))
             }
-            Decision::Split(k) => Some(Partitioned {
-                k,
-                left: range_bounds(&prims[..k]),
-                right: range_bounds(&prims[k..]),
-            }),
+            Decision::Split(k) => Some(Partitioned::at(prims, k)),
             Decision::Partitioned(p) => Some(p),
         }
     };

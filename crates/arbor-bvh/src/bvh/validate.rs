@@ -137,9 +137,7 @@ impl Bvh {
                     n_covered += 1;
                     let prim_box = &boxes[p as usize];
                     if references {
-                        let meets =
-                            b.min.cmple(prim_box.max).all() && prim_box.min.cmple(b.max).all();
-                        if !meets {
+                        if b.intersection(prim_box).is_empty() {
                             return Err(ValidationError::PrimitiveNotMet { node: i, prim: p });
                         }
                     } else if !b.contains(prim_box) {

@@ -106,6 +106,26 @@ impl Aabb {
         }
     }
 
+    /// The points in both boxes (boundaries included): [`Aabb::EMPTY`] when they do not meet.
+    pub fn intersection(&self, o: &Aabb) -> Aabb {
+        let b = Aabb::new(self.min.max(o.min), self.max.min(o.max));
+        if b.is_empty() {
+            Aabb::EMPTY
+        } else {
+            b
+        }
+    }
+
+    /// The parts of the box on either side of the plane `x[axis] = pos` (both include the
+    /// plane), each [`Aabb::EMPTY`] where the box does not reach.
+    pub fn split_at(&self, axis: usize, pos: f32) -> (Aabb, Aabb) {
+        let (mut left, mut right) = (*self, *self);
+        left.max[axis] = left.max[axis].min(pos);
+        right.min[axis] = right.min[axis].max(pos);
+        let nonempty = |b: Aabb| if b.is_empty() { Aabb::EMPTY } else { b };
+        (nonempty(left), nonempty(right))
+    }
+
     /// Whether `o` lies inside this box (boundaries included). An empty `o` is inside any box.
     pub fn contains(&self, o: &Aabb) -> bool {
         o.is_empty() || (self.min.cmple(o.min).all() && self.max.cmpge(o.max).all())

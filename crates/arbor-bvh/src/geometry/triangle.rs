@@ -53,22 +53,10 @@ impl Triangle {
                 right = right.union(crossing);
             }
         }
-        let clip = |b: Aabb, lo: f32, hi: f32| {
-            if b.is_empty() {
-                return Aabb::EMPTY;
-            }
-            let mut c = Aabb::new(b.min.max(within.min), b.max.min(within.max));
-            c.min[axis] = c.min[axis].max(lo);
-            c.max[axis] = c.max[axis].min(hi);
-            if c.is_empty() {
-                Aabb::EMPTY
-            } else {
-                c
-            }
-        };
+        let (left_part, right_part) = within.split_at(axis, pos);
         Some((
-            clip(left, f32::NEG_INFINITY, pos),
-            clip(right, pos, f32::INFINITY),
+            left.intersection(&left_part),
+            right.intersection(&right_part),
         ))
     }
 

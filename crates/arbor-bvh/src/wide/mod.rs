@@ -321,7 +321,7 @@ impl<const N: usize, V: Leaves> WideBvh<N, V> {
                         }
                         let prim = &boxes[id as usize];
                         let holds = if spatial {
-                            b.min.cmple(prim.max).all() && prim.min.cmple(b.max).all()
+                            !b.intersection(prim).is_empty()
                         } else {
                             b.contains(prim)
                         };
