@@ -36,6 +36,7 @@ impl Aabb {
     }
 
     /// The box of a set of points.
+    #[inline(always)]
     pub fn from_points(points: impl IntoIterator<Item = Vec3>) -> Self {
         points
             .into_iter()

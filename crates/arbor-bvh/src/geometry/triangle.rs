@@ -14,6 +14,9 @@ impl Triangle {
         Self { v: [a, b, c] }
     }
 
+    // Inlined: the SIMD leaves call it for every lane that passes the edge test, and a call
+    // in the traversal loop makes every vector register live across it go to the stack.
+    #[inline(always)]
     pub fn bounds(&self) -> Aabb {
         Aabb::from_points(self.v)
     }
