@@ -24,6 +24,12 @@ pub(crate) trait Lanes<const N: usize>: Copy {
     fn lt_mask(self, o: Self) -> u32;
     /// Bit `i` set where lane `i` of `self == o` (false for NaN).
     fn eq_mask(self, o: Self) -> u32;
+    /// Bit `i` set where lane `i` of `self != o` and neither is NaN.
+    fn ne_mask(self, o: Self) -> u32;
+    /// The bits of each lane xor-ed with `o`'s.
+    fn xor_bits(self, o: Self) -> Self;
+    /// The bits of each lane or-ed with `o`'s.
+    fn or_bits(self, o: Self) -> Self;
     fn add(self, o: Self) -> Self;
     fn div(self, o: Self) -> Self;
     /// `|x|` per lane (the sign bit cleared).
@@ -98,6 +104,23 @@ impl<const N: usize> Lanes<N> for Scalar<N> {
     #[inline(always)]
     fn eq_mask(self, o: Self) -> u32 {
         (0..N).fold(0, |m, i| m | (((self.0[i] == o.0[i]) as u32) << i))
+    }
+    #[inline(always)]
+    fn ne_mask(self, o: Self) -> u32 {
+        let ne = |a: f32, b: f32| a < b || a > b;
+        (0..N).fold(0, |m, i| m | ((ne(self.0[i], o.0[i]) as u32) << i))
+    }
+    #[inline(always)]
+    fn xor_bits(self, o: Self) -> Self {
+        Scalar(std::array::from_fn(|i| {
+            f32::from_bits(self.0[i].to_bits() ^ o.0[i].to_bits())
+        }))
+    }
+    #[inline(always)]
+    fn or_bits(self, o: Self) -> Self {
+        Scalar(std::array::from_fn(|i| {
+            f32::from_bits(self.0[i].to_bits() | o.0[i].to_bits())
+        }))
     }
     #[inline(always)]
     fn add(self, o: Self) -> Self {
@@ -176,6 +199,24 @@ mod x86 {
             unsafe { _mm_movemask_ps(_mm_cmpeq_ps(self.0, o.0)) as u32 }
         }
         #[inline(always)]
+        fn ne_mask(self, o: Self) -> u32 {
+            // Ordered and not equal: `cmpneq` is true for NaN, so the ordered mask is and-ed in.
+            unsafe {
+                _mm_movemask_ps(_mm_and_ps(
+                    _mm_cmpneq_ps(self.0, o.0),
+                    _mm_cmpord_ps(self.0, o.0),
+                )) as u32
+            }
+        }
+        #[inline(always)]
+        fn xor_bits(self, o: Self) -> Self {
+            Sse(unsafe { _mm_xor_ps(self.0, o.0) })
+        }
+        #[inline(always)]
+        fn or_bits(self, o: Self) -> Self {
+            Sse(unsafe { _mm_or_ps(self.0, o.0) })
+        }
+        #[inline(always)]
         fn add(self, o: Self) -> Self {
             Sse(unsafe { _mm_add_ps(self.0, o.0) })
         }
@@ -241,6 +282,18 @@ mod x86 {
         #[inline(always)]
         fn eq_mask(self, o: Self) -> u32 {
             unsafe { _mm256_movemask_ps(_mm256_cmp_ps::<_CMP_EQ_OQ>(self.0, o.0)) as u32 }
+        }
+        #[inline(always)]
+        fn ne_mask(self, o: Self) -> u32 {
+            unsafe { _mm256_movemask_ps(_mm256_cmp_ps::<_CMP_NEQ_OQ>(self.0, o.0)) as u32 }
+        }
+        #[inline(always)]
+        fn xor_bits(self, o: Self) -> Self {
+            Avx2(unsafe { _mm256_xor_ps(self.0, o.0) })
+        }
+        #[inline(always)]
+        fn or_bits(self, o: Self) -> Self {
+            Avx2(unsafe { _mm256_or_ps(self.0, o.0) })
         }
         #[inline(always)]
         fn add(self, o: Self) -> Self {
@@ -321,6 +374,29 @@ mod x86_wide {
         #[inline(always)]
         fn eq_mask(self, o: Self) -> u32 {
             unsafe { _mm512_cmp_ps_mask::<_CMP_EQ_OQ>(self.0, o.0) as u32 }
+        }
+        #[inline(always)]
+        fn ne_mask(self, o: Self) -> u32 {
+            unsafe { _mm512_cmp_ps_mask::<_CMP_NEQ_OQ>(self.0, o.0) as u32 }
+        }
+        #[inline(always)]
+        fn xor_bits(self, o: Self) -> Self {
+            // Integer xor: `_mm512_xor_ps` needs AVX-512DQ.
+            Avx512(unsafe {
+                _mm512_castsi512_ps(_mm512_xor_si512(
+                    _mm512_castps_si512(self.0),
+                    _mm512_castps_si512(o.0),
+                ))
+            })
+        }
+        #[inline(always)]
+        fn or_bits(self, o: Self) -> Self {
+            Avx512(unsafe {
+                _mm512_castsi512_ps(_mm512_or_si512(
+                    _mm512_castps_si512(self.0),
+                    _mm512_castps_si512(o.0),
+                ))
+            })
         }
         #[inline(always)]
         fn add(self, o: Self) -> Self {
@@ -415,6 +491,18 @@ mod x86_wide {
         #[inline(always)]
         fn eq_mask(self, o: Self) -> u32 {
             mask!(self, o, eq_mask)
+        }
+        #[inline(always)]
+        fn ne_mask(self, o: Self) -> u32 {
+            mask!(self, o, ne_mask)
+        }
+        #[inline(always)]
+        fn xor_bits(self, o: Self) -> Self {
+            both!(self, o, xor_bits)
+        }
+        #[inline(always)]
+        fn or_bits(self, o: Self) -> Self {
+            both!(self, o, or_bits)
         }
         #[inline(always)]
         fn add(self, o: Self) -> Self {

@@ -202,6 +202,25 @@ impl TriangleBlock {
     }
 }
 
+/// The watertight test's verdict on lanes of edge functions `u`, `v`, `w` and their sum
+/// `det`: the mask of the lanes that pass in single precision (every edge function non-zero
+/// and all of one sign, the sum finite), and the mask of the lanes the scalar test must
+/// decide, which redoes them in double precision (an edge function of zero, a sum that is not
+/// finite, or a NaN from a degenerate triangle's lane). The rest miss.
+///
+/// `u v w + (det - det)` is zero where an edge function is and NaN where the sum is not
+/// finite (`det - det` is `+0` for a finite sum), so one ordered comparison finds the lanes
+/// that need no scalar test; it also sends the rare lanes whose product underflows to the
+/// scalar test, which decides them as it always does. On the other lanes all three are
+/// non-zero and finite, so "of one sign" is "the same sign bit": two xors and an or. Fewer
+/// operations than three comparisons against zero for each of four masks, the same verdict.
+#[inline(always)]
+fn edge_verdict<L: Lanes<K>, const K: usize>(u: L, v: L, w: L, det: L) -> (u32, u32) {
+    let clean = u.mul(v).mul(w).add(det.sub(det)).ne_mask(L::splat(0.0));
+    let mixed = u.xor_bits(v).or_bits(u.xor_bits(w)).sign_mask();
+    (clean & !mixed, !clean)
+}
+
 /// A block's corner (`v[axis][lane]`) relative to every ray's origin `o` (in the axes'
 /// order `k`), sheared by each ray's constants: the single-ray test's `ax, ay` (etc.), a
 /// lane a ray.
@@ -296,7 +315,6 @@ impl Leaves for TriangleBlocks {
         let o = r.ray.origin.to_array();
         let (kx, ky, kz) = (r.kx, r.ky, r.kz);
         let (sx, sy) = (L::splat(r.sx), L::splat(r.sy));
-        let zero = L::splat(0.0);
         let mut found = false;
         let (mut eu, mut ev, mut ew) = ([0f32; 4], [0f32; 4], [0f32; 4]);
         let blocks = count.div_ceil(4) as usize;
@@ -323,14 +341,8 @@ impl Leaves for TriangleBlocks {
             let v = ax.mul(cy).sub(ay.mul(cx));
             let w = bx.mul(ay).sub(by.mul(ax));
             let det = u.add(v).add(w);
-            // The scalar test's double-precision cases: an edge function on an edge, or a
-            // sum that is not finite (det - det is 0 only for a finite det).
-            let on_edge = u.eq_mask(zero) | v.eq_mask(zero) | w.eq_mask(zero);
-            let overflow = !det.sub(det).eq_mask(zero);
-            let negative = u.lt_mask(zero) | v.lt_mask(zero) | w.lt_mask(zero);
-            let positive = zero.lt_mask(u) | zero.lt_mask(v) | zero.lt_mask(w);
-            let mut pass = valid & !(on_edge | overflow) & !(negative & positive);
-            let mut exact = valid & (on_edge | overflow);
+            let (pass, exact) = edge_verdict(u, v, w, det);
+            let (mut pass, mut exact) = (valid & pass, valid & exact);
             if pass != 0 {
                 u.store(&mut eu);
                 v.store(&mut ev);
@@ -387,7 +399,6 @@ impl Leaves for TriangleBlocks {
     ) -> u32 {
         let [kx, ky, kz] = p.axes;
         let (ox, oy, oz) = (p.org[kx], p.org[ky], p.org[kz]);
-        let zero = L::splat(0.0);
         let mut active = mask;
         let mut found = 0u32;
         let (mut hit_t, mut hit_u, mut hit_v) = ([0f32; K], [0f32; K], [0f32; K]);
@@ -406,12 +417,8 @@ impl Leaves for TriangleBlocks {
                 let v = ax.mul(cy).sub(ay.mul(cx));
                 let w = bx.mul(ay).sub(by.mul(ax));
                 let det = u.add(v).add(w);
-                let on_edge = u.eq_mask(zero) | v.eq_mask(zero) | w.eq_mask(zero);
-                let overflow = !det.sub(det).eq_mask(zero);
-                let negative = u.lt_mask(zero) | v.lt_mask(zero) | w.lt_mask(zero);
-                let positive = zero.lt_mask(u) | zero.lt_mask(v) | zero.lt_mask(w);
-                let mut pass = active & !(on_edge | overflow) & !(negative & positive);
-                let mut exact = active & (on_edge | overflow);
+                let (pass, exact) = edge_verdict(u, v, w, det);
+                let (mut pass, mut exact) = (active & pass, active & exact);
                 if pass | exact == 0 {
                     continue;
                 }
@@ -484,5 +491,87 @@ impl Leaves for TriangleBlocks {
             .flat_map(|b| b.id)
             .take(count as usize)
             .collect()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::wide::lanes::Scalar;
+    use crate::SplitMix64;
+
+    /// The rule `edge_verdict` stands for, one lane at a time, as the scalar test and the
+    /// SIMD test before it wrote it: `Some(true)` passes in single precision, `Some(false)`
+    /// misses, `None` goes to the scalar test.
+    fn rule(u: f32, v: f32, w: f32) -> Option<bool> {
+        let det = u + v + w;
+        if u == 0.0 || v == 0.0 || w == 0.0 || det - det != 0.0 {
+            return None;
+        }
+        let negative = u < 0.0 || v < 0.0 || w < 0.0;
+        let positive = u > 0.0 || v > 0.0 || w > 0.0;
+        Some(!(negative && positive))
+    }
+
+    fn value(rng: &mut SplitMix64) -> f32 {
+        let sign = if rng.next_u64() & 1 == 0 { 1.0 } else { -1.0 };
+        sign * match rng.next_u64() % 9 {
+            0 => 0.0,
+            1 => f32::INFINITY,
+            2 => f32::NAN,
+            3 => f32::MIN_POSITIVE * rng.next_f32(),
+            4 => f32::MAX * rng.next_f32(),
+            5 => 1e-20 * rng.next_f32(),
+            _ => rng.next_f32() * 10.0,
+        }
+    }
+
+    fn check<L: Lanes<4>>(rng: &mut SplitMix64) -> (usize, usize) {
+        let (mut passed, mut rare) = (0, 0);
+        for _ in 0..200_000 {
+            let lanes: [[f32; 4]; 3] = std::array::from_fn(|_| std::array::from_fn(|_| value(rng)));
+            let [u, v, w] = lanes.map(|l| L::load(&l));
+            let det = u.add(v).add(w);
+            let (pass, exact) = edge_verdict(u, v, w, det);
+            assert_eq!(
+                pass & exact,
+                0,
+                "a lane both passes and needs the scalar test"
+            );
+            for i in 0..4 {
+                let (a, b, c) = (lanes[0][i], lanes[1][i], lanes[2][i]);
+                let (p, e) = (pass >> i & 1 == 1, exact >> i & 1 == 1);
+                match rule(a, b, c) {
+                    None => assert!(e, "{a} {b} {c}: the scalar test must decide it"),
+                    Some(hit) => {
+                        // Lanes whose product underflows may go to the scalar test, which
+                        // decides them as the rule does; no other lane may.
+                        if e {
+                            assert!((a * b * c).abs() < f32::MIN_POSITIVE, "{a} {b} {c}");
+                            rare += 1;
+                        } else {
+                            assert_eq!(p, hit, "{a} {b} {c}");
+                            passed += p as usize;
+                        }
+                    }
+                }
+            }
+        }
+        (passed, rare)
+    }
+
+    #[test]
+    fn the_edge_verdict_is_the_scalar_rule() {
+        let mut rng = SplitMix64::new(11);
+        let (passed, rare) = check::<Scalar<4>>(&mut rng);
+        assert!(
+            passed > 10_000 && rare > 100,
+            "passed {passed}, rare {rare}"
+        );
+        #[cfg(target_arch = "x86_64")]
+        {
+            let (passed, _) = check::<crate::wide::lanes::Sse>(&mut rng);
+            assert!(passed > 10_000, "passed {passed}");
+        }
     }
 }
