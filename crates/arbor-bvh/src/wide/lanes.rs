@@ -107,7 +107,8 @@ impl<const N: usize> Lanes<N> for Scalar<N> {
     }
     #[inline(always)]
     fn ne_mask(self, o: Self) -> u32 {
-        let ne = |a: f32, b: f32| a < b || a > b;
+        use std::cmp::Ordering::{Greater, Less};
+        let ne = |a: f32, b: f32| matches!(a.partial_cmp(&b), Some(Less | Greater));
         (0..N).fold(0, |m, i| m | ((ne(self.0[i], o.0[i]) as u32) << i))
     }
     #[inline(always)]
