@@ -505,7 +505,7 @@ mod tests {
     /// misses, `None` goes to the scalar test.
     fn rule(u: f32, v: f32, w: f32) -> Option<bool> {
         let det = u + v + w;
-        if u == 0.0 || v == 0.0 || w == 0.0 || det - det != 0.0 {
+        if u == 0.0 || v == 0.0 || w == 0.0 || !det.is_finite() {
             return None;
         }
         let negative = u < 0.0 || v < 0.0 || w < 0.0;
@@ -538,6 +538,7 @@ mod tests {
                 0,
                 "a lane both passes and needs the scalar test"
             );
+            #[allow(clippy::needless_range_loop)] // three arrays, one index
             for i in 0..4 {
                 let (a, b, c) = (lanes[0][i], lanes[1][i], lanes[2][i]);
                 let (p, e) = (pass >> i & 1 == 1, exact >> i & 1 == 1);
