@@ -173,14 +173,18 @@ impl PreparedRay {
         // counted a misprediction a ray here).
         let x_dominates = a.x >= a.y && a.x >= a.z;
         let kz = (!x_dominates) as usize * (1 + (a.y < a.z) as usize);
-        let (kx, ky) = ([1, 2, 0][kz], [2, 0, 1][kz]);
-        let d3 = d.to_array();
-        let dz = d3[kz];
+        // The next two axes after kz, cyclically, read from two-bit fields of a constant
+        // (`[1, 2, 0][kz]` and `[2, 0, 1][kz]`): tables the compiler wrote to the stack for
+        // every ray, with a bounds check on each read.
+        let (kx, ky) = ((0b00_10_01 >> (2 * kz)) & 3, (0b01_00_10 >> (2 * kz)) & 3);
+        // A fourth entry, so that an index masked to two bits needs no bounds check.
+        let d4 = [d.x, d.y, d.z, 0.0];
+        let dz = d4[kz & 3];
         // Keep the winding of the projected triangle when the dominant component is negative:
         // swap kx and ky.
         let swap = ((dz < 0.0) as usize).wrapping_neg() & (kx ^ ky);
         let (kx, ky) = (kx ^ swap, ky ^ swap);
-        let (dx, dy) = (d3[kx], d3[ky]);
+        let (dx, dy) = (d4[kx & 3], d4[ky & 3]);
         Self {
             ray: *ray,
             inv_dir: Vec3::ONE / d,
