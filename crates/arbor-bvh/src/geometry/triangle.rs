@@ -14,8 +14,9 @@ impl Triangle {
         Self { v: [a, b, c] }
     }
 
-    // Inlined: the SIMD leaves call it for every lane that passes the edge test, and a call
-    // in the traversal loop makes every vector register live across it go to the stack.
+    // Inlined: the SIMD leaves call it for every lane that passes the edge test, inside the
+    // traversal loop, where the compiler had left it an out-of-line call (bunny, bvh8 on
+    // AVX-512, 1 thread, interleaved runs: 3 to 4 % faster inlined).
     #[inline(always)]
     pub fn bounds(&self) -> Aabb {
         Aabb::from_points(self.v)
