@@ -2,8 +2,9 @@
 //! reference (plain arrays, which tests compare against), SSE (4 lanes) and AVX2 (8 lanes,
 //! also used by the AVX-512 entry points).
 //!
-//! Every operation rounds the same on every path: a multiply and a subtract, never fused,
-//! and `max`/`min` with the scalar slab test's NaN rule (`x > acc ? x : acc`), which is what
+//! Every operation rounds the same on every path: a multiply and a subtract are never fused
+//! (except in `mul_sub`, which is fused on every path, the scalar one included), and
+//! `max`/`min` with the scalar slab test's NaN rule (`x > acc ? x : acc`), which is what
 //! `maxps(x, acc)` / `minps(x, acc)` compute. So every path visits the same children; the
 //! node test built from them is conservative ([`super::traverse`]), so the answers stay
 //! exactly those of brute force.
@@ -31,13 +32,17 @@ pub(crate) trait Lanes<const N: usize>: Copy {
     /// The bits of each lane or-ed with `o`'s.
     fn or_bits(self, o: Self) -> Self;
     fn add(self, o: Self) -> Self;
+    /// `self * m - s` per lane, rounded once (fused): the packets' box test
+    /// ([`super::packet`]), which bounds its rounding from the single rounding.
+    fn mul_sub(self, m: Self, s: Self) -> Self;
     fn div(self, o: Self) -> Self;
     /// `|x|` per lane (the sign bit cleared).
     fn abs(self) -> Self;
     fn store(self, out: &mut [f32; N]);
     /// Bit `i` set where lane `i`'s sign bit is (-0 and NaNs with it included).
     fn sign_mask(self) -> u32;
-    /// The least of the lanes in `mask` (not empty), as a fold of `min` would find it.
+    /// The least of the lanes in `mask` (not empty), as a fold of `min` would find it (of
+    /// lanes that are numbers; a NaN lane may be taken or not).
     #[inline(always)]
     fn masked_min(self, mask: u32) -> f32 {
         let mut lanes = [0f32; N];
@@ -126,6 +131,10 @@ impl<const N: usize> Lanes<N> for Scalar<N> {
     #[inline(always)]
     fn add(self, o: Self) -> Self {
         Scalar(std::array::from_fn(|i| self.0[i] + o.0[i]))
+    }
+    #[inline(always)]
+    fn mul_sub(self, m: Self, s: Self) -> Self {
+        Scalar(std::array::from_fn(|i| self.0[i].mul_add(m.0[i], -s.0[i])))
     }
     #[inline(always)]
     fn div(self, o: Self) -> Self {
@@ -222,6 +231,17 @@ mod x86 {
             Sse(unsafe { _mm_add_ps(self.0, o.0) })
         }
         #[inline(always)]
+        fn mul_sub(self, m: Self, s: Self) -> Self {
+            // SSE4.1 has no fused multiply; nothing traced on SSE lanes calls this, and the
+            // scalar reference keeps it exact if anything does.
+            let [mut a, mut b, mut c] = [[0f32; 4]; 3];
+            self.store(&mut a);
+            m.store(&mut b);
+            s.store(&mut c);
+            let f = super::Scalar(a).mul_sub(super::Scalar(b), super::Scalar(c));
+            Sse::load(&f.0)
+        }
+        #[inline(always)]
         fn div(self, o: Self) -> Self {
             Sse(unsafe { _mm_div_ps(self.0, o.0) })
         }
@@ -239,13 +259,13 @@ mod x86 {
         }
     }
 
-    /// Eight lanes in an AVX register. Only used inside functions compiled with AVX2, which
-    /// the caller checks the machine has before calling them.
+    /// Eight lanes in an AVX register. Only used inside functions compiled with AVX2 and
+    /// FMA, which the caller checks the machine has before calling them.
     #[derive(Clone, Copy)]
     pub(crate) struct Avx2(__m256);
 
     // SAFETY (all the blocks below): these are reached only from `#[target_feature(enable =
-    // "avx2")]` functions that run after `is_x86_feature_detected!("avx2")` said yes; loads
+    // "avx2,fma")]` functions that run after `is_x86_feature_detected!` said yes to both; loads
     // and stores take references to arrays of exactly eight floats (unaligned forms).
     impl Lanes<8> for Avx2 {
         #[inline(always)]
@@ -301,6 +321,11 @@ mod x86 {
             Avx2(unsafe { _mm256_add_ps(self.0, o.0) })
         }
         #[inline(always)]
+        fn mul_sub(self, m: Self, s: Self) -> Self {
+            // FMA comes with AVX2 here: `Isa::Avx2` is available only where both are.
+            Avx2(unsafe { _mm256_fmsub_ps(self.0, m.0, s.0) })
+        }
+        #[inline(always)]
         fn div(self, o: Self) -> Self {
             Avx2(unsafe { _mm256_div_ps(self.0, o.0) })
         }
@@ -315,6 +340,40 @@ mod x86 {
         #[inline(always)]
         fn sign_mask(self) -> u32 {
             unsafe { _mm256_movemask_ps(self.0) as u32 }
+        }
+        #[inline(always)]
+        fn masked_min(self, mask: u32) -> f32 {
+            Avx2::least(self.outside_to_inf(mask))
+        }
+    }
+
+    impl Avx2 {
+        /// The lanes not in `mask` (its low 8 bits) replaced by infinity.
+        #[inline(always)]
+        pub(super) fn outside_to_inf(self, mask: u32) -> Self {
+            unsafe {
+                let bits = _mm256_setr_epi32(1, 2, 4, 8, 16, 32, 64, 128);
+                let m = _mm256_and_si256(_mm256_set1_epi32(mask as i32), bits);
+                let inside = _mm256_castsi256_ps(_mm256_cmpeq_epi32(m, bits));
+                Avx2(_mm256_blendv_ps(
+                    _mm256_set1_ps(f32::INFINITY),
+                    self.0,
+                    inside,
+                ))
+            }
+        }
+
+        /// The least lane (of numbers: no lane is NaN where this is used), in three steps
+        /// of halving, not a loop over the lanes.
+        #[inline(always)]
+        pub(super) fn least(self) -> f32 {
+            unsafe {
+                let v = self.0;
+                let h = _mm_min_ps(_mm256_castps256_ps128(v), _mm256_extractf128_ps::<1>(v));
+                let h = _mm_min_ps(h, _mm_movehl_ps(h, h));
+                let h = _mm_min_ss(h, _mm_shuffle_ps::<1>(h, h));
+                _mm_cvtss_f32(h)
+            }
         }
     }
 }
@@ -402,6 +461,10 @@ mod x86_wide {
         #[inline(always)]
         fn add(self, o: Self) -> Self {
             Avx512(unsafe { _mm512_add_ps(self.0, o.0) })
+        }
+        #[inline(always)]
+        fn mul_sub(self, m: Self, s: Self) -> Self {
+            Avx512(unsafe { _mm512_fmsub_ps(self.0, m.0, s.0) })
         }
         #[inline(always)]
         fn div(self, o: Self) -> Self {
@@ -510,6 +573,10 @@ mod x86_wide {
             both!(self, o, add)
         }
         #[inline(always)]
+        fn mul_sub(self, m: Self, s: Self) -> Self {
+            Avx2Pair(self.0.mul_sub(m.0, s.0), self.1.mul_sub(m.1, s.1))
+        }
+        #[inline(always)]
         fn div(self, o: Self) -> Self {
             both!(self, o, div)
         }
@@ -526,6 +593,53 @@ mod x86_wide {
         #[inline(always)]
         fn sign_mask(self) -> u32 {
             self.0.sign_mask() | self.1.sign_mask() << 8
+        }
+        #[inline(always)]
+        fn masked_min(self, mask: u32) -> f32 {
+            let (lo, hi) = (
+                self.0.outside_to_inf(mask),
+                self.1.outside_to_inf(mask >> 8),
+            );
+            lo.min_nan(hi).least()
+        }
+    }
+}
+
+#[cfg(all(test, target_arch = "x86_64"))]
+mod tests {
+    use super::*;
+    use crate::SplitMix64;
+
+    /// `masked_min` of the AVX2 and AVX2-pair lanes against the scalar fold, on masks of
+    /// every size, with zeros of both signs and infinities among the values.
+    #[test]
+    fn the_masked_minimum_is_the_scalar_one() {
+        if !(std::arch::is_x86_feature_detected!("avx2")
+            && std::arch::is_x86_feature_detected!("fma"))
+        {
+            eprintln!("skipped: this machine has no AVX2 and FMA");
+            return;
+        }
+        let mut rng = SplitMix64::new(3);
+        for _ in 0..10_000 {
+            let v: [f32; 16] = std::array::from_fn(|_| match rng.next_u64() % 5 {
+                0 => 0.0,
+                1 => f32::INFINITY,
+                _ => (rng.next_f32() - 0.5) * 100.0,
+            });
+            let mask = (rng.next_u64() as u32 & 0xffff).max(1);
+            let want = Scalar(v).masked_min(mask);
+            let pair = Avx2Pair::load(&v).masked_min(mask);
+            assert_eq!(pair, want, "{v:?} {mask:#x}");
+            if mask & 0xff != 0 {
+                let lo: [f32; 8] = v[..8].try_into().unwrap();
+                let want = Scalar(lo).masked_min(mask & 0xff);
+                assert_eq!(
+                    Avx2::load(&lo).masked_min(mask & 0xff),
+                    want,
+                    "{lo:?} {mask:#x}"
+                );
+            }
         }
     }
 }

@@ -35,7 +35,7 @@ pub enum Isa {
     Scalar,
     /// SSE4.1, 4 lanes (BVH4).
     Sse,
-    /// AVX2, 8 lanes (BVH8).
+    /// AVX2 with FMA (which every AVX2 processor has), 8 lanes (BVH8).
     Avx2,
     /// AVX-512 (F and VL), 8 lanes (BVH8): the AVX2 code with 32 vector registers instead
     /// of 16, so the ray's lanes stay in registers across the whole traversal.
@@ -61,10 +61,14 @@ impl Isa {
             #[cfg(target_arch = "x86_64")]
             Isa::Sse => std::arch::is_x86_feature_detected!("sse4.1"),
             #[cfg(target_arch = "x86_64")]
-            Isa::Avx2 => std::arch::is_x86_feature_detected!("avx2"),
+            Isa::Avx2 => {
+                std::arch::is_x86_feature_detected!("avx2")
+                    && std::arch::is_x86_feature_detected!("fma")
+            }
             #[cfg(target_arch = "x86_64")]
             Isa::Avx512 => {
                 std::arch::is_x86_feature_detected!("avx2")
+                    && std::arch::is_x86_feature_detected!("fma")
                     && std::arch::is_x86_feature_detected!("avx512f")
                     && std::arch::is_x86_feature_detected!("avx512vl")
             }
@@ -541,7 +545,7 @@ mod simd {
 
     /// # Safety
     /// The machine must have AVX2 ([`Isa::available`]).
-    #[target_feature(enable = "avx2")]
+    #[target_feature(enable = "avx2,fma")]
     pub(super) unsafe fn avx2<V: Leaves, const ANY: bool>(
         t: &WideBvh<8, V>,
         ray: &PreparedRay,
@@ -568,8 +572,8 @@ mod simd {
         };
     }
     many!(sse_many, "sse4.1", 4, Sse, Sse);
-    many!(avx2_many, "avx2", 8, Avx2, Sse);
-    many!(avx512_many, "avx2,avx512f,avx512vl", 8, Avx2, Sse);
+    many!(avx2_many, "avx2,fma", 8, Avx2, Sse);
+    many!(avx512_many, "avx2,fma,avx512f,avx512vl", 8, Avx2, Sse);
 
     /// Runs of rays in packets: (ISA, width, packet lanes) -> function.
     macro_rules! packets {
@@ -589,11 +593,11 @@ mod simd {
     }
     // Packets of 8 run on AVX2's lanes on AVX-512 machines too (the same lanes; one copy of
     // the code fewer to compile), and 4-wide trees trace packets in the scalar lanes.
-    packets!(avx2_p8, "avx2", 8, Avx2, Avx2, Sse, 8);
-    packets!(avx2_p16, "avx2", 8, Avx2, Avx2Pair, Sse, 16);
+    packets!(avx2_p8, "avx2,fma", 8, Avx2, Avx2, Sse, 8);
+    packets!(avx2_p16, "avx2,fma", 8, Avx2, Avx2Pair, Sse, 16);
     packets!(
         avx512_p16,
-        "avx2,avx512f,avx512vl",
+        "avx2,fma,avx512f,avx512vl",
         8,
         Avx2,
         Avx512,
@@ -603,7 +607,7 @@ mod simd {
 
     /// # Safety
     /// The machine must have AVX2, AVX-512F and AVX-512VL ([`Isa::available`]).
-    #[target_feature(enable = "avx2,avx512f,avx512vl")]
+    #[target_feature(enable = "avx2,fma,avx512f,avx512vl")]
     pub(super) unsafe fn avx512<V: Leaves, const ANY: bool>(
         t: &WideBvh<8, V>,
         ray: &PreparedRay,

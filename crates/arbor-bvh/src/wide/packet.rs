@@ -12,8 +12,9 @@
 //! order of their least entry distance over the packet's rays, and a ray whose hit comes
 //! nearer than that drops out of a child when it is popped.
 //!
-//! Answers are exactly the single rays': each lane of the box test computes what the single
-//! ray's does (the same rounding, so it is conservative as that is), and a triangle is
+//! Answers are exactly the single rays': the box test is conservative as the single ray's is
+//! (it lets through every box the exact slab test does, with the same slack; see
+//! [`slab`]), and a triangle is
 //! decided for each ray by the single-ray test's operations, in lanes across rays where the
 //! packet shares the watertight test's axes (and by the single-ray test itself otherwise),
 //! its distance by the same double-precision code; ties are settled by [`Hit::accepts`],
@@ -40,6 +41,9 @@ pub(crate) struct Packet<'a, L, const K: usize> {
     pub org: [L; 3],
     pub inv: [L; 3],
     inv_far: [L; 3],
+    /// `org * inv` rounded up, and `org * inv_far` rounded down ([`slab`]).
+    org_inv_near: [L; 3],
+    org_inv_far: [L; 3],
     pub tmin: L,
     pub tmin_of: [f32; K],
     pub tmax_of: [f32; K],
@@ -112,11 +116,13 @@ impl<'a, L: Lanes<K>, const K: usize> Packet<'a, L, K> {
             & a[2].lt_mask(inf);
         let zero_dir = a[0].eq_mask(zero) & a[1].eq_mask(zero) & a[2].eq_mask(zero);
         let valid = present & finite & !zero_dir & tmin.le_mask(tmax);
-        // Rescaled by `PreparedRay::new`: a component below LOW but not zero, or above HIGH.
+        // Traced alone: a ray that `PreparedRay::new` rescales (a component below LOW but not
+        // zero, or above HIGH), and one with a zero component, whose infinite reciprocal
+        // the fused box test cannot take ([`slab`]).
         let (low, high) = (L::splat(LOW), L::splat(HIGH));
         let mut rescaled = 0;
         for c in a {
-            rescaled |= (c.lt_mask(low) & !c.eq_mask(zero)) | high.lt_mask(c);
+            rescaled |= c.lt_mask(low) | high.lt_mask(c);
         }
         // The dominant axis and the swap, as `PreparedRay::prepare` chooses them.
         let x_dominates = a[1].le_mask(a[0]) & a[2].le_mask(a[0]);
@@ -161,6 +167,21 @@ impl<'a, L: Lanes<K>, const K: usize> Packet<'a, L, K> {
         let one = L::splat(1.0);
         let inv = [one.div(d[0]), one.div(d[1]), one.div(d[2])];
         let far_scale = L::splat(FAR_INV_SCALE);
+        let inv_far = [
+            inv[0].mul(far_scale),
+            inv[1].mul(far_scale),
+            inv[2].mul(far_scale),
+        ];
+        let org_inv_near = [
+            rounded(o[0].mul(inv[0]), true),
+            rounded(o[1].mul(inv[1]), true),
+            rounded(o[2].mul(inv[2]), true),
+        ];
+        let org_inv_far = [
+            rounded(o[0].mul(inv_far[0]), false),
+            rounded(o[1].mul(inv_far[1]), false),
+            rounded(o[2].mul(inv_far[2]), false),
+        ];
         let negative = |axis: usize| (sign[axis] >> first & 1) as usize;
         let (nx, ny, nz) = (3 * negative(0), 3 * negative(1), 3 * negative(2));
         let mut org64 = [[0f64; K]; 3];
@@ -174,11 +195,9 @@ impl<'a, L: Lanes<K>, const K: usize> Packet<'a, L, K> {
         let packet = Packet {
             rays,
             lanes,
-            inv_far: [
-                inv[0].mul(far_scale),
-                inv[1].mul(far_scale),
-                inv[2].mul(far_scale),
-            ],
+            inv_far,
+            org_inv_near,
+            org_inv_far,
             inv,
             org: o,
             tmin,
@@ -300,14 +319,8 @@ pub(crate) fn traverse_packet<
                 if node.child[j] == EMPTY {
                     continue;
                 }
-                // Plain calls, no closures: a closure does not inherit the ISA of the
-                // function it is written in, so its vector operations would not inline.
-                let (nx, fx) = slab(planes, p, 0, j);
-                let (ny, fy) = slab(planes, p, 1, j);
-                let (nz, fz) = slab(planes, p, 2, j);
-                let near = p.tmin.max_nan(nx).max_nan(nz.max_nan(ny));
-                let far = limit.min_nan(fx).min_nan(fz.min_nan(fy));
-                let m = near.le_mask(far) & mask;
+                let (near, m) = test_child(planes, p, limit, j);
+                let m = m & mask;
                 if m != 0 {
                     let e = Entry {
                         node: node.child[j],
@@ -339,8 +352,39 @@ pub(crate) fn traverse_packet<
     }
 }
 
+/// The packet's rays' entry distances into child `j`'s box, and the mask of the rays whose
+/// segment `[tmin, limit]` enters it (conservative, as [`super::traverse`]'s node test; the
+/// NaN rule is that test's). Plain calls, no closures: a closure does not inherit the ISA of
+/// the function it is written in, so its vector operations would not inline.
+#[inline(always)]
+fn test_child<const N: usize, const K: usize, L: Lanes<K>>(
+    planes: &[[f32; N]; 6],
+    p: &Packet<L, K>,
+    limit: L,
+    j: usize,
+) -> (L, u32) {
+    let (nx, fx) = slab(planes, p, 0, j);
+    let (ny, fy) = slab(planes, p, 1, j);
+    let (nz, fz) = slab(planes, p, 2, j);
+    let near = p.tmin.max_nan(nx).max_nan(nz.max_nan(ny));
+    let far = limit.min_nan(fx).min_nan(fz.min_nan(fy));
+    (near, near.le_mask(far))
+}
+
 /// The entry and exit distances of every ray of the packet through child `j`'s slab on
-/// `axis`, as [`super::traverse`] computes them for one ray.
+/// `axis`, each one fused multiply: `plane * inv - org * inv`, with `org * inv` rounded
+/// outward ([`rounded`]: up for the entry, down for the exit, where it is `org * inv_far`).
+///
+/// Why that is as conservative as the single ray's `(plane - org) * inv`: the outward
+/// `org * inv` moves the exact value `plane * inv - org * inv` inward to the box (the entry
+/// no later, the exit no earlier), and rounding is monotonic, so the entry is at most
+/// `(plane - org) * inv` rounded once, and the exit at least `(plane - org) * inv_far`
+/// rounded once: one rounding after the exact product, where the single ray's test has two
+/// (the subtraction's and the product's). The far slack of [`FAR_INV_SCALE`], sized for
+/// more roundings than that, covers it. A product that overflows keeps its sign, so it
+/// only widens the slab; a zero direction (an infinite `inv`) is never in a packet
+/// ([`Packet::gather`]). The two operations a plane become one, and the per-packet cost is
+/// a few operations in [`Packet::gather`].
 #[inline(always)]
 fn slab<const N: usize, const K: usize, L: Lanes<K>>(
     planes: &[[f32; N]; 6],
@@ -356,9 +400,28 @@ fn slab<const N: usize, const K: usize, L: Lanes<K>>(
         )
     };
     (
-        L::splat(near).sub(p.org[axis]).mul(p.inv[axis]),
-        L::splat(far).sub(p.org[axis]).mul(p.inv_far[axis]),
+        L::splat(near).mul_sub(p.inv[axis], p.org_inv_near[axis]),
+        L::splat(far).mul_sub(p.inv_far[axis], p.org_inv_far[axis]),
     )
+}
+
+/// `x` moved outward past its rounding, up (`up`) or down: a rounded product `x` is within
+/// half an ulp of the exact one, and `|x| * 2^-23` is at least an ulp of `x`, so
+/// `x +- |x| * 2^-23` (itself rounded, which cannot undo a whole ulp) lies beyond the exact
+/// product. The smallest normal float is added to the step for products near zero, whose
+/// ulp `|x| * 2^-23` underflows. (An infinite `x` gives an infinite or NaN bound: either
+/// only widens the slab, as a NaN distance is ignored by the node test.)
+#[inline(always)]
+fn rounded<L: Lanes<K>, const K: usize>(x: L, up: bool) -> L {
+    let step = x
+        .abs()
+        .mul(L::splat(f32::EPSILON))
+        .add(L::splat(f32::MIN_POSITIVE));
+    if up {
+        x.add(step)
+    } else {
+        x.sub(step)
+    }
 }
 
 /// A packet's test of a leaf's primitives one ray at a time, by the single-ray test: the
@@ -394,4 +457,96 @@ pub(crate) fn leaf_by_rays<
         }
     }
     found
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::wide::lanes::Scalar;
+    use crate::{Aabb, Ray, SplitMix64, Vec3};
+
+    #[test]
+    fn the_packet_node_test_lets_through_every_box_the_scalar_test_does() {
+        // The fused test rounds differently from `Aabb::intersect`; it must still let
+        // through every box that test does, for every ray of the packet, or a packet could
+        // cull a box whose primitive the ray alone finds.
+        let mut rng = SplitMix64::new(9);
+        let (mut passed, mut packed) = (0, 0);
+        for round in 0..20_000 {
+            // Rays and boxes about a common point, often far from zero: there `org * inv` is
+            // large next to the distances, where the fused form's rounding matters most.
+            // Directions in one octant.
+            let scale = [1.0, 4.0, 1e3, 1e6][round % 4];
+            let c = |rng: &mut SplitMix64| (rng.next_f32() - 0.5) * scale;
+            let base = Vec3::new(c(&mut rng), c(&mut rng), c(&mut rng));
+            let mut node = WideNode::<8>::empty();
+            let mut boxes = Vec::new();
+            for slot in 0..8 {
+                let c = |rng: &mut SplitMix64| (rng.next_f32() - 0.5) * 4.0;
+                let a = base + Vec3::new(c(&mut rng), c(&mut rng), c(&mut rng));
+                let b = a + Vec3::new(rng.next_f32(), rng.next_f32(), rng.next_f32()) * 2.0;
+                let b = Aabb::new(a.min(b), a.max(b));
+                node.set_bounds(slot, b);
+                boxes.push(b);
+            }
+            let signs = Vec3::new(
+                if rng.next_u64() & 1 == 0 { 1.0 } else { -1.0 },
+                if rng.next_u64() & 1 == 0 { 1.0 } else { -1.0 },
+                if rng.next_u64() & 1 == 0 { 1.0 } else { -1.0 },
+            );
+            let rays: Vec<Ray> = (0..16)
+                .map(|_| {
+                    let o = base + Vec3::new(rng.next_f32(), rng.next_f32(), rng.next_f32());
+                    // Most rays graze a corner of a box, entering by one plane about when
+                    // they leave by another, where only the slack keeps the box.
+                    let b = boxes[rng.next_u64() as usize % 8];
+                    let k = rng.next_u64();
+                    let pick = |bit: u64, lo: f32, hi: f32| if k >> bit & 1 == 0 { lo } else { hi };
+                    let corner = Vec3::new(
+                        pick(0, b.min.x, b.max.x),
+                        pick(1, b.min.y, b.max.y),
+                        pick(2, b.min.z, b.max.z),
+                    );
+                    let d = if k >> 3 & 3 == 0 {
+                        Vec3::new(rng.next_f32(), rng.next_f32(), rng.next_f32())
+                    } else {
+                        corner - o
+                    };
+                    let mut r = Ray::new(o, (d.abs() + Vec3::splat(1e-3)) * signs);
+                    if k >> 5 & 1 == 0 {
+                        r.tmax = rng.next_f32() * 4.0;
+                    }
+                    r
+                })
+                .collect();
+            let g = Packet::<Scalar<16>, 16>::gather(&rays);
+            let p = &g.packet;
+            let limits: [f32; 16] = std::array::from_fn(|i| p.tmax_of[i]);
+            let limit = Scalar::<16>::load(&limits);
+            for (j, b) in boxes.iter().enumerate() {
+                let (_, mask) = test_child(node.planes(), p, limit, j);
+                for (i, r) in rays.iter().enumerate() {
+                    if p.lanes >> i & 1 == 0 {
+                        continue;
+                    }
+                    packed += 1;
+                    let single = PreparedRay::new(r).expect("a valid ray");
+                    if b.intersect(&single, r.tmax).is_some() {
+                        passed += 1;
+                        assert!(
+                            mask >> i & 1 != 0,
+                            "ray {:?}, box {b:?}: the scalar test lets it through, the \
+                             packet's does not",
+                            r
+                        );
+                    }
+                }
+            }
+        }
+        assert!(packed > 500_000, "most rays should go in packets: {packed}");
+        assert!(
+            passed > 30_000,
+            "the test should see many boxes hit: {passed}"
+        );
+    }
 }
