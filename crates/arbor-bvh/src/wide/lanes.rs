@@ -41,6 +41,11 @@ pub(crate) trait Lanes<const N: usize>: Copy {
     fn store(self, out: &mut [f32; N]);
     /// Bit `i` set where lane `i`'s sign bit is (-0 and NaNs with it included).
     fn sign_mask(self) -> u32;
+    /// The largest of the lanes in `mask` (not empty), of lanes that are numbers.
+    #[inline(always)]
+    fn masked_max(self, mask: u32) -> f32 {
+        -Self::splat(0.0).sub(self).masked_min(mask)
+    }
     /// The least of the lanes in `mask` (not empty), as a fold of `min` would find it (of
     /// lanes that are numbers; a NaN lane may be taken or not).
     #[inline(always)]

@@ -463,8 +463,12 @@ impl<const N: usize, V: Leaves> WideBvh<N, V> {
         let mut found = 0;
         let mut alone = g.valid;
         if p.lanes.count_ones() > 1 {
-            found |=
-                packet::traverse_packet::<N, K, P, T, V, ANY>(&self.nodes, &self.leaves, p, hits);
+            found |= packet::traverse_packet::<N, K, L, P, T, V, ANY>(
+                &self.nodes,
+                &self.leaves,
+                p,
+                hits,
+            );
             alone &= !p.lanes;
         }
         while alone != 0 {

@@ -22,7 +22,7 @@
 
 use super::lanes::Lanes;
 use super::leaves::Leaves;
-use super::node::{WideNode, EMPTY, LEAF};
+use super::node::{WideNode, LEAF};
 use super::traverse::{prefetch_lines, FAR_INV_SCALE, STACK};
 use crate::bvh::traverse::cull_limit;
 use crate::query::stack::Stack;
@@ -44,6 +44,8 @@ pub(crate) struct Packet<'a, L, const K: usize> {
     /// `org * inv` rounded up, and `org * inv_far` rounded down ([`slab`]).
     org_inv_near: [L; 3],
     org_inv_far: [L; 3],
+    /// The ranges of the packet's rays, for the whole-packet node test ([`Ranges`]).
+    ranges: Ranges<f32>,
     pub tmin: L,
     pub tmin_of: [f32; K],
     pub tmax_of: [f32; K],
@@ -70,6 +72,92 @@ pub(crate) struct Gathered<'a, L, const K: usize> {
     pub packet: Packet<'a, L, K>,
     /// The lanes with a valid ray ([`crate::Ray::is_valid`]).
     pub valid: u32,
+}
+
+/// What the whole packet spans, per axis, for a test of a node's children against all its
+/// rays at once before the test of each ray ([`cull_children`]): the origin a ray enters a
+/// box's slab from at the earliest and leaves it from at the latest (the largest origin
+/// coordinate on a positive axis, the least on a negative one, and the other way round), and
+/// the least and largest reciprocal (and far reciprocal). `X` is `f32` in the packet, lanes
+/// of the node's width in the traversal.
+#[derive(Clone, Copy)]
+struct Ranges<X> {
+    org_near: [X; 3],
+    org_far: [X; 3],
+    inv_low: [X; 3],
+    inv_high: [X; 3],
+    inv_far_low: [X; 3],
+    inv_far_high: [X; 3],
+    tmin: X,
+}
+
+impl Ranges<f32> {
+    /// The ranges of the rays in `lanes` (not empty), whose directions are negative on the
+    /// axes `negative`.
+    #[inline(always)]
+    fn of<L: Lanes<K>, const K: usize>(
+        lanes: u32,
+        negative: [bool; 3],
+        org: &[L; 3],
+        inv: &[L; 3],
+        inv_far: &[L; 3],
+        tmin: L,
+    ) -> Self {
+        if lanes == 0 {
+            // No packet: never traversed.
+            let z = [0.0; 3];
+            return Ranges {
+                org_near: z,
+                org_far: z,
+                inv_low: z,
+                inv_high: z,
+                inv_far_low: z,
+                inv_far_high: z,
+                tmin: 0.0,
+            };
+        }
+        let mut r = Ranges {
+            org_near: [0.0; 3],
+            org_far: [0.0; 3],
+            inv_low: [0.0; 3],
+            inv_high: [0.0; 3],
+            inv_far_low: [0.0; 3],
+            inv_far_high: [0.0; 3],
+            tmin: tmin.masked_min(lanes),
+        };
+        for axis in 0..3 {
+            let (least, most) = (org[axis].masked_min(lanes), org[axis].masked_max(lanes));
+            (r.org_near[axis], r.org_far[axis]) = if negative[axis] {
+                (least, most)
+            } else {
+                (most, least)
+            };
+            r.inv_low[axis] = inv[axis].masked_min(lanes);
+            r.inv_high[axis] = inv[axis].masked_max(lanes);
+            r.inv_far_low[axis] = inv_far[axis].masked_min(lanes);
+            r.inv_far_high[axis] = inv_far[axis].masked_max(lanes);
+        }
+        r
+    }
+
+    /// The ranges as lanes of a node's width, for [`cull_children`].
+    #[inline(always)]
+    fn splat<NL: Lanes<N>, const N: usize>(&self) -> Ranges<NL> {
+        Ranges {
+            org_near: splat3(self.org_near),
+            org_far: splat3(self.org_far),
+            inv_low: splat3(self.inv_low),
+            inv_high: splat3(self.inv_high),
+            inv_far_low: splat3(self.inv_far_low),
+            inv_far_high: splat3(self.inv_far_high),
+            tmin: NL::splat(self.tmin),
+        }
+    }
+}
+
+#[inline(always)]
+fn splat3<NL: Lanes<N>, const N: usize>(v: [f32; 3]) -> [NL; 3] {
+    [NL::splat(v[0]), NL::splat(v[1]), NL::splat(v[2])]
 }
 
 /// Direction components outside `[LOW, HIGH]` (bar zero) are rescaled by
@@ -192,9 +280,11 @@ impl<'a, L: Lanes<K>, const K: usize> Packet<'a, L, K> {
                 dir64[axis][i] = rows[3 + axis][i] as f64;
             }
         }
+        let ranges = Ranges::of(lanes, [nx != 0, ny != 0, nz != 0], &o, &inv, &inv_far, tmin);
         let packet = Packet {
             rays,
             lanes,
+            ranges,
             inv_far,
             org_inv_near,
             org_inv_far,
@@ -249,6 +339,7 @@ struct Entry {
 pub(crate) fn traverse_packet<
     const N: usize,
     const K: usize,
+    NL: Lanes<N>,
     L: Lanes<K>,
     T: Lanes<4>,
     V: Leaves,
@@ -267,6 +358,8 @@ pub(crate) fn traverse_packet<
         *l = cull_limit(h.t);
     }
     let mut limit = L::load(&limits);
+    let ranges = p.ranges.splat::<NL, N>();
+    let mut limit_high = NL::splat(limit.masked_max(p.lanes));
     // The rays still searching: all of them for the closest hit, those without a hit yet for
     // any hit.
     let mut active = p.lanes;
@@ -302,6 +395,7 @@ pub(crate) fn traverse_packet<
                         limits[i] = cull_limit(hits[i].t);
                     }
                     limit = L::load(&limits);
+                    limit_high = NL::splat(limit.masked_max(active));
                 }
             }
         } else {
@@ -313,12 +407,13 @@ pub(crate) fn traverse_packet<
             let planes = node.planes();
             let mask = next.mask & active;
             let mut pushed = 0;
-            for j in 0..N {
-                // An unused slot is never entered: skip its test (collapsed trees leave a
-                // few in most nodes).
-                if node.child[j] == EMPTY {
-                    continue;
-                }
+            // The children some ray of the packet may enter (an unused slot never passes):
+            // on camera rays most children are missed by every ray, and this one test of
+            // all of them spares those each ray's test.
+            let mut children = cull_children(planes, p, &ranges, limit_high);
+            while children != 0 {
+                let j = children.trailing_zeros() as usize;
+                children &= children - 1;
                 let (near, m) = test_child(planes, p, limit, j);
                 let m = m & mask;
                 if m != 0 {
@@ -350,6 +445,57 @@ pub(crate) fn traverse_packet<
             }
         }
     }
+}
+
+/// The children of a node whose box some ray of the packet may enter before `limit` (the
+/// largest of the rays' limits), tested all at once against the packet's [`Ranges`]:
+/// interval arithmetic over the slab test. On a positive axis, the earliest entry over the
+/// rays is at least `(near plane - org_near) * inv`, for the least or the largest
+/// reciprocal (whichever gives less: the difference may have either sign), and the latest
+/// exit at most `(far plane - org_far) * inv_far` for the one that gives more; on a negative
+/// axis likewise. Rounding is monotonic, so these bound every ray's rounded single-ray
+/// distances too, and the test lets through every box the single-ray test of any ray of the
+/// packet does: it is conservative as that test is. No distance is NaN: a packet's
+/// reciprocals are finite and not zero ([`Packet::gather`]), and an unused slot's planes are
+/// infinite with the signs that make it fail.
+#[inline(always)]
+fn cull_children<const N: usize, NL: Lanes<N>, L, const K: usize>(
+    planes: &[[f32; N]; 6],
+    p: &Packet<L, K>,
+    r: &Ranges<NL>,
+    limit: NL,
+) -> u32 {
+    let (nx, fx) = range_slab(planes, p, r, 0);
+    let (ny, fy) = range_slab(planes, p, r, 1);
+    let (nz, fz) = range_slab(planes, p, r, 2);
+    let near = r.tmin.max_nan(nx).max_nan(nz.max_nan(ny));
+    let far = limit.min_nan(fx).min_nan(fz.min_nan(fy));
+    near.le_mask(far)
+}
+
+/// [`cull_children`]'s bounds on `axis`: the earliest entry and the latest exit over the
+/// packet's rays, for every child.
+#[inline(always)]
+fn range_slab<const N: usize, NL: Lanes<N>, L, const K: usize>(
+    planes: &[[f32; N]; 6],
+    p: &Packet<L, K>,
+    r: &Ranges<NL>,
+    axis: usize,
+) -> (NL, NL) {
+    // SAFETY: the rows are 0 to 5 (`Packet::gather`).
+    let (near, far) = unsafe {
+        (
+            planes.get_unchecked(p.near[axis]),
+            planes.get_unchecked(p.far[axis]),
+        )
+    };
+    let a = NL::load(near).sub(r.org_near[axis]);
+    let b = NL::load(far).sub(r.org_far[axis]);
+    (
+        a.mul(r.inv_low[axis]).min_nan(a.mul(r.inv_high[axis])),
+        b.mul(r.inv_far_low[axis])
+            .max_nan(b.mul(r.inv_far_high[axis])),
+    )
 }
 
 /// The packet's rays' entry distances into child `j`'s box, and the mask of the rays whose
@@ -466,10 +612,11 @@ mod tests {
     use crate::{Aabb, Ray, SplitMix64, Vec3};
 
     #[test]
-    fn the_packet_node_test_lets_through_every_box_the_scalar_test_does() {
-        // The fused test rounds differently from `Aabb::intersect`; it must still let
-        // through every box that test does, for every ray of the packet, or a packet could
-        // cull a box whose primitive the ray alone finds.
+    fn the_packet_node_tests_let_through_every_box_the_scalar_test_does() {
+        // The fused test rounds differently from `Aabb::intersect`, and the whole packet's
+        // test bounds all the rays at once; both must still let through every box that
+        // test does, for every ray of the packet, or a packet could cull a box whose
+        // primitive the ray alone finds.
         let mut rng = SplitMix64::new(9);
         let (mut passed, mut packed) = (0, 0);
         for round in 0..20_000 {
@@ -523,6 +670,12 @@ mod tests {
             let p = &g.packet;
             let limits: [f32; 16] = std::array::from_fn(|i| p.tmax_of[i]);
             let limit = Scalar::<16>::load(&limits);
+            let whole = cull_children(
+                node.planes(),
+                p,
+                &p.ranges.splat::<Scalar<8>, 8>(),
+                Scalar::splat(limit.masked_max(p.lanes)),
+            );
             for (j, b) in boxes.iter().enumerate() {
                 let (_, mask) = test_child(node.planes(), p, limit, j);
                 for (i, r) in rays.iter().enumerate() {
@@ -533,6 +686,12 @@ mod tests {
                     let single = PreparedRay::new(r).expect("a valid ray");
                     if b.intersect(&single, r.tmax).is_some() {
                         passed += 1;
+                        assert!(
+                            whole >> j & 1 != 0,
+                            "ray {:?}, box {b:?}: the scalar test lets it through, the \
+                             whole packet's test does not",
+                            r
+                        );
                         assert!(
                             mask >> i & 1 != 0,
                             "ray {:?}, box {b:?}: the scalar test lets it through, the \
