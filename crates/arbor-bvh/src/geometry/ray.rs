@@ -3,13 +3,19 @@ use glam::Vec3;
 /// A ray segment: the points `origin + t * dir` for `tmin <= t <= tmax`.
 ///
 /// The direction need not be normalised; `t` is measured in units of `dir`.
+///
+/// `repr(C)`: eight `f32`s in this order, so that a run of rays can be read as rows of
+/// floats (packets transpose them into lanes).
 #[derive(Clone, Copy, Debug, PartialEq)]
+#[repr(C)]
 pub struct Ray {
     pub origin: Vec3,
     pub dir: Vec3,
     pub tmin: f32,
     pub tmax: f32,
 }
+
+const _: () = assert!(std::mem::size_of::<Ray>() == 32 && std::mem::align_of::<Ray>() == 4);
 
 impl Ray {
     /// A ray from `origin` along `dir` for `0 <= t <= +inf`.

@@ -41,6 +41,16 @@ pub(crate) trait Lanes<const N: usize>: Copy {
     fn store(self, out: &mut [f32; N]);
     /// Bit `i` set where lane `i`'s sign bit is (-0 and NaNs with it included).
     fn sign_mask(self) -> u32;
+    /// N rows of eight floats written as eight rows of N (`rows[r][i] = m[i][r]`): N rays'
+    /// origins, directions, `tmin` and `tmax`, one row of lanes each, for a packet.
+    #[inline(always)]
+    fn transpose_rays(m: &[[f32; 8]; N], rows: &mut [[f32; N]; 8]) {
+        for (i, ray) in m.iter().enumerate() {
+            for (row, &x) in rows.iter_mut().zip(ray) {
+                row[i] = x;
+            }
+        }
+    }
     /// The largest of the lanes in `mask` (not empty), of lanes that are numbers.
     #[inline(always)]
     fn masked_max(self, mask: u32) -> f32 {
@@ -350,6 +360,22 @@ mod x86 {
         fn masked_min(self, mask: u32) -> f32 {
             Avx2::least(self.outside_to_inf(mask))
         }
+        #[inline(always)]
+        fn transpose_rays(m: &[[f32; 8]; 8], rows: &mut [[f32; 8]; 8]) {
+            let t = Avx2::transpose([
+                Avx2::load(&m[0]),
+                Avx2::load(&m[1]),
+                Avx2::load(&m[2]),
+                Avx2::load(&m[3]),
+                Avx2::load(&m[4]),
+                Avx2::load(&m[5]),
+                Avx2::load(&m[6]),
+                Avx2::load(&m[7]),
+            ]);
+            for (row, v) in rows.iter_mut().zip(t) {
+                v.store(row);
+            }
+        }
     }
 
     impl Avx2 {
@@ -365,6 +391,40 @@ mod x86 {
                     self.0,
                     inside,
                 ))
+            }
+        }
+
+        /// An 8 x 8 transpose (`out[r]` lane `i` = `m[i]` lane `r`), in three rounds of
+        /// shuffles: pairs of rows interleaved, then pairs of pairs, then the halves swapped.
+        #[inline(always)]
+        pub(super) fn transpose(m: [Avx2; 8]) -> [Avx2; 8] {
+            let [r0, r1, r2, r3, r4, r5, r6, r7] = [
+                m[0].0, m[1].0, m[2].0, m[3].0, m[4].0, m[5].0, m[6].0, m[7].0,
+            ];
+            unsafe {
+                let (t0, t1) = (_mm256_unpacklo_ps(r0, r1), _mm256_unpackhi_ps(r0, r1));
+                let (t2, t3) = (_mm256_unpacklo_ps(r2, r3), _mm256_unpackhi_ps(r2, r3));
+                let (t4, t5) = (_mm256_unpacklo_ps(r4, r5), _mm256_unpackhi_ps(r4, r5));
+                let (t6, t7) = (_mm256_unpacklo_ps(r6, r7), _mm256_unpackhi_ps(r6, r7));
+                // Lanes 0 to 3 of four rays in each half: (0, 4), (1, 5), (2, 6), (3, 7).
+                let s0 = _mm256_shuffle_ps::<0x44>(t0, t2);
+                let s1 = _mm256_shuffle_ps::<0xee>(t0, t2);
+                let s2 = _mm256_shuffle_ps::<0x44>(t1, t3);
+                let s3 = _mm256_shuffle_ps::<0xee>(t1, t3);
+                let s4 = _mm256_shuffle_ps::<0x44>(t4, t6);
+                let s5 = _mm256_shuffle_ps::<0xee>(t4, t6);
+                let s6 = _mm256_shuffle_ps::<0x44>(t5, t7);
+                let s7 = _mm256_shuffle_ps::<0xee>(t5, t7);
+                [
+                    Avx2(_mm256_permute2f128_ps::<0x20>(s0, s4)),
+                    Avx2(_mm256_permute2f128_ps::<0x20>(s1, s5)),
+                    Avx2(_mm256_permute2f128_ps::<0x20>(s2, s6)),
+                    Avx2(_mm256_permute2f128_ps::<0x20>(s3, s7)),
+                    Avx2(_mm256_permute2f128_ps::<0x31>(s0, s4)),
+                    Avx2(_mm256_permute2f128_ps::<0x31>(s1, s5)),
+                    Avx2(_mm256_permute2f128_ps::<0x31>(s2, s6)),
+                    Avx2(_mm256_permute2f128_ps::<0x31>(s3, s7)),
+                ]
             }
         }
 
@@ -607,6 +667,33 @@ mod x86_wide {
             );
             lo.min_nan(hi).least()
         }
+        #[inline(always)]
+        fn transpose_rays(m: &[[f32; 8]; 16], rows: &mut [[f32; 16]; 8]) {
+            let (a, b) = m.split_at(8);
+            let lo = Avx2::transpose([
+                Avx2::load(&a[0]),
+                Avx2::load(&a[1]),
+                Avx2::load(&a[2]),
+                Avx2::load(&a[3]),
+                Avx2::load(&a[4]),
+                Avx2::load(&a[5]),
+                Avx2::load(&a[6]),
+                Avx2::load(&a[7]),
+            ]);
+            let hi = Avx2::transpose([
+                Avx2::load(&b[0]),
+                Avx2::load(&b[1]),
+                Avx2::load(&b[2]),
+                Avx2::load(&b[3]),
+                Avx2::load(&b[4]),
+                Avx2::load(&b[5]),
+                Avx2::load(&b[6]),
+                Avx2::load(&b[7]),
+            ]);
+            for r in 0..8 {
+                Avx2Pair(lo[r], hi[r]).store(&mut rows[r]);
+            }
+        }
     }
 }
 
@@ -616,9 +703,10 @@ mod tests {
     use crate::SplitMix64;
 
     /// `masked_min` of the AVX2 and AVX2-pair lanes against the scalar fold, on masks of
-    /// every size, with zeros of both signs and infinities among the values.
+    /// every size, with zeros of both signs and infinities among the values; and their
+    /// transposes of rays against the scalar loops.
     #[test]
-    fn the_masked_minimum_is_the_scalar_one() {
+    fn the_masked_minimum_and_the_transpose_are_the_scalar_ones() {
         if !(std::arch::is_x86_feature_detected!("avx2")
             && std::arch::is_x86_feature_detected!("fma"))
         {
@@ -636,6 +724,17 @@ mod tests {
             let want = Scalar(v).masked_min(mask);
             let pair = Avx2Pair::load(&v).masked_min(mask);
             assert_eq!(pair, want, "{v:?} {mask:#x}");
+            let m: [[f32; 8]; 16] =
+                std::array::from_fn(|i| std::array::from_fn(|r| v[(i + r) % 16] + r as f32));
+            let (mut want, mut got) = ([[0f32; 16]; 8], [[0f32; 16]; 8]);
+            Scalar::<16>::transpose_rays(&m, &mut want);
+            Avx2Pair::transpose_rays(&m, &mut got);
+            assert_eq!(got, want);
+            let m8: [[f32; 8]; 8] = m[..8].try_into().unwrap();
+            let (mut want, mut got) = ([[0f32; 8]; 8], [[0f32; 8]; 8]);
+            Scalar::<8>::transpose_rays(&m8, &mut want);
+            Avx2::transpose_rays(&m8, &mut got);
+            assert_eq!(got, want);
             if mask & 0xff != 0 {
                 let lo: [f32; 8] = v[..8].try_into().unwrap();
                 let want = Scalar(lo).masked_min(mask & 0xff);

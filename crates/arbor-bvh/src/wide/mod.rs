@@ -455,13 +455,13 @@ impl<const N: usize, V: Leaves> WideBvh<N, V> {
         rays: &[crate::Ray],
         hits: &mut [Hit; K],
     ) -> u32 {
-        let g = packet::Packet::<P, K>::gather(rays);
-        let p = &g.packet;
+        let prepared = packet::Prepared::new();
+        let p = &packet::Packet::<P, K>::gather(rays, &prepared);
         for (h, &tmax) in hits.iter_mut().zip(&p.tmax_of) {
             *h = Hit::none(tmax);
         }
         let mut found = 0;
-        let mut alone = g.valid;
+        let mut alone = p.valid;
         if p.lanes.count_ones() > 1 {
             found |= packet::traverse_packet::<N, K, L, P, T, V, ANY>(
                 &self.nodes,

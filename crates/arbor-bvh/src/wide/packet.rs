@@ -63,16 +63,15 @@ pub(crate) struct Packet<'a, L, const K: usize> {
     pub org64: [[f64; K]; 3],
     pub dir64: [[f64; K]; 3],
     /// The rays prepared one by one, made the first time a test needs them (a ray on an
-    /// edge, a leaf of other primitives).
-    prepared: std::cell::OnceCell<[PreparedRay; K]>,
-}
-
-/// What [`Packet::gather`] makes of up to K rays.
-pub(crate) struct Gathered<'a, L, const K: usize> {
-    pub packet: Packet<'a, L, K>,
-    /// The lanes with a valid ray ([`crate::Ray::is_valid`]).
+    /// edge, a leaf of other primitives). The caller's: kept out of the packet, which is
+    /// then smaller to build.
+    prepared: &'a Prepared<K>,
+    /// The lanes with a valid ray ([`crate::Ray::is_valid`]), in the packet or not.
     pub valid: u32,
 }
+
+/// Where a packet keeps its rays prepared one by one ([`Packet::prepared`]).
+pub(crate) type Prepared<const K: usize> = std::cell::OnceCell<[PreparedRay; K]>;
 
 /// What the whole packet spans, per axis, for a test of a node's children against all its
 /// rays at once before the test of each ray ([`cull_children`]): the origin a ray enters a
@@ -172,18 +171,15 @@ impl<'a, L: Lanes<K>, const K: usize> Packet<'a, L, K> {
     /// no rescaling; the others are left to be traced alone. (Plain loops and calls, no
     /// closures: a closure does not inherit the ISA of the function it is written in.)
     #[inline(always)]
-    pub fn gather(rays: &'a [crate::Ray]) -> Gathered<'a, L, K> {
+    pub fn gather(rays: &'a [crate::Ray], prepared: &'a Prepared<K>) -> Self {
         debug_assert!(rays.len() <= K);
         let mut rows = [[0f32; K]; 8];
-        for (i, r) in rays.iter().enumerate() {
-            rows[0][i] = r.origin.x;
-            rows[1][i] = r.origin.y;
-            rows[2][i] = r.origin.z;
-            rows[3][i] = r.dir.x;
-            rows[4][i] = r.dir.y;
-            rows[5][i] = r.dir.z;
-            rows[6][i] = r.tmin;
-            rows[7][i] = r.tmax;
+        if let Ok(full) = <&[crate::Ray; K]>::try_from(rays) {
+            // SAFETY: a `Ray` is eight `f32`s, `repr(C)` (its definition asserts it).
+            let m = unsafe { &*(full as *const [crate::Ray; K] as *const [[f32; 8]; K]) };
+            L::transpose_rays(m, &mut rows);
+        } else {
+            Self::rows_of(rays, &mut rows);
         }
         let present = if rays.len() >= 32 {
             u32::MAX
@@ -281,9 +277,10 @@ impl<'a, L: Lanes<K>, const K: usize> Packet<'a, L, K> {
             }
         }
         let ranges = Ranges::of(lanes, [nx != 0, ny != 0, nz != 0], &o, &inv, &inv_far, tmin);
-        let packet = Packet {
+        Packet {
             rays,
             lanes,
+            valid,
             ranges,
             inv_far,
             org_inv_near,
@@ -301,9 +298,22 @@ impl<'a, L: Lanes<K>, const K: usize> Packet<'a, L, K> {
             negative: [nx != 0, ny != 0, nz != 0],
             org64,
             dir64,
-            prepared: std::cell::OnceCell::new(),
-        };
-        Gathered { packet, valid }
+            prepared,
+        }
+    }
+
+    /// Fewer than K rays as rows of lanes (the rest left zero), as [`Lanes::transpose_rays`]
+    /// writes K of them.
+    #[inline(always)]
+    fn rows_of(rays: &[crate::Ray], rows: &mut [[f32; K]; 8]) {
+        for (i, r) in rays.iter().enumerate() {
+            let floats = [
+                r.origin.x, r.origin.y, r.origin.z, r.dir.x, r.dir.y, r.dir.z, r.tmin, r.tmax,
+            ];
+            for (row, x) in rows.iter_mut().zip(floats) {
+                row[i] = x;
+            }
+        }
     }
 
     /// Ray `i` of the packet prepared on its own: what the lanes hold for it.
@@ -666,8 +676,8 @@ mod tests {
                     r
                 })
                 .collect();
-            let g = Packet::<Scalar<16>, 16>::gather(&rays);
-            let p = &g.packet;
+            let prepared = Prepared::new();
+            let p = &Packet::<Scalar<16>, 16>::gather(&rays, &prepared);
             let limits: [f32; 16] = std::array::from_fn(|i| p.tmax_of[i]);
             let limit = Scalar::<16>::load(&limits);
             let whole = cull_children(
