@@ -362,16 +362,7 @@ mod x86 {
         }
         #[inline(always)]
         fn transpose_rays(m: &[[f32; 8]; 8], rows: &mut [[f32; 8]; 8]) {
-            let t = Avx2::transpose([
-                Avx2::load(&m[0]),
-                Avx2::load(&m[1]),
-                Avx2::load(&m[2]),
-                Avx2::load(&m[3]),
-                Avx2::load(&m[4]),
-                Avx2::load(&m[5]),
-                Avx2::load(&m[6]),
-                Avx2::load(&m[7]),
-            ]);
+            let t = Avx2::transpose(Avx2::rows(m));
             for (row, v) in rows.iter_mut().zip(t) {
                 v.store(row);
             }
@@ -392,6 +383,22 @@ mod x86 {
                     inside,
                 ))
             }
+        }
+
+        /// The first eight rows of `m` (at least eight), loaded (a plain function, not an
+        /// `array::from_fn` closure, so that the loads inline with the caller's ISA).
+        #[inline(always)]
+        pub(super) fn rows(m: &[[f32; 8]]) -> [Avx2; 8] {
+            [
+                Avx2::load(&m[0]),
+                Avx2::load(&m[1]),
+                Avx2::load(&m[2]),
+                Avx2::load(&m[3]),
+                Avx2::load(&m[4]),
+                Avx2::load(&m[5]),
+                Avx2::load(&m[6]),
+                Avx2::load(&m[7]),
+            ]
         }
 
         /// An 8 x 8 transpose (`out[r]` lane `i` = `m[i]` lane `r`), in three rounds of
@@ -670,26 +677,8 @@ mod x86_wide {
         #[inline(always)]
         fn transpose_rays(m: &[[f32; 8]; 16], rows: &mut [[f32; 16]; 8]) {
             let (a, b) = m.split_at(8);
-            let lo = Avx2::transpose([
-                Avx2::load(&a[0]),
-                Avx2::load(&a[1]),
-                Avx2::load(&a[2]),
-                Avx2::load(&a[3]),
-                Avx2::load(&a[4]),
-                Avx2::load(&a[5]),
-                Avx2::load(&a[6]),
-                Avx2::load(&a[7]),
-            ]);
-            let hi = Avx2::transpose([
-                Avx2::load(&b[0]),
-                Avx2::load(&b[1]),
-                Avx2::load(&b[2]),
-                Avx2::load(&b[3]),
-                Avx2::load(&b[4]),
-                Avx2::load(&b[5]),
-                Avx2::load(&b[6]),
-                Avx2::load(&b[7]),
-            ]);
+            let lo = Avx2::transpose(Avx2::rows(a));
+            let hi = Avx2::transpose(Avx2::rows(b));
             for r in 0..8 {
                 Avx2Pair(lo[r], hi[r]).store(&mut rows[r]);
             }

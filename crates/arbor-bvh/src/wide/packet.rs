@@ -23,7 +23,7 @@
 use super::lanes::Lanes;
 use super::leaves::Leaves;
 use super::node::{WideNode, LEAF};
-use super::traverse::{prefetch_lines, FAR_INV_SCALE, STACK};
+use super::traverse::{enters, prefetch_lines, FAR_INV_SCALE, STACK};
 use crate::bvh::traverse::cull_limit;
 use crate::query::stack::Stack;
 use crate::{Hit, PreparedRay};
@@ -91,8 +91,8 @@ struct Ranges<X> {
 }
 
 impl Ranges<f32> {
-    /// The ranges of the rays in `lanes` (not empty), whose directions are negative on the
-    /// axes `negative`.
+    /// The ranges of the rays in `lanes`, whose directions are negative on the axes
+    /// `negative`. (With no lanes they are infinities, and the packet is not traversed.)
     #[inline(always)]
     fn of<L: Lanes<K>, const K: usize>(
         lanes: u32,
@@ -102,19 +102,6 @@ impl Ranges<f32> {
         inv_far: &[L; 3],
         tmin: L,
     ) -> Self {
-        if lanes == 0 {
-            // No packet: never traversed.
-            let z = [0.0; 3];
-            return Ranges {
-                org_near: z,
-                org_far: z,
-                inv_low: z,
-                inv_high: z,
-                inv_far_low: z,
-                inv_far_high: z,
-                tmin: 0.0,
-            };
-        }
         let mut r = Ranges {
             org_near: [0.0; 3],
             org_far: [0.0; 3],
@@ -204,9 +191,9 @@ impl<'a, L: Lanes<K>, const K: usize> Packet<'a, L, K> {
         // zero, or above HIGH), and one with a zero component, whose infinite reciprocal
         // the fused box test cannot take ([`slab`]).
         let (low, high) = (L::splat(LOW), L::splat(HIGH));
-        let mut rescaled = 0;
+        let mut alone = 0;
         for c in a {
-            rescaled |= c.lt_mask(low) | high.lt_mask(c);
+            alone |= c.lt_mask(low) | high.lt_mask(c);
         }
         // The dominant axis and the swap, as `PreparedRay::prepare` chooses them.
         let x_dominates = a[1].le_mask(a[0]) & a[2].le_mask(a[0]);
@@ -219,7 +206,7 @@ impl<'a, L: Lanes<K>, const K: usize> Packet<'a, L, K> {
             }
         };
         let sign = [d[0].sign_mask(), d[1].sign_mask(), d[2].sign_mask()];
-        let candidates = valid & !rescaled;
+        let candidates = valid & !alone;
         let (first, kz) = match candidates {
             0 => (0, 0),
             c => {
@@ -475,12 +462,12 @@ fn cull_children<const N: usize, NL: Lanes<N>, L, const K: usize>(
     r: &Ranges<NL>,
     limit: NL,
 ) -> u32 {
-    let (nx, fx) = range_slab(planes, p, r, 0);
-    let (ny, fy) = range_slab(planes, p, r, 1);
-    let (nz, fz) = range_slab(planes, p, r, 2);
-    let near = r.tmin.max_nan(nx).max_nan(nz.max_nan(ny));
-    let far = limit.min_nan(fx).min_nan(fz.min_nan(fy));
-    near.le_mask(far)
+    let (x, y, z) = (
+        range_slab(planes, p, r, 0),
+        range_slab(planes, p, r, 1),
+        range_slab(planes, p, r, 2),
+    );
+    enters(r.tmin, limit, x, y, z).1
 }
 
 /// [`cull_children`]'s bounds on `axis`: the earliest entry and the latest exit over the
@@ -519,12 +506,12 @@ fn test_child<const N: usize, const K: usize, L: Lanes<K>>(
     limit: L,
     j: usize,
 ) -> (L, u32) {
-    let (nx, fx) = slab(planes, p, 0, j);
-    let (ny, fy) = slab(planes, p, 1, j);
-    let (nz, fz) = slab(planes, p, 2, j);
-    let near = p.tmin.max_nan(nx).max_nan(nz.max_nan(ny));
-    let far = limit.min_nan(fx).min_nan(fz.min_nan(fy));
-    (near, near.le_mask(far))
+    let (x, y, z) = (
+        slab(planes, p, 0, j),
+        slab(planes, p, 1, j),
+        slab(planes, p, 2, j),
+    );
+    enters(p.tmin, limit, x, y, z)
 }
 
 /// The entry and exit distances of every ray of the packet through child `j`'s slab on

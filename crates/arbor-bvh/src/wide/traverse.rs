@@ -75,15 +75,33 @@ impl<L> RayLanes<L> {
 pub(crate) const FAR_INV_SCALE: f32 =
     1.0 + 2.0 * (5.0 * f32::EPSILON * 0.5) / (1.0 - 5.0 * f32::EPSILON * 0.5);
 
-/// The slab test of [`crate::Aabb::intersect`] on all N children, conservative as it is: the
-/// mask of children the segment `[tmin, limit]` enters, and their entry distances.
+/// Where the segment `[tmin, limit]` meets boxes given their entry and exit distances on
+/// each axis (`(entry, exit)` for x, y and z): the entry distances and the mask of the lanes
+/// whose segment enters. Every node test combines its slabs here (the single ray's, and a
+/// packet's per ray and whole).
 ///
 /// The distances of the three axes are combined as two pairs, not a chain of three (the node
-/// test is the traversal's critical path: a chain of `max` is 4 cycles a step), and the far
-/// slack rides on the reciprocal, not on a multiply after the `min`. A NaN distance (a ray
-/// with a zero direction component starting on a box's plane) is ignored, as in the scalar
-/// test, or, where it comes second in a pair, takes its partner with it: the box is then
-/// tested with fewer planes, which can only let more through.
+/// test is the traversal's critical path: a chain of `max` is 4 cycles a step). A NaN
+/// distance (a ray with a zero direction component starting on a box's plane) is ignored, as
+/// in the scalar test, or, where it comes second in a pair, takes its partner with it: the
+/// box is then tested with fewer planes, which can only let more through. `tmin` and `limit`
+/// are never NaN, so each result is a number.
+#[inline(always)]
+pub(crate) fn enters<const N: usize, L: Lanes<N>>(
+    tmin: L,
+    limit: L,
+    (nx, fx): (L, L),
+    (ny, fy): (L, L),
+    (nz, fz): (L, L),
+) -> (L, u32) {
+    let near = tmin.max_nan(nx).max_nan(nz.max_nan(ny));
+    let far = limit.min_nan(fx).min_nan(fz.min_nan(fy));
+    (near, near.le_mask(far))
+}
+
+/// The slab test of [`crate::Aabb::intersect`] on all N children, conservative as it is: the
+/// mask of children the segment `[tmin, limit]` enters, and their entry distances. The far
+/// slack rides on the reciprocal, not on a multiply after the `min`.
 #[inline(always)]
 fn test_children<const N: usize, L: Lanes<N>>(
     node: &WideNode<N>,
@@ -105,14 +123,9 @@ fn test_children<const N: usize, L: Lanes<N>>(
             L::load(far).sub(r.org[axis]).mul(r.inv_far[axis]),
         )
     };
-    let (nx, fx) = slab(0);
-    let (ny, fy) = slab(1);
-    let (nz, fz) = slab(2);
-    // `tmin` and `limit` are never NaN, so each result is a number.
-    let near = r.tmin.max_nan(nx).max_nan(nz.max_nan(ny));
-    let far = L::splat(limit).min_nan(fx).min_nan(fz.min_nan(fy));
+    let (near, mask) = enters(r.tmin, L::splat(limit), slab(0), slab(1), slab(2));
     near.store(tnear);
-    near.le_mask(far)
+    mask
 }
 
 /// Hint that the `bytes` from `p` (a multiple of 64, at most a few lines) will be read soon;
