@@ -15,6 +15,12 @@
 //! collapse (open the child of largest area while a node has room, the paper's baseline) is
 //! kept for tests: the optimal one must never cost more.
 
+use std::sync::atomic::AtomicU32;
+use std::sync::atomic::AtomicU64;
+use std::sync::atomic::Ordering::Relaxed;
+
+use rayon::prelude::*;
+
 use super::node::{WideNode, LEAF};
 use crate::{Aabb, Bvh};
 
@@ -32,6 +38,7 @@ pub(crate) struct CollapseCosts {
 
 /// The slots a binary subtree's primitives occupy, when they are contiguous (top-down
 /// builders lay every subtree out so): `(first, count)` per node, `None` otherwise.
+#[cfg(test)]
 fn subtree_ranges(bvh: &Bvh) -> Vec<Option<(u32, u32)>> {
     let mut range = vec![None; bvh.nodes.len()];
     // Children come after their parents, so a reverse sweep sees children first.
@@ -53,6 +60,7 @@ fn subtree_ranges(bvh: &Bvh) -> Vec<Option<(u32, u32)>> {
 
 /// Which binary nodes may be one wide leaf, and its slots: a builder's leaf always, an inner
 /// node when its subtree's primitives are contiguous and at most `merge`.
+#[cfg(test)]
 fn leaf_slots(bvh: &Bvh, merge: u32) -> impl Fn(usize) -> Option<(u32, u32)> + '_ {
     let range = subtree_ranges(bvh);
     move |i| {
@@ -133,18 +141,35 @@ pub(crate) fn collapse_greedy<const N: usize>(bvh: &Bvh, merge: u32) -> Vec<Wide
 /// The widest node the collapse makes (the DP's tables are this wide).
 const MAX_WIDTH: usize = 8;
 
-/// The DP's answer for one binary node.
-#[derive(Clone, Copy)]
-struct Choice {
-    /// `C(n, i)` at `[i]`, `i` from 1 to N (`[0]` unused).
-    cost: [f64; MAX_WIDTH + 1],
-    /// At `[i]`: 0 if the best cover by at most `i` roots is `n` itself, else the roots `k`
-    /// the first child's subtree takes (the second takes `i - k`).
-    split: [u8; MAX_WIDTH + 1],
-    /// As one child, `n` is a leaf (else a wide node).
-    leaf: bool,
-    /// As a wide node, the roots its first child's subtree takes of the N.
-    inner_split: u8,
+/// `C(n, i)` at `[i]`, `i` from 1 to N (`[0]` unused).
+type Costs = [f64; MAX_WIDTH + 1];
+
+/// The DP's decisions for one binary node, packed in 32 bits: the plan of a tree of a
+/// million nodes is then 4 MB, not the 88 MB of its cost tables (which live only on the
+/// stack of the recursion that computes them). Bits `3 (i - 2)` to `3 (i - 2) + 2`, for `i`
+/// from 2 to 8: the roots `k` (at most 7) the first child's subtree takes in the best cover
+/// of `n` by at most `i` roots, or 0 when that cover is `n` itself; bits 21 to 23: the same
+/// for `n` as a wide node, whose N children the halves share; bit 24: as one child, `n` is a
+/// leaf (else a wide node).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+struct Choice(u32);
+
+impl Choice {
+    fn split(self, i: usize) -> usize {
+        if i < 2 {
+            0
+        } else {
+            (self.0 >> (3 * (i - 2)) & 7) as usize
+        }
+    }
+
+    fn inner_split(self) -> usize {
+        (self.0 >> 21 & 7) as usize
+    }
+
+    fn leaf(self) -> bool {
+        self.0 >> 24 & 1 != 0
+    }
 }
 
 /// The nodes of the wide tree, collapsed by the SAH with `costs`; leaves keep the binary
@@ -154,80 +179,149 @@ pub(crate) fn collapse<const N: usize>(bvh: &Bvh, costs: CollapseCosts) -> Vec<W
     if bvh.nodes.is_empty() {
         return Vec::new();
     }
-    let leaf_of = leaf_slots(bvh, costs.merge);
-    let plan = plan::<N>(bvh, &costs, &leaf_of);
-    // A node the plan makes a leaf may be one (`leaf_of` is then `Some`).
-    let leaf = |c: usize| if plan[c].leaf { leaf_of(c) } else { None };
-    lay_out(bvh, leaf, |b, kids| {
-        let (first, k) = (bvh.nodes[b].first as usize, plan[b].inner_split as usize);
-        roots(&plan, bvh, first, k, kids);
-        roots(&plan, bvh, first + 1, N - k, kids);
-    })
+    let plan = Plan::new::<N>(bvh, &costs);
+    lay_out(
+        bvh,
+        |c| plan.leaf(c),
+        |b, kids| {
+            let (first, k) = (bvh.nodes[b].first as usize, plan.choice(b).inner_split());
+            plan.roots(bvh, first, k, kids);
+            plan.roots(bvh, first + 1, N - k, kids);
+        },
+    )
 }
 
-/// The binary nodes that cover `n`'s subtree as at most `i` roots, as the plan chose them.
-fn roots(plan: &[Choice], bvh: &Bvh, n: usize, i: usize, out: &mut Vec<usize>) {
-    match plan[n].split[i] as usize {
-        0 => out.push(n),
-        k => {
-            let first = bvh.nodes[n].first as usize;
-            roots(plan, bvh, first, k, out);
-            roots(plan, bvh, first + 1, i - k, out);
-        }
+/// Binary subtrees this large or larger are planned as two parallel tasks (their halves).
+const PARALLEL_DEPTH: u32 = 6;
+
+/// The DP over the binary tree: each node's decisions ([`Choice`]) and, where its subtree's
+/// primitives are contiguous, their slots (`first << 32 | count`, `u64::MAX` otherwise).
+/// Computed by a recursion over the tree, children before their parent, the halves of the
+/// upper levels in parallel; each node's entries are written once, by the task that plans
+/// it.
+struct Plan {
+    choice: Vec<AtomicU32>,
+    range: Vec<AtomicU64>,
+    /// `C(root, 1)`: the cost of the whole wide tree, times the root's area.
+    root_cost: f64,
+}
+
+impl Plan {
+    fn new<const N: usize>(bvh: &Bvh, costs: &CollapseCosts) -> Plan {
+        let n = bvh.nodes.len();
+        let mut plan = Plan {
+            choice: (0..n).into_par_iter().map(|_| AtomicU32::new(0)).collect(),
+            range: (0..n)
+                .into_par_iter()
+                .map(|_| AtomicU64::new(u64::MAX))
+                .collect(),
+            root_cost: 0.0,
+        };
+        let (root, _) = plan.visit::<N>(bvh, costs, 0, 0);
+        plan.root_cost = root[1];
+        plan
     }
-}
 
-/// The DP over the binary tree, children before parents (they are stored after them).
-fn plan<const N: usize>(
-    bvh: &Bvh,
-    costs: &CollapseCosts,
-    leaf_of: &dyn Fn(usize) -> Option<(u32, u32)>,
-) -> Vec<Choice> {
-    let none = Choice {
-        cost: [f64::INFINITY; MAX_WIDTH + 1],
-        split: [0; MAX_WIDTH + 1],
-        leaf: false,
-        inner_split: 0,
-    };
-    let mut plan = vec![none; bvh.nodes.len()];
-    for n in (0..bvh.nodes.len()).rev() {
+    fn choice(&self, n: usize) -> Choice {
+        Choice(self.choice[n].load(Relaxed))
+    }
+
+    /// The slots of `n`'s subtree, when they are contiguous.
+    fn range(&self, n: usize) -> Option<(u32, u32)> {
+        let r = self.range[n].load(Relaxed);
+        (r != u64::MAX).then_some(((r >> 32) as u32, r as u32))
+    }
+
+    /// A node the plan makes a leaf, and its slots.
+    fn leaf(&self, n: usize) -> Option<(u32, u32)> {
+        self.choice(n).leaf().then(|| self.range(n)).flatten()
+    }
+
+    /// Plan `n`'s subtree; `n`'s costs and slots.
+    fn visit<const N: usize>(
+        &self,
+        bvh: &Bvh,
+        costs: &CollapseCosts,
+        n: usize,
+        depth: u32,
+    ) -> (Costs, Option<(u32, u32)>) {
         let node = &bvh.nodes[n];
         let area = node.bounds().area() as f64;
-        let slots = leaf_of(n);
-        let as_leaf = slots.map_or(f64::INFINITY, |(_, count)| area * (costs.leaf)(count));
-        let mut c = none;
+        let mut cost = [f64::INFINITY; MAX_WIDTH + 1];
         if node.is_leaf() {
-            c.leaf = true;
-            c.cost[1..=N].fill(as_leaf);
-            plan[n] = c;
-            continue;
+            // A builder's leaf stays whole whatever its size.
+            let range = (node.first, node.count);
+            self.range[n].store((range.0 as u64) << 32 | range.1 as u64, Relaxed);
+            self.choice[n].store(1 << 24, Relaxed);
+            cost[1..=N].fill(area * (costs.leaf)(node.count));
+            return (cost, Some(range));
         }
-        let (a, b) = (&plan[node.first as usize], &plan[node.first as usize + 1]);
+        let (first, second) = (node.first as usize, node.first as usize + 1);
+        let ((a, ra), (b, rb)) = if depth < PARALLEL_DEPTH {
+            rayon::join(
+                || self.visit::<N>(bvh, costs, first, depth + 1),
+                || self.visit::<N>(bvh, costs, second, depth + 1),
+            )
+        } else {
+            (
+                self.visit::<N>(bvh, costs, first, depth + 1),
+                self.visit::<N>(bvh, costs, second, depth + 1),
+            )
+        };
+        let range = match (ra, rb) {
+            (Some((fa, ca)), Some((fb, cb))) if fa + ca == fb => Some((fa, ca + cb)),
+            (Some((fa, ca)), Some((fb, cb))) if fb + cb == fa => Some((fb, ca + cb)),
+            _ => None,
+        };
+        if let Some((f, c)) = range {
+            self.range[n].store((f as u64) << 32 | c as u64, Relaxed);
+        }
+        // An inner node may be one leaf when its subtree's primitives are contiguous and few.
+        let mergeable = range.filter(|&(_, count)| count <= costs.merge);
+        let as_leaf = mergeable.map_or(f64::INFINITY, |(_, count)| area * (costs.leaf)(count));
         // The best share of `i` roots between the two halves: (cost, roots of the first).
         // (Costs may all be infinite, for boxes whose area overflows: then the first share
         // stands, and every choice is still a valid tree.)
-        let mut share = [(f64::INFINITY, 0u8); MAX_WIDTH + 1];
-        for (i, best) in share.iter_mut().enumerate().take(N + 1).skip(2) {
-            *best = (2..i).map(|k| (a.cost[k] + b.cost[i - k], k as u8)).fold(
-                (a.cost[1] + b.cost[i - 1], 1),
-                |best, x| if x.0 < best.0 { x } else { best },
-            );
+        let mut share = [(f64::INFINITY, 0u32); MAX_WIDTH + 1];
+        for i in 2..=N {
+            let mut best = (a[1] + b[i - 1], 1);
+            for k in 2..i {
+                let c = a[k] + b[i - k];
+                if c < best.0 {
+                    best = (c, k as u32);
+                }
+            }
+            share[i] = best;
         }
         let (children, inner_split) = share[N];
         let as_node = area * costs.node + children;
-        c.leaf = slots.is_some() && as_leaf <= as_node;
-        c.inner_split = inner_split;
-        c.cost[1] = as_leaf.min(as_node);
-        for (i, &(shared, k)) in share.iter().enumerate().take(N + 1).skip(2) {
-            (c.cost[i], c.split[i]) = if shared < c.cost[1] {
-                (shared, k)
+        let leaf = mergeable.is_some() && as_leaf <= as_node;
+        cost[1] = as_leaf.min(as_node);
+        let mut packed = inner_split << 21 | (leaf as u32) << 24;
+        for i in 2..=N {
+            let (shared, k) = share[i];
+            if shared < cost[1] {
+                cost[i] = shared;
+                packed |= k << (3 * (i - 2));
             } else {
-                (c.cost[1], 0)
-            };
+                cost[i] = cost[1];
+            }
         }
-        plan[n] = c;
+        self.choice[n].store(packed, Relaxed);
+        (cost, range)
     }
-    plan
+
+    /// The binary nodes that cover `n`'s subtree as at most `i` roots, as the plan chose them.
+    fn roots(&self, bvh: &Bvh, n: usize, i: usize, out: &mut Vec<usize>) {
+        match self.choice(n).split(i) {
+            0 => out.push(n),
+            k => {
+                let first = bvh.nodes[n].first as usize;
+                self.roots(bvh, first, k, out);
+                self.roots(bvh, first + 1, i - k, out);
+            }
+        }
+    }
 }
 
 /// The SAH cost of a wide tree, as [`Bvh::sah_cost`] defines it for a binary one: per node,
@@ -323,8 +417,7 @@ mod tests {
         let optimal = collapse::<N>(bvh, *costs);
         let optimal_cost = collapse_cost(&optimal, costs);
         // The tree made is the tree planned: its cost is the DP's for the root.
-        let planned = plan::<N>(bvh, costs, &leaf_slots(bvh, costs.merge))[0].cost[1]
-            / bvh.nodes[0].bounds().area() as f64;
+        let planned = Plan::new::<N>(bvh, costs).root_cost / bvh.nodes[0].bounds().area() as f64;
         assert!(
             (optimal_cost - planned).abs() <= 1e-9 * planned,
             "made {optimal_cost}, planned {planned}"
