@@ -454,6 +454,27 @@ mod tests {
     }
 
     #[test]
+    fn the_collapse_is_the_same_whatever_the_thread_count() {
+        // Deep enough that the plan's upper levels run as parallel tasks.
+        let mesh = soup(9, 40_000);
+        for &b in BuilderKind::ALL {
+            let bvh = Bvh::build_primitives(&mesh, &BuildOptions::new(b)).unwrap();
+            let depth = bvh.stats(crate::SahCosts::default()).depth;
+            assert!(depth > PARALLEL_DEPTH as usize + 2, "{b}: depth {depth}");
+            let on = |threads: usize| {
+                rayon::ThreadPoolBuilder::new()
+                    .num_threads(threads)
+                    .build()
+                    .unwrap()
+                    .install(|| collapse::<8>(&bvh, TRIANGLES))
+            };
+            let one = on(1);
+            check::<8>(&bvh, &TRIANGLES);
+            assert_eq!(one, on(4), "{b}");
+        }
+    }
+
+    #[test]
     fn the_collapse_merges_subtrees_into_leaves_only_when_it_pays() {
         // With blocks almost free, every subtree that may merge does: a tree of 16 triangles
         // in contiguous slots is one leaf. With blocks dear, the builder's leaves stay apart.
