@@ -144,9 +144,10 @@ const MAX_WIDTH: usize = 8;
 /// `C(n, i)` at `[i]`, `i` from 1 to N (`[0]` unused).
 type Costs = [f64; MAX_WIDTH + 1];
 
-/// The DP's decisions for one binary node, packed in 32 bits: the plan of a tree of a
-/// million nodes is then 4 MB, not the 88 MB of its cost tables (which live only on the
-/// stack of the recursion that computes them). Bits `3 (i - 2)` to `3 (i - 2) + 2`, for `i`
+/// The DP's decisions for one binary node, packed in 32 bits: with each subtree's slots
+/// (8 bytes), the plan of a tree of a million nodes is then 12 MB, not the 88 MB it took when
+/// every node kept its cost table (the tables now live only on the stack of the recursion
+/// that computes them). Bits `3 (i - 2)` to `3 (i - 2) + 2`, for `i`
 /// from 2 to 8: the roots `k` (at most 7) the first child's subtree takes in the best cover
 /// of `n` by at most `i` roots, or 0 when that cover is `n` itself; bits 21 to 23: the same
 /// for `n` as a wide node, whose N children the halves share; bit 24: as one child, `n` is a
@@ -191,7 +192,8 @@ pub(crate) fn collapse<const N: usize>(bvh: &Bvh, costs: CollapseCosts) -> Vec<W
     )
 }
 
-/// Binary subtrees this large or larger are planned as two parallel tasks (their halves).
+/// Binary nodes less deep than this plan their two halves as parallel tasks (so at most 64
+/// tasks plan the subtrees below; 12 levels planned no faster).
 const PARALLEL_DEPTH: u32 = 6;
 
 /// The DP over the binary tree: each node's decisions ([`Choice`]) and, where its subtree's
