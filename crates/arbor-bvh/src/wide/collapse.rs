@@ -47,15 +47,20 @@ fn subtree_ranges(bvh: &Bvh) -> Vec<Option<(u32, u32)>> {
         range[i] = if n.is_leaf() {
             Some((n.first, n.count))
         } else {
-            let (a, b) = (n.first as usize, n.first as usize + 1);
-            match (range[a], range[b]) {
-                (Some((fa, ca)), Some((fb, cb))) if fa + ca == fb => Some((fa, ca + cb)),
-                (Some((fa, ca)), Some((fb, cb))) if fb + cb == fa => Some((fb, ca + cb)),
-                _ => None,
-            }
+            joined(range[n.first as usize], range[n.first as usize + 1])
         };
     }
     range
+}
+
+/// The slots of two sibling subtrees together, when each one's are contiguous and the two
+/// are adjacent (in either order).
+fn joined(a: Option<(u32, u32)>, b: Option<(u32, u32)>) -> Option<(u32, u32)> {
+    match (a, b) {
+        (Some((fa, ca)), Some((fb, cb))) if fa + ca == fb => Some((fa, ca + cb)),
+        (Some((fa, ca)), Some((fb, cb))) if fb + cb == fa => Some((fb, ca + cb)),
+        _ => None,
+    }
 }
 
 /// Which binary nodes may be one wide leaf, and its slots: a builder's leaf always, an inner
@@ -152,10 +157,15 @@ type Costs = [f64; MAX_WIDTH + 1];
 /// of `n` by at most `i` roots, or 0 when that cover is `n` itself; bits 21 to 23: the same
 /// for `n` as a wide node, whose N children the halves share; bit 24: as one child, `n` is a
 /// leaf (else a wide node).
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug)]
 struct Choice(u32);
 
 impl Choice {
+    /// Where `inner_split` starts.
+    const INNER_SHIFT: u32 = 21;
+    /// The leaf bit.
+    const LEAF: u32 = 1 << 24;
+
     fn split(self, i: usize) -> usize {
         if i < 2 {
             0
@@ -165,11 +175,11 @@ impl Choice {
     }
 
     fn inner_split(self) -> usize {
-        (self.0 >> 21 & 7) as usize
+        (self.0 >> Self::INNER_SHIFT & 7) as usize
     }
 
     fn leaf(self) -> bool {
-        self.0 >> 24 & 1 != 0
+        self.0 & Self::LEAF != 0
     }
 }
 
@@ -234,6 +244,10 @@ impl Plan {
         (r != u64::MAX).then_some(((r >> 32) as u32, r as u32))
     }
 
+    fn set_range(&self, n: usize, (first, count): (u32, u32)) {
+        self.range[n].store((first as u64) << 32 | count as u64, Relaxed);
+    }
+
     /// A node the plan makes a leaf, and its slots.
     fn leaf(&self, n: usize) -> Option<(u32, u32)> {
         self.choice(n).leaf().then(|| self.range(n)).flatten()
@@ -253,8 +267,8 @@ impl Plan {
         if node.is_leaf() {
             // A builder's leaf stays whole whatever its size.
             let range = (node.first, node.count);
-            self.range[n].store((range.0 as u64) << 32 | range.1 as u64, Relaxed);
-            self.choice[n].store(1 << 24, Relaxed);
+            self.set_range(n, range);
+            self.choice[n].store(Choice::LEAF, Relaxed);
             cost[1..=N].fill(area * (costs.leaf)(node.count));
             return (cost, Some(range));
         }
@@ -270,13 +284,9 @@ impl Plan {
                 self.visit::<N>(bvh, costs, second, depth + 1),
             )
         };
-        let range = match (ra, rb) {
-            (Some((fa, ca)), Some((fb, cb))) if fa + ca == fb => Some((fa, ca + cb)),
-            (Some((fa, ca)), Some((fb, cb))) if fb + cb == fa => Some((fb, ca + cb)),
-            _ => None,
-        };
-        if let Some((f, c)) = range {
-            self.range[n].store((f as u64) << 32 | c as u64, Relaxed);
+        let range = joined(ra, rb);
+        if let Some(r) = range {
+            self.set_range(n, r);
         }
         // An inner node may be one leaf when its subtree's primitives are contiguous and few.
         let mergeable = range.filter(|&(_, count)| count <= costs.merge);
@@ -299,7 +309,7 @@ impl Plan {
         let as_node = area * costs.node + children;
         let leaf = mergeable.is_some() && as_leaf <= as_node;
         cost[1] = as_leaf.min(as_node);
-        let mut packed = inner_split << 21 | (leaf as u32) << 24;
+        let mut packed = inner_split << Choice::INNER_SHIFT | if leaf { Choice::LEAF } else { 0 };
         for i in 2..=N {
             let (shared, k) = share[i];
             if shared < cost[1] {
