@@ -134,19 +134,15 @@ impl Triangle {
         if det == 0.0 || det.is_nan() || self.is_degenerate() {
             return None;
         }
-        let (t, bu, bv) = self.hit_distance(r, u, v, w)?;
-        if t >= r.ray.tmin && t <= tmax {
-            Some((t, bu, bv))
-        } else {
-            None
-        }
+        self.hit_distance(r, u, v, w, tmax)
     }
 
     /// The distance of a hit the edge test passed, where the ray meets the triangle's plane,
     /// in double precision, and its barycentrics from the edge functions `u`, `v`, `w` (all
-    /// of one sign, their sum `det` not zero); `None` when the ray does not reach the
-    /// triangle's box by that distance, so the edge test's verdict was rounding noise
-    /// (below), or runs in the plane.
+    /// of one sign, their sum `det` not zero); `None` when that distance is outside
+    /// `[tmin, tmax]`, when the ray does not reach the triangle's box by that distance, so
+    /// the edge test's verdict was rounding noise (below), or when it runs in the plane. The
+    /// range is checked before the box, which then only hits that count pay for.
     ///
     /// In double precision the corners' differences are exact and the normal's products
     /// nearly so, so the distance is right to about 1e-16 of its size times the secant of the
@@ -156,19 +152,21 @@ impl Triangle {
     /// resolves in the ray's view (fuzzing found one 1e-38 wide, whose edge functions are
     /// rounding noise) alike. The SIMD triangle blocks call this with their lanes' edge
     /// functions, so their answers are this function's, bit for bit.
-    #[inline]
+    #[inline(always)]
     pub(crate) fn hit_distance(
         &self,
         r: &PreparedRay,
         u: f32,
         v: f32,
         w: f32,
+        tmax: f32,
     ) -> Option<(f32, f32, f32)> {
         let det = u + v + w;
         let (p0, n) = self.plane_f64();
         let o = r.ray.origin.as_dvec3();
         let t = (n.dot(p0 - o) / n.dot(r.ray.dir.as_dvec3())) as f32;
-        if t.is_nan() {
+        // False for NaN (a ray in the plane), as wanted.
+        if !(t >= r.ray.tmin && t <= tmax) {
             return None;
         }
         // A hit must be one the triangle's own box lets through, by the test a tree culls

@@ -365,12 +365,12 @@ impl Leaves for TriangleBlocks {
                 pass &= pass - 1;
                 let Some((t, bu, bv)) = block
                     .triangle(lane)
-                    .hit_distance(r, eu[lane], ev[lane], ew[lane])
+                    .hit_distance(r, eu[lane], ev[lane], ew[lane], hit.t)
                 else {
                     continue;
                 };
                 let id = block.id[lane];
-                if t >= r.ray.tmin && t <= hit.t && hit.accepts(t, r.instance, id) {
+                if hit.accepts(t, r.instance, id) {
                     hit.set(t, r.instance, id, bu, bv);
                     found = true;
                     if ANY {
