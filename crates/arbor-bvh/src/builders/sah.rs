@@ -140,6 +140,9 @@ impl BinnedSah<'_> {
         // sized at compile time to the next power of two, so small ranges do not pay for
         // clearing (and moving) 64 bins per axis.
         let bins = self.bins.clamp(2, MAX_BINS).min(prims.len().max(4));
+        if let [a, b] = prims {
+            return best_of_two(a, b, cb, bins);
+        }
         match bins {
             0..=4 => best_with::<4>(prims, cb, bins),
             5..=8 => best_with::<8>(prims, cb, bins),
@@ -150,21 +153,58 @@ impl BinnedSah<'_> {
     }
 }
 
+/// [`best_with`]'s answer for a range of two, without the bins: a fifth of the calls on
+/// the larger scenes. The binning would put each primitive alone in its bin on an axis that
+/// separates their centroids, and every plane between the two bins, on every such axis,
+/// scores the same sum of the two boxes' half areas; the first (the lowest axis, the plane
+/// right after the lower bin) wins, as the sweep's strict comparison keeps it.
+fn best_of_two(a: &PrimRef, b: &PrimRef, cb: &Aabb, bins: usize) -> Option<ObjectSplit> {
+    let binner = Binner::new(cb, bins);
+    let (ba, bb) = (binner.bins(a.centroid), binner.bins(b.centroid));
+    let ext = cb.extent();
+    let axis = (0..3).find(|&k| ext[k] > 0.0 && ba[k] != bb[k])?;
+    let (left, right, plane) = if ba[axis] < bb[axis] {
+        (a, b, ba[axis] + 1)
+    } else {
+        (b, a, bb[axis] + 1)
+    };
+    let half = |p: &PrimRef| half_area(p.bounds.min.into(), p.bounds.max.into());
+    let score = half(left) + half(right);
+    // The sweep keeps a plane only if its score is below infinity.
+    (score < f32::INFINITY).then_some(ObjectSplit {
+        score,
+        axis,
+        plane,
+        binner,
+        left: left.bounds,
+        right: right.bounds,
+    })
+}
+
+impl Binner {
+    /// `bins` bins a axis over the centroid bounds `cb` (none on an axis they do not span).
+    #[inline(always)]
+    fn new(cb: &Aabb, bins: usize) -> Binner {
+        let ext = cb.extent();
+        let scale = [0, 1, 2].map(|a| {
+            if ext[a] > 0.0 {
+                bins as f32 / ext[a]
+            } else {
+                0.0
+            }
+        });
+        Binner {
+            min: cb.min.into(),
+            scale: Vec3A::from_array(scale),
+            last: Vec3A::splat((bins - 1) as f32),
+        }
+    }
+}
+
 fn best_with<const B: usize>(prims: &[PrimRef], cb: &Aabb, bins: usize) -> Option<ObjectSplit> {
     let n = prims.len();
     let ext = cb.extent();
-    let scale = [0, 1, 2].map(|a| {
-        if ext[a] > 0.0 {
-            bins as f32 / ext[a]
-        } else {
-            0.0
-        }
-    });
-    let binner = Binner {
-        min: cb.min.into(),
-        scale: Vec3A::from_array(scale),
-        last: Vec3A::splat((bins - 1) as f32),
-    };
+    let binner = Binner::new(cb, bins);
     let bin_into = |b: &mut [[Bin; B]; 3], chunk: &[PrimRef]| {
         for p in chunk {
             let (min, max) = (Vec3A::from(p.bounds.min), Vec3A::from(p.bounds.max));
@@ -238,4 +278,67 @@ fn best_with<const B: usize>(prims: &[PrimRef], cb: &Aabb, bins: usize) -> Optio
         }
     }
     best
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::{SplitMix64, Vec3};
+
+    /// A coordinate from a small set, so that centroids often share a plane (an axis that
+    /// does not separate them) and boxes are often flat.
+    fn coordinate(rng: &mut SplitMix64) -> f32 {
+        match rng.next_u64() % 5 {
+            0 => 0.0,
+            1 => 1.0,
+            2 => (rng.next_f32() - 0.5) * 1e-30,
+            _ => (rng.next_f32() - 0.5) * 10.0,
+        }
+    }
+
+    #[test]
+    fn a_range_of_two_splits_as_the_bins_would_split_it() {
+        let mut rng = SplitMix64::new(2);
+        let mut split = 0;
+        for _ in 0..20_000 {
+            let mut corner = || {
+                Vec3::new(
+                    coordinate(&mut rng),
+                    coordinate(&mut rng),
+                    coordinate(&mut rng),
+                )
+            };
+            let mut prim = |index| {
+                let (a, b) = (corner(), corner());
+                let bounds = Aabb::new(a.min(b), a.max(b));
+                PrimRef {
+                    bounds,
+                    centroid: bounds.center(),
+                    index,
+                }
+            };
+            let pair = [prim(0), prim(1)];
+            let cb = Aabb::from_points(pair.iter().map(|p| p.centroid));
+            let fast = best_of_two(&pair[0], &pair[1], &cb, 4);
+            let binned = best_with::<4>(&pair, &cb, 4);
+            match (fast, binned) {
+                (None, None) => {}
+                (Some(f), Some(b)) => {
+                    split += 1;
+                    assert_eq!(f.score.to_bits(), b.score.to_bits());
+                    assert_eq!((f.axis, f.plane), (b.axis, b.plane));
+                    assert_eq!((f.left, f.right), (b.left, b.right));
+                    for p in &pair {
+                        assert_eq!(f.goes_left(p), b.goes_left(p));
+                    }
+                }
+                (f, b) => panic!(
+                    "{pair:?}: the pair's split {:?}, the bins' {:?}",
+                    f.map(|s| (s.axis, s.plane)),
+                    b.map(|s| (s.axis, s.plane))
+                ),
+            }
+        }
+        assert!(split > 10_000, "most pairs should split: {split}");
+    }
 }
