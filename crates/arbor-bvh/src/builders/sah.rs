@@ -153,8 +153,7 @@ impl BinnedSah<'_> {
     }
 }
 
-/// [`best_with`]'s answer for a range of two, without the bins: a fifth of the calls on
-/// the larger scenes. The binning would put each primitive alone in its bin on an axis that
+/// [`best_with`]'s answer for a range of two, without the bins. The binning would put each primitive alone in its bin on an axis that
 /// separates their centroids, and every plane between the two bins, on every such axis,
 /// scores the same sum of the two boxes' half areas; the first (the lowest axis, the plane
 /// right after the lower bin) wins, as the sweep's strict comparison keeps it.
@@ -182,7 +181,7 @@ fn best_of_two(a: &PrimRef, b: &PrimRef, cb: &Aabb, bins: usize) -> Option<Objec
 }
 
 impl Binner {
-    /// `bins` bins a axis over the centroid bounds `cb` (none on an axis they do not span).
+    /// `bins` bins an axis over the centroid bounds `cb` (none on an axis they do not span).
     #[inline(always)]
     fn new(cb: &Aabb, bins: usize) -> Binner {
         let ext = cb.extent();
