@@ -3,7 +3,7 @@
 //! octants or the watertight test's axes, invalid rays among valid ones, and rays through
 //! the shared edges and corners of a grid (the double-precision lanes).
 
-mod common;
+use crate::common;
 
 use arbor_bvh::{
     Accel, AccelKind, BatchError, BatchOptions, Brute, BuildOptions, Bvh, Hit, Indexed, Isa, Query,

@@ -5,7 +5,7 @@
 //! The scenes live in `../shared/scenes` (or `$ARBOR_SCENES`); when they are absent the test
 //! says so loudly and checks nothing.
 
-mod common;
+use crate::common;
 
 use arbor_bvh::{
     Aabb, BatchOptions, Brute, BuildOptions, Bvh, Isa, SplitMix64, TriangleBlocks, TriangleMesh,

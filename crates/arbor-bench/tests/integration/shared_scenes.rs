@@ -6,7 +6,7 @@
 //! The scenes live in `../shared/scenes` (or `$ARBOR_SCENES`); when they are absent the test
 //! says so loudly and checks nothing.
 
-mod common;
+use crate::common;
 
 use arbor_bench::trace::{packet_options, strided, trace, trace_with};
 use arbor_bench::workloads::{generate, ray_hash, Frame, Workload, PRIMARY_SIDE};

@@ -1,7 +1,7 @@
 //! `sbvh`: spatial splits cut primitives between leaves, within the reference budget, and
 //! every query still gives brute force's answers, each primitive once.
 
-mod common;
+use crate::common;
 
 use arbor_bvh::{
     Accel, AccelKind, Brute, BuildInput, BuildOptions, Builder, BuilderKind, Bvh, Isa, Layout,

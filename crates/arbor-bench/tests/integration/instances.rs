@@ -4,7 +4,7 @@
 //! rays exactly as brute force over the flat scene does, triangle for triangle where the
 //! distance is the same.
 
-mod common;
+use crate::common;
 
 use arbor_bench::trace::{agreement, strided, trace, trace_indexed};
 use arbor_bench::workloads::{generate, Frame, Workload};

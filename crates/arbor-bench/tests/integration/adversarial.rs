@@ -3,7 +3,7 @@
 //! faces and axes, origins on surfaces, coordinates near the ends of the float range, needle
 //! and sliver triangles, and one tree queried from many threads at once.
 
-mod common;
+use crate::common;
 
 use arbor_bvh::{
     Accel, AccelKind, BuildOptions, BuilderKind, Query, Ray, SplitMix64, Triangle, TriangleMesh,

@@ -1,6 +1,6 @@
 //! Accelerated queries return what brute force returns.
 
-mod common;
+use crate::common;
 
 use arbor_bvh::{
     Aabb, Accel, AccelKind, BatchError, BatchOptions, Brute, BuildOptions, BuilderKind, Bvh,

@@ -1,6 +1,6 @@
 //! Trees that change: insertion and removal, refit after deformation, and the optimiser.
 
-mod common;
+use crate::common;
 
 use arbor_bvh::{
     optimize, Aabb, Brute, BuildOptions, BuilderKind, Bvh, DynamicBvh, Primitives, Query, SahCosts,

@@ -1,7 +1,7 @@
 //! Rays aimed exactly at shared edges and vertices of a closed mesh, from inside it, must
 //! always hit: a watertight test lets none slip between neighbouring triangles.
 
-mod common;
+use crate::common;
 
 use arbor_bvh::{Brute, BuildOptions, Bvh, Query, Ray, Vec3};
 
