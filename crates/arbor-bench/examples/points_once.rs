@@ -3,7 +3,8 @@
 //! counts the instructions of the queries alone:
 //! `cargo run --release --example points_once -- SCENE POINTS [bvh2|bvh8]`. The points are
 //! uniform in the scene's box grown 1.2 times about its centre (as the Python benchmark's).
-//! `RUNS=k` runs the query k times and prints the median time; `THREADS=t` uses t threads.
+//! `RUNS=k` runs the query k times and prints the median time; `THREADS=t` uses t threads;
+//! `ARBOR_ISA` chooses the 8-wide tree's ISA.
 
 use arbor_bvh::{
     Aabb, BatchOptions, BuildOptions, BuilderKind, Bvh, Isa, SplitMix64, TriangleBlocks,
@@ -36,7 +37,11 @@ fn main() -> anyhow::Result<()> {
     let threads: usize = std::env::var("THREADS").map_or(Ok(1), |t| t.parse())?;
     let runs: usize = std::env::var("RUNS").map_or(Ok(1), |t| t.parse())?;
     let options = BatchOptions::threads(threads);
-    let tree = WideBvh::<8, TriangleBlocks>::over_triangles(&bvh, &mesh.triangles, Isa::best());
+    let tree = WideBvh::<8, TriangleBlocks>::over_triangles(
+        &bvh,
+        &mesh.triangles,
+        Isa::from_env().map_err(anyhow::Error::msg)?,
+    );
     let mut times = Vec::new();
     let mut found = None;
     for _ in 0..runs {

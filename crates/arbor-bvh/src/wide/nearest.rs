@@ -3,9 +3,11 @@
 //! precision, four or eight at a time.
 //!
 //! A node's children's box distances are computed four at a time in SSE registers (the
-//! x86-64 baseline; lane by lane elsewhere) and pushed farthest first, so the nearest is
-//! visited next. A leaf's triangles get single-precision lower bounds on their distance, four
-//! lanes at once and without branches: first their boxes', then, where one could beat the
+//! x86-64 baseline; lane by lane elsewhere), or all eight in an AVX register where the tree's
+//! ISA has AVX2, and pushed farthest first, so the nearest is visited next. A leaf's
+//! triangles get single-precision lower bounds on their distance, a block of four at once
+//! (two blocks with AVX2: the same operations on each lane, so the same bounds) and without
+//! branches: first their boxes', then, where one could beat the
 //! best, the distance to the triangle's plane where the point projects inside it, else to the
 //! nearest of its three edges. Only triangles whose bound could beat the best so far (with
 //! a margin far above single precision's rounding) become candidates, and only the candidates
@@ -24,7 +26,7 @@ use glam::Vec3;
 
 use super::leaves::TriangleBlock;
 use super::node::{EMPTY, LEAF};
-use super::{TriangleBlocks, WideBvh};
+use super::{Isa, TriangleBlocks, WideBvh};
 use crate::query::nearest::{limit_of, Best};
 use crate::query::{
     closest_points_by, BatchError, BatchOptions, Batched, ClosestPointTree, ClosestPoints, PointHit,
@@ -58,6 +60,45 @@ impl<const N: usize> WideBvh<N, TriangleBlocks> {
     /// the answer of a nearby point), so that the search prunes from its first step. The
     /// answer is the same whatever the hint.
     pub fn closest_point_hinted(
+        &self,
+        mesh: &TriangleMesh,
+        p: Vec3,
+        max_distance: f32,
+        hint: Option<u32>,
+    ) -> Option<PointHit> {
+        // Eight lanes where the tree's ISA has them (checked again here, as a tree can be
+        // given any ISA; the check is a cached load).
+        #[cfg(target_arch = "x86_64")]
+        if matches!(self.isa, Isa::Avx2 | Isa::Avx512)
+            && std::arch::is_x86_feature_detected!("avx2")
+        {
+            // SAFETY: the machine has AVX2, just checked.
+            return unsafe { self.search_avx2(mesh, p, max_distance, hint) };
+        }
+        self.search::<F4>(mesh, p, max_distance, hint)
+    }
+
+    /// [`WideBvh::closest_point_hinted`] with the leaves' bounds eight lanes (two blocks) at a
+    /// time.
+    ///
+    /// # Safety
+    /// The machine must have AVX2.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    unsafe fn search_avx2(
+        &self,
+        mesh: &TriangleMesh,
+        p: Vec3,
+        max_distance: f32,
+        hint: Option<u32>,
+    ) -> Option<PointHit> {
+        self.search::<lanes8::F8>(mesh, p, max_distance, hint)
+    }
+
+    /// The search, its leaves' bounds in lanes `F` (one block of four triangles at a time, or
+    /// two).
+    #[inline(always)]
+    fn search<F: Wide>(
         &self,
         mesh: &TriangleMesh,
         p: Vec3,
@@ -126,19 +167,19 @@ impl<const N: usize> WideBvh<N, TriangleBlocks> {
                 let blocks = &self.leaves.blocks[first..first + count.div_ceil(4) as usize];
                 // The bound, kept up to date as the leaf's lanes change it.
                 let mut b64 = bound(&best, estimate);
-                for (k, block) in blocks.iter().enumerate() {
-                    let lanes = (count as usize - 4 * k).min(4);
+                for (k, chunk) in blocks.chunks(F::BLOCKS).enumerate() {
+                    let lanes = (count as usize - 4 * F::BLOCKS * k).min(4 * F::BLOCKS);
                     // Rounded up (by at least an ulp), so the lanes kept include every one
                     // within `b64`.
                     let up = (b64 as f32) * (1.0 + f32::EPSILON);
-                    let Some((lower, kept)) = lower_bounds(block, pf, up) else {
+                    let Some((lower, kept)) = lower_bounds::<F>(chunk, pf, up) else {
                         continue;
                     };
                     let mut kept = kept & ((1 << lanes) - 1);
                     while kept != 0 {
                         let lane = kept.trailing_zeros() as usize;
                         kept &= kept - 1;
-                        let (lb, id) = (lower[lane], block.id[lane]);
+                        let (lb, id) = (lower[lane], chunk[lane / 4].id[lane % 4]);
                         if !lb.is_finite() {
                             // NaN (a degenerate triangle's lane or a sliver's) and infinity
                             // (a bound beyond single precision, at coordinates near 1e38):
@@ -163,7 +204,7 @@ impl<const N: usize> WideBvh<N, TriangleBlocks> {
                 continue;
             }
             let node = &self.nodes[child as usize];
-            let d = box_distances(node, pf);
+            let d = box_distances::<F, N>(node, pf);
             let b32 = bound(&best, estimate) as f32;
             // The children near enough, sorted by insertion (at most N), pushed farthest
             // first.
@@ -213,23 +254,36 @@ impl<const N: usize> ClosestPointTree for WideBvh<N, TriangleBlocks> {
     }
 }
 
-/// The squared distances from `p` to a node's child boxes, four children at a time (an
-/// unused slot's empty box gives infinity or NaN, and is skipped by its `EMPTY` child).
+/// The squared distances from `p` to a node's child boxes, four or eight children at a time
+/// (an unused slot's empty box gives infinity or NaN, and is skipped by its `EMPTY` child).
 #[inline(always)]
-fn box_distances<const N: usize>(node: &super::WideNode<N>, p: [f32; 3]) -> [f32; N] {
+fn box_distances<F: Wide, const N: usize>(node: &super::WideNode<N>, p: [f32; 3]) -> [f32; N] {
+    // In lanes of `F` where they divide the width (eight children in one AVX register), else
+    // four at a time.
+    if N.is_multiple_of(4 * F::BLOCKS) {
+        in_lanes::<F, N>(node, p)
+    } else {
+        in_lanes::<F4, N>(node, p)
+    }
+}
+
+#[inline(always)]
+fn in_lanes<F: Wide, const N: usize>(node: &super::WideNode<N>, p: [f32; 3]) -> [f32; N] {
+    let k = 4 * F::BLOCKS;
     let mut out = [0f32; N];
-    let zero = F4::splat(0.0);
-    for half in 0..N / 4 {
+    let zero = F::splat(0.0);
+    for part in 0..N / k {
         let mut sum = zero;
         for (axis, &pa) in p.iter().enumerate() {
-            let at = |row: &[f32; N]| F4::load(row[4 * half..4 * half + 4].try_into().expect("4"));
-            let q = F4::splat(pa);
-            let gap = (at(&node.min[axis]) - q)
-                .max(q - at(&node.max[axis]))
-                .max(zero);
+            let q = F::splat(pa);
+            let (lo, hi) = (
+                F::row(&node.min[axis][k * part..]),
+                F::row(&node.max[axis][k * part..]),
+            );
+            let gap = (lo - q).max(q - hi).max(zero);
             sum = sum + gap * gap;
         }
-        out[4 * half..4 * half + 4].copy_from_slice(&sum.store());
+        out[k * part..k * part + k].copy_from_slice(&sum.store8()[..k]);
     }
     out
 }
@@ -321,11 +375,6 @@ mod lanes4 {
         pub(super) fn or(self, o: M4) -> M4 {
             M4(unsafe { _mm_or_ps(self.0, o.0) })
         }
-        /// No lane set.
-        #[inline(always)]
-        pub(super) fn none(self) -> bool {
-            self.bits() == 0
-        }
         /// The lanes set, a bit a lane.
         #[inline(always)]
         pub(super) fn bits(self) -> u32 {
@@ -414,59 +463,247 @@ mod lanes4 {
                 }
             }))
         }
-        pub(super) fn none(self) -> bool {
-            self.bits() == 0
-        }
         pub(super) fn bits(self) -> u32 {
             (0..4).fold(0, |m, i| m | ((self.0[i].to_bits() != 0) as u32) << i)
         }
     }
 }
 
-/// Three rows of four lanes: a vector per lane.
-#[derive(Clone, Copy)]
-struct V4([F4; 3]);
+/// Lanes of `f32` the leaves' bounds are computed in: [`F4`] (one block) or, with AVX,
+/// `F8` (two blocks, the second's triangles in the upper four lanes). Each lane's
+/// operations are the same in both, so each lane's bound is the same.
+trait Wide:
+    Copy
+    + std::ops::Add<Output = Self>
+    + std::ops::Sub<Output = Self>
+    + std::ops::Mul<Output = Self>
+    + std::ops::Div<Output = Self>
+{
+    type Mask: Copy;
+    /// Blocks of four triangles a value spans.
+    const BLOCKS: usize;
+    fn splat(x: f32) -> Self;
+    /// Row `axis` of corner `c` of `blocks` (one or [`Wide::BLOCKS`]; with fewer, the
+    /// missing lanes repeat the first block's).
+    fn corners(blocks: &[TriangleBlock], c: usize, axis: usize) -> Self;
+    /// The first `4 * BLOCKS` floats of `row` (which has at least that many).
+    fn row(row: &[f32]) -> Self;
+    fn min(self, o: Self) -> Self;
+    fn max(self, o: Self) -> Self;
+    fn ge(self, o: Self) -> Self::Mask;
+    fn le(self, o: Self) -> Self::Mask;
+    fn is_nan(self) -> Self::Mask;
+    /// The lanes, in the first `4 * BLOCKS` of eight.
+    fn store8(self) -> [f32; 8];
+    fn and(m: Self::Mask, o: Self::Mask) -> Self::Mask;
+    fn or(m: Self::Mask, o: Self::Mask) -> Self::Mask;
+    /// Lanes of `yes` where `m` is set, of `no` elsewhere.
+    fn select(m: Self::Mask, yes: Self, no: Self) -> Self;
+    /// The lanes set, a bit a lane.
+    fn bits(m: Self::Mask) -> u32;
+}
 
-impl V4 {
+impl Wide for F4 {
+    type Mask = M4;
+    const BLOCKS: usize = 1;
     #[inline(always)]
-    fn sub(self, o: V4) -> V4 {
-        V4([self.0[0] - o.0[0], self.0[1] - o.0[1], self.0[2] - o.0[2]])
+    fn splat(x: f32) -> Self {
+        F4::splat(x)
+    }
+    #[inline(always)]
+    fn corners(blocks: &[TriangleBlock], c: usize, axis: usize) -> Self {
+        F4::load(&blocks[0].v[c][axis])
+    }
+    #[inline(always)]
+    fn row(row: &[f32]) -> Self {
+        F4::load(row[..4].try_into().expect("four floats"))
+    }
+    #[inline(always)]
+    fn min(self, o: Self) -> Self {
+        F4::min(self, o)
+    }
+    #[inline(always)]
+    fn max(self, o: Self) -> Self {
+        F4::max(self, o)
+    }
+    #[inline(always)]
+    fn ge(self, o: Self) -> M4 {
+        F4::ge(self, o)
+    }
+    #[inline(always)]
+    fn le(self, o: Self) -> M4 {
+        F4::le(self, o)
+    }
+    #[inline(always)]
+    fn is_nan(self) -> M4 {
+        F4::is_nan(self)
+    }
+    #[inline(always)]
+    fn store8(self) -> [f32; 8] {
+        let [a, b, c, d] = self.store();
+        [a, b, c, d, 0.0, 0.0, 0.0, 0.0]
+    }
+    #[inline(always)]
+    fn and(m: M4, o: M4) -> M4 {
+        m.and(o)
+    }
+    #[inline(always)]
+    fn or(m: M4, o: M4) -> M4 {
+        m.or(o)
+    }
+    #[inline(always)]
+    fn select(m: M4, yes: Self, no: Self) -> Self {
+        m.select(yes, no)
+    }
+    #[inline(always)]
+    fn bits(m: M4) -> u32 {
+        m.bits()
+    }
+}
+
+/// Eight lanes in an AVX register: two blocks' triangles.
+#[cfg(target_arch = "x86_64")]
+mod lanes8 {
+    use super::{TriangleBlock, Wide};
+    use std::arch::x86_64::*;
+
+    #[derive(Clone, Copy)]
+    pub(super) struct F8(__m256);
+
+    // SAFETY (every block below): reached only from `search_avx2`, compiled with AVX2 and
+    // called once the machine is known to have it.
+    macro_rules! op {
+        ($trait:ident, $method:ident, $intr:ident) => {
+            impl std::ops::$trait for F8 {
+                type Output = F8;
+                #[inline(always)]
+                fn $method(self, o: F8) -> F8 {
+                    F8(unsafe { $intr(self.0, o.0) })
+                }
+            }
+        };
+    }
+    op!(Add, add, _mm256_add_ps);
+    op!(Sub, sub, _mm256_sub_ps);
+    op!(Mul, mul, _mm256_mul_ps);
+    op!(Div, div, _mm256_div_ps);
+
+    impl Wide for F8 {
+        type Mask = __m256;
+        const BLOCKS: usize = 2;
+        #[inline(always)]
+        fn splat(x: f32) -> Self {
+            F8(unsafe { _mm256_set1_ps(x) })
+        }
+        #[inline(always)]
+        fn corners(blocks: &[TriangleBlock], c: usize, axis: usize) -> Self {
+            let first = &blocks[0].v[c][axis];
+            let second = blocks.get(1).map_or(first, |b| &b.v[c][axis]);
+            F8(unsafe { _mm256_loadu2_m128(second.as_ptr(), first.as_ptr()) })
+        }
+        #[inline(always)]
+        fn row(row: &[f32]) -> Self {
+            let row: &[f32; 8] = row[..8].try_into().expect("eight floats");
+            F8(unsafe { _mm256_loadu_ps(row.as_ptr()) })
+        }
+        /// `minps`: where a lane is NaN, the second operand's (as [`super::F4::min`]).
+        #[inline(always)]
+        fn min(self, o: Self) -> Self {
+            F8(unsafe { _mm256_min_ps(self.0, o.0) })
+        }
+        #[inline(always)]
+        fn max(self, o: Self) -> Self {
+            F8(unsafe { _mm256_max_ps(self.0, o.0) })
+        }
+        #[inline(always)]
+        fn ge(self, o: Self) -> __m256 {
+            unsafe { _mm256_cmp_ps::<_CMP_GE_OS>(self.0, o.0) }
+        }
+        #[inline(always)]
+        fn le(self, o: Self) -> __m256 {
+            unsafe { _mm256_cmp_ps::<_CMP_LE_OS>(self.0, o.0) }
+        }
+        #[inline(always)]
+        fn is_nan(self) -> __m256 {
+            unsafe { _mm256_cmp_ps::<_CMP_UNORD_Q>(self.0, self.0) }
+        }
+        #[inline(always)]
+        fn store8(self) -> [f32; 8] {
+            let mut out = [0.0; 8];
+            unsafe { _mm256_storeu_ps(out.as_mut_ptr(), self.0) };
+            out
+        }
+        #[inline(always)]
+        fn and(m: __m256, o: __m256) -> __m256 {
+            unsafe { _mm256_and_ps(m, o) }
+        }
+        #[inline(always)]
+        fn or(m: __m256, o: __m256) -> __m256 {
+            unsafe { _mm256_or_ps(m, o) }
+        }
+        #[inline(always)]
+        fn select(m: __m256, yes: Self, no: Self) -> Self {
+            F8(unsafe { _mm256_blendv_ps(no.0, yes.0, m) })
+        }
+        #[inline(always)]
+        fn bits(m: __m256) -> u32 {
+            unsafe { _mm256_movemask_ps(m) as u32 }
+        }
+    }
+}
+
+/// Three rows of lanes: a vector per lane.
+#[derive(Clone, Copy)]
+struct V<F>([F; 3]);
+
+impl<F: Wide> V<F> {
+    #[inline(always)]
+    fn sub(self, o: V<F>) -> V<F> {
+        V([self.0[0] - o.0[0], self.0[1] - o.0[1], self.0[2] - o.0[2]])
     }
 
     #[inline(always)]
-    fn dot(self, o: V4) -> F4 {
+    fn dot(self, o: V<F>) -> F {
         self.0[0] * o.0[0] + self.0[1] * o.0[1] + self.0[2] * o.0[2]
     }
 
     #[inline(always)]
-    fn cross(self, o: V4) -> V4 {
+    fn cross(self, o: V<F>) -> V<F> {
         let ([x, y, z], [a, b, c]) = (self.0, o.0);
-        V4([y * c - z * b, z * a - x * c, x * b - y * a])
+        V([y * c - z * b, z * a - x * c, x * b - y * a])
     }
 
     #[inline(always)]
-    fn scale(self, t: F4) -> V4 {
-        V4([self.0[0] * t, self.0[1] * t, self.0[2] * t])
+    fn scale(self, t: F) -> V<F> {
+        V([self.0[0] * t, self.0[1] * t, self.0[2] * t])
     }
 }
 
-/// Lower bounds on the squared distances from `p` to a block's four triangles, in single
-/// precision (before the margins): the squared distance to the plane where `p` projects
-/// inside the triangle, else to the nearest edge. A lane whose triangle is a sliver (its
-/// corners' cross product tiny beside its edges) gets 0, so it is always tested exactly; a
-/// degenerate triangle's lane (NaN corners) gets NaN, which the caller tests too.
+/// Lower bounds on the squared distances from `p` to the triangles of `blocks` (one block, or
+/// two with eight lanes), in single precision (before the margins): the squared distance to
+/// the plane where `p` projects inside the triangle, else to the nearest edge. A lane whose
+/// triangle is a sliver (its corners' cross product tiny beside its edges) or degenerate
+/// (NaN corners) gets NaN, so the caller tests it exactly. With the mask of the lanes the
+/// caller must look at (within `bound`, or NaN or infinite); `None` when there are none.
 #[inline(always)]
-fn lower_bounds(block: &TriangleBlock, p: [f32; 3], bound: f32) -> Option<([f32; 4], u32)> {
-    let corner = |c: usize| {
-        V4([
-            F4::load(&block.v[c][0]),
-            F4::load(&block.v[c][1]),
-            F4::load(&block.v[c][2]),
+fn lower_bounds<F: Wide>(
+    blocks: &[TriangleBlock],
+    p: [f32; 3],
+    bound: f32,
+) -> Option<([f32; 8], u32)> {
+    // Functions rather than closures, here and below: a closure is compiled without the
+    // caller's target features, so with eight lanes its AVX operations became calls.
+    #[inline(always)]
+    fn corner<F: Wide>(blocks: &[TriangleBlock], c: usize) -> V<F> {
+        V([
+            F::corners(blocks, c, 0),
+            F::corners(blocks, c, 1),
+            F::corners(blocks, c, 2),
         ])
-    };
-    let (a, b, c) = (corner(0), corner(1), corner(2));
-    let p = V4(p.map(F4::splat));
-    let zero = F4::splat(0.0);
+    }
+    let (a, b, c) = (corner::<F>(blocks, 0), corner(blocks, 1), corner(blocks, 2));
+    let p = V(p.map(F::splat));
+    let zero = F::splat(0.0);
     // First the triangles' boxes, which cost a fifth as much: a block whose four boxes are
     // all beyond the bound is done (unless a lane is a degenerate triangle's NaN).
     let mut boxed = zero;
@@ -478,7 +715,7 @@ fn lower_bounds(block: &TriangleBlock, p: [f32; 3], bound: f32) -> Option<([f32;
         let gap = (lo - p.0[k]).max(p.0[k] - hi).max(zero);
         boxed = boxed + gap * gap;
     }
-    if boxed.le(F4::splat(bound)).none() && a.0[0].is_nan().none() {
+    if F::bits(F::or(boxed.le(F::splat(bound)), a.0[0].is_nan())) == 0 {
         return None;
     }
     let (ab, bc, ca) = (b.sub(a), c.sub(b), a.sub(c));
@@ -486,35 +723,33 @@ fn lower_bounds(block: &TriangleBlock, p: [f32; 3], bound: f32) -> Option<([f32;
     let n = ab.cross(c.sub(a));
     let nn = n.dot(n);
     // Inside the prism over the triangle: p is on the inner side of all three edges.
-    let inside = ab
-        .cross(ap)
-        .dot(n)
-        .ge(zero)
-        .and(bc.cross(bp).dot(n).ge(zero))
-        .and(ca.cross(cp).dot(n).ge(zero));
+    let inside = F::and(
+        F::and(ab.cross(ap).dot(n).ge(zero), bc.cross(bp).dot(n).ge(zero)),
+        ca.cross(cp).dot(n).ge(zero),
+    );
     let h = n.dot(ap);
     let plane = h * h / nn;
-    let one = F4::splat(1.0);
-    let edge = |d: V4, sp: V4| {
-        let t = (sp.dot(d) / d.dot(d)).max(zero).min(one);
+    /// The squared distance from the point (`sp` from the edge's start) to the edge `d`.
+    #[inline(always)]
+    fn edge<F: Wide>(d: V<F>, sp: V<F>) -> F {
+        let t = (sp.dot(d) / d.dot(d)).max(F::splat(0.0)).min(F::splat(1.0));
         let e = sp.sub(d.scale(t));
         e.dot(e)
-    };
+    }
     let edges = edge(ab, ap).min(edge(bc, bp)).min(edge(ca, cp));
     let longest = ab.dot(ab).max(bc.dot(bc)).max(ca.dot(ca));
-    let sliver = (nn - F4::splat(1e-6) * longest * longest).le(zero);
+    let sliver = (nn - F::splat(1e-6) * longest * longest).le(zero);
     // A sliver's estimate is not to be trusted either way: NaN, so the caller tests it
     // exactly (as it does a degenerate triangle).
-    let lower = sliver.select(F4::splat(f32::NAN), inside.select(plane, edges));
+    let lower = F::select(sliver, F::splat(f32::NAN), F::select(inside, plane, edges));
     // NaN corners make `nn` NaN: keep the lane NaN so the caller tests it exactly.
-    let lower = nn.is_nan().select(nn, lower);
+    let lower = F::select(nn.is_nan(), nn, lower);
     // The lanes the caller looks at: within the bound, or with no estimate (NaN, infinity).
-    let kept = lower
-        .le(F4::splat(bound))
-        .or(lower.ge(F4::splat(f32::INFINITY)))
-        .or(lower.is_nan())
-        .bits();
-    (kept != 0).then(|| (lower.store(), kept))
+    let kept = F::bits(F::or(
+        F::or(lower.le(F::splat(bound)), lower.ge(F::splat(f32::INFINITY))),
+        lower.is_nan(),
+    ));
+    (kept != 0).then(|| (lower.store8(), kept))
 }
 
 #[cfg(test)]
@@ -563,10 +798,23 @@ mod tests {
                 WideBvh::<8, TriangleBlocks>::over_triangles(&bvh, &mesh.triangles, Isa::best());
             let w4 =
                 WideBvh::<4, TriangleBlocks>::over_triangles(&bvh, &mesh.triangles, Isa::best());
+            // Every ISA's leaves: four lanes (SSE, the baseline) and eight (AVX2, AVX-512).
+            let on_every_isa: Vec<_> = Isa::ALL
+                .into_iter()
+                .filter(|i| i.available())
+                .map(|isa| w8.clone().with_isa(isa))
+                .collect();
             for &p in &points {
                 for max in [f32::INFINITY, 0.3] {
                     let want = Brute.closest_point(&mesh, p, max);
-                    assert_eq!(w8.closest_point(&mesh, p, max), want, "{kind} 8 at {p}");
+                    for w in &on_every_isa {
+                        let isa = w.isa();
+                        assert_eq!(
+                            w.closest_point(&mesh, p, max),
+                            want,
+                            "{kind} 8 {isa:?} at {p}"
+                        );
+                    }
                     assert_eq!(w4.closest_point(&mesh, p, max), want, "{kind} 4 at {p}");
                 }
             }
@@ -602,21 +850,36 @@ mod tests {
         }
         let mesh = TriangleMesh::new(tris);
         let bvh = Bvh::build_primitives(&mesh, &BuildOptions::default()).unwrap();
-        let w = WideBvh::<8, TriangleBlocks>::over_triangles(&bvh, &mesh.triangles, Isa::best());
+        for isa in Isa::ALL.into_iter().filter(|i| i.available()) {
+            let w = WideBvh::<8, TriangleBlocks>::over_triangles(&bvh, &mesh.triangles, isa);
+            ties_go_to_the_lowest_index(&w, &mesh, apex);
+        }
+    }
+
+    fn ties_go_to_the_lowest_index(
+        w: &WideBvh<8, TriangleBlocks>,
+        mesh: &TriangleMesh,
+        apex: Vec3,
+    ) {
+        let isa = w.isa();
         for h in [0.01f32, 1.0, 30.0] {
             let p = apex + Vec3::new(0.0, 0.0, h);
-            let want = Brute.closest_point(&mesh, p, f32::INFINITY);
+            let want = Brute.closest_point(mesh, p, f32::INFINITY);
             assert_eq!(
                 want.map(|w| w.prim),
                 Some(0),
                 "brute force picks the lowest index"
             );
-            assert_eq!(w.closest_point(&mesh, p, f32::INFINITY), want, "height {h}");
+            assert_eq!(
+                w.closest_point(mesh, p, f32::INFINITY),
+                want,
+                "{isa:?}, height {h}"
+            );
             for hint in [None, Some(7), Some(47)] {
                 assert_eq!(
-                    w.closest_point_hinted(&mesh, p, f32::INFINITY, hint),
+                    w.closest_point_hinted(mesh, p, f32::INFINITY, hint),
                     want,
-                    "height {h}, hint {hint:?}"
+                    "{isa:?}, height {h}, hint {hint:?}"
                 );
             }
         }
