@@ -1,4 +1,4 @@
-use glam::Vec3;
+use glam::{BVec3A, Vec3, Vec3A};
 
 use super::{Aabb, Hit, PreparedRay};
 use crate::bvh::traverse::cull_limit;
@@ -31,32 +31,47 @@ impl Triangle {
     /// Conservative: a point of the triangle on one side lies in that side's box. The points
     /// where edges cross the plane are rounded, so each is widened by a few units in the last
     /// place of the edge's coordinates before the boxes are grown by it.
+    ///
+    /// The corners are in SIMD registers and the axis's coordinates read once, with the axis
+    /// set by a lane mask: indexing glam's vectors by a run-time axis had been a branch per
+    /// read, about 500 instructions a call (callgrind, `sbvh` on fandisk), four fifths of the
+    /// whole build. The operations on each coordinate are those of the plain version, so the
+    /// boxes are the same, bit for bit.
     pub fn split_bounds(&self, axis: usize, pos: f32, within: &Aabb) -> Option<(Aabb, Aabb)> {
         if self.is_degenerate() {
             return None;
         }
-        let (mut left, mut right) = (Aabb::EMPTY, Aabb::EMPTY);
+        assert!(axis < 3, "axis {axis} of a 3D box");
+        let corner = self.v.map(Vec3A::from);
+        let coord = self.v.map(|p| p.to_array()[axis]);
+        let on_axis = BVec3A::new(axis == 0, axis == 1, axis == 2);
+        let plane = Vec3A::splat(pos);
+        let (mut left_min, mut left_max) = (Vec3A::INFINITY, Vec3A::NEG_INFINITY);
+        let (mut right_min, mut right_max) = (Vec3A::INFINITY, Vec3A::NEG_INFINITY);
         for k in 0..3 {
-            let (p, q) = (self.v[k], self.v[(k + 1) % 3]);
-            if p[axis] <= pos {
-                left = left.union_point(p);
+            let next = if k == 2 { 0 } else { k + 1 };
+            let (p, q) = (corner[k], corner[next]);
+            let (pa, qa) = (coord[k], coord[next]);
+            if pa <= pos {
+                (left_min, left_max) = (left_min.min(p), left_max.max(p));
             }
-            if p[axis] >= pos {
-                right = right.union_point(p);
+            if pa >= pos {
+                (right_min, right_max) = (right_min.min(p), right_max.max(p));
             }
-            if (p[axis] < pos && pos < q[axis]) || (q[axis] < pos && pos < p[axis]) {
-                let t = (pos - p[axis]) / (q[axis] - p[axis]);
-                let mut x = p + (q - p) * t;
-                x[axis] = pos;
+            if (pa < pos && pos < qa) || (qa < pos && pos < pa) {
+                let t = (pos - pa) / (qa - pa);
+                let x = p + (q - p) * t;
                 let slack = p.abs().max(q.abs()) * (8.0 * f32::EPSILON);
-                let mut lo = x - slack;
-                let mut hi = x + slack;
-                (lo[axis], hi[axis]) = (pos, pos);
-                let crossing = Aabb::new(lo, hi);
-                left = left.union(crossing);
-                right = right.union(crossing);
+                let lo = Vec3A::select(on_axis, plane, x - slack);
+                let hi = Vec3A::select(on_axis, plane, x + slack);
+                (left_min, left_max) = (left_min.min(lo), left_max.max(hi));
+                (right_min, right_max) = (right_min.min(lo), right_max.max(hi));
             }
         }
+        let (left, right) = (
+            Aabb::new(left_min.into(), left_max.into()),
+            Aabb::new(right_min.into(), right_max.into()),
+        );
         let (left_part, right_part) = within.split_at(axis, pos);
         Some((
             left.intersection(&left_part),
