@@ -68,14 +68,23 @@ impl Triangle {
                 (right_min, right_max) = (right_min.min(lo), right_max.max(hi));
             }
         }
-        let (left, right) = (
-            Aabb::new(left_min.into(), left_max.into()),
-            Aabb::new(right_min.into(), right_max.into()),
-        );
-        let (left_part, right_part) = within.split_at(axis, pos);
+        // Each side within its part of `within` (`Aabb::split_at` then `Aabb::intersection`,
+        // in lanes): the plane bounds the left part's max and the right part's min on the
+        // axis. A part that is empty leaves the side's box empty either way.
+        let (within_min, within_max) = (Vec3A::from(within.min), Vec3A::from(within.max));
+        let left_part_max = Vec3A::select(on_axis, within_max.min(plane), within_max);
+        let right_part_min = Vec3A::select(on_axis, within_min.max(plane), within_min);
+        let boxed = |min: Vec3A, max: Vec3A| {
+            let b = Aabb::new(min.into(), max.into());
+            if b.is_empty() {
+                Aabb::EMPTY
+            } else {
+                b
+            }
+        };
         Some((
-            left.intersection(&left_part),
-            right.intersection(&right_part),
+            boxed(left_min.max(within_min), left_max.min(left_part_max)),
+            boxed(right_min.max(right_part_min), right_max.min(within_max)),
         ))
     }
 
