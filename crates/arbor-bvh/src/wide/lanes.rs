@@ -39,8 +39,61 @@ pub(crate) trait Lanes<const N: usize>: Copy {
     /// `|x|` per lane (the sign bit cleared).
     fn abs(self) -> Self;
     fn store(self, out: &mut [f32; N]);
-    /// Bit `i` set where lane `i`'s sign bit is (-0 and NaNs with it included).
+    /// Bit `i` set where lane `i`'s sign bit is (-0 and NaNs with it included): of a lane
+    /// mask ([`Lanes::le_lanes`]), the lanes set.
     fn sign_mask(self) -> u32;
+
+    // Masks as lanes (all bits set where true, none elsewhere), for branch-free selects: the
+    // closest-point search's leaf bounds ([`super::nearest`]). Lane by lane here; the four-
+    // and eight-lane types that search runs on override them.
+
+    /// All bits set in lane `i` where `self <= o` (not for NaN).
+    #[inline(always)]
+    fn le_lanes(self, o: Self) -> Self {
+        Self::from_mask(self.le_mask(o))
+    }
+    /// All bits set in lane `i` where `self >= o` (not for NaN).
+    #[inline(always)]
+    fn ge_lanes(self, o: Self) -> Self {
+        Self::from_mask(o.le_mask(self))
+    }
+    /// All bits set in the lanes that are NaN.
+    #[inline(always)]
+    fn nan_lanes(self) -> Self {
+        Self::from_mask(!self.eq_mask(self) & ((1u64 << N) - 1) as u32)
+    }
+    /// The bits of each lane and-ed with `o`'s.
+    #[inline(always)]
+    fn and_bits(self, o: Self) -> Self {
+        let (mut a, mut b) = ([0f32; N], [0f32; N]);
+        self.store(&mut a);
+        o.store(&mut b);
+        Self::load(&std::array::from_fn(|i| {
+            f32::from_bits(a[i].to_bits() & b[i].to_bits())
+        }))
+    }
+    /// Of a lane mask `self`, `yes`'s lanes where it is set and `no`'s elsewhere.
+    #[inline(always)]
+    fn select(self, yes: Self, no: Self) -> Self {
+        let (mut m, mut y, mut n) = ([0f32; N], [0f32; N], [0f32; N]);
+        self.store(&mut m);
+        yes.store(&mut y);
+        no.store(&mut n);
+        Self::load(&std::array::from_fn(|i| {
+            if m[i].to_bits() != 0 {
+                y[i]
+            } else {
+                n[i]
+            }
+        }))
+    }
+    /// The lane mask of bit mask `m`: all bits set in lane `i` where bit `i` is.
+    #[inline(always)]
+    fn from_mask(m: u32) -> Self {
+        Self::load(&std::array::from_fn(|i| {
+            f32::from_bits(if m >> i & 1 != 0 { !0 } else { 0 })
+        }))
+    }
     /// N rows of eight floats written as eight rows of N (`rows[r][i] = m[i][r]`): N rays'
     /// origins, directions, `tmin` and `tmax`, one row of lanes each, for a packet.
     #[inline(always)]
@@ -72,9 +125,40 @@ pub(crate) trait Lanes<const N: usize>: Copy {
     }
 }
 
+/// `+ - * /` for a lanes type, as its [`Lanes`] methods (for formulas that read better with
+/// operators: the closest-point search's, [`super::nearest`]).
+macro_rules! operators {
+    ($t:ty, $n:expr $(, $g:tt)?) => {
+        operators!(@one $t, $n, Add, add $(, $g)?);
+        operators!(@one $t, $n, Sub, sub $(, $g)?);
+        operators!(@one $t, $n, Mul, mul $(, $g)?);
+        operators!(@one $t, $n, Div, div $(, $g)?);
+    };
+    (@one $t:ty, $n:expr, $trait:ident, $method:ident) => {
+        impl std::ops::$trait for $t {
+            type Output = $t;
+            #[inline(always)]
+            fn $method(self, o: $t) -> $t {
+                <$t as Lanes<$n>>::$method(self, o)
+            }
+        }
+    };
+    (@one $t:ty, $n:expr, $trait:ident, $method:ident, generic) => {
+        impl<const N: usize> std::ops::$trait for $t {
+            type Output = $t;
+            #[inline(always)]
+            fn $method(self, o: $t) -> $t {
+                <$t as Lanes<$n>>::$method(self, o)
+            }
+        }
+    };
+}
+
 /// The scalar reference: one lane at a time.
 #[derive(Clone, Copy)]
 pub(crate) struct Scalar<const N: usize>([f32; N]);
+
+operators!(Scalar<N>, N, generic);
 
 impl<const N: usize> Lanes<N> for Scalar<N> {
     #[inline(always)]
@@ -182,6 +266,8 @@ mod x86 {
     #[derive(Clone, Copy)]
     pub(crate) struct Sse(__m128);
 
+    operators!(Sse, 4);
+
     // SAFETY (all the blocks below): SSE and SSE2 are part of x86-64, so these intrinsics are
     // available on every machine this code is compiled for; the loads and stores take
     // references to arrays of exactly four floats (unaligned forms).
@@ -272,12 +358,36 @@ mod x86 {
         fn sign_mask(self) -> u32 {
             unsafe { _mm_movemask_ps(self.0) as u32 }
         }
+        // The lane masks with SSE2 alone: the closest-point search uses them in code compiled
+        // for the x86-64 baseline.
+        #[inline(always)]
+        fn le_lanes(self, o: Self) -> Self {
+            Sse(unsafe { _mm_cmple_ps(self.0, o.0) })
+        }
+        #[inline(always)]
+        fn ge_lanes(self, o: Self) -> Self {
+            Sse(unsafe { _mm_cmpge_ps(self.0, o.0) })
+        }
+        #[inline(always)]
+        fn nan_lanes(self) -> Self {
+            Sse(unsafe { _mm_cmpunord_ps(self.0, self.0) })
+        }
+        #[inline(always)]
+        fn and_bits(self, o: Self) -> Self {
+            Sse(unsafe { _mm_and_ps(self.0, o.0) })
+        }
+        #[inline(always)]
+        fn select(self, yes: Self, no: Self) -> Self {
+            Sse(unsafe { _mm_or_ps(_mm_and_ps(self.0, yes.0), _mm_andnot_ps(self.0, no.0)) })
+        }
     }
 
     /// Eight lanes in an AVX register. Only used inside functions compiled with AVX2 and
     /// FMA, which the caller checks the machine has before calling them.
     #[derive(Clone, Copy)]
     pub(crate) struct Avx2(__m256);
+
+    operators!(Avx2, 8);
 
     // SAFETY (all the blocks below): these are reached only from `#[target_feature(enable =
     // "avx2,fma")]` functions that run after `is_x86_feature_detected!` said yes to both; loads
@@ -361,6 +471,26 @@ mod x86 {
             Avx2::least(self.outside_to_inf(mask))
         }
         #[inline(always)]
+        fn le_lanes(self, o: Self) -> Self {
+            Avx2(unsafe { _mm256_cmp_ps::<_CMP_LE_OS>(self.0, o.0) })
+        }
+        #[inline(always)]
+        fn ge_lanes(self, o: Self) -> Self {
+            Avx2(unsafe { _mm256_cmp_ps::<_CMP_GE_OS>(self.0, o.0) })
+        }
+        #[inline(always)]
+        fn nan_lanes(self) -> Self {
+            Avx2(unsafe { _mm256_cmp_ps::<_CMP_UNORD_Q>(self.0, self.0) })
+        }
+        #[inline(always)]
+        fn and_bits(self, o: Self) -> Self {
+            Avx2(unsafe { _mm256_and_ps(self.0, o.0) })
+        }
+        #[inline(always)]
+        fn select(self, yes: Self, no: Self) -> Self {
+            Avx2(unsafe { _mm256_blendv_ps(no.0, yes.0, self.0) })
+        }
+        #[inline(always)]
         fn transpose_rays(m: &[[f32; 8]; 8], rows: &mut [[f32; 8]; 8]) {
             let t = Avx2::transpose(Avx2::rows(m));
             for (row, v) in rows.iter_mut().zip(t) {
@@ -370,6 +500,12 @@ mod x86 {
     }
 
     impl Avx2 {
+        /// Four floats in the lower lanes and four in the upper.
+        #[inline(always)]
+        pub(crate) fn load_halves(lo: &[f32; 4], hi: &[f32; 4]) -> Self {
+            Avx2(unsafe { _mm256_loadu2_m128(hi.as_ptr(), lo.as_ptr()) })
+        }
+
         /// The lanes not in `mask` (its low 8 bits) replaced by infinity.
         #[inline(always)]
         pub(super) fn outside_to_inf(self, mask: u32) -> Self {
@@ -690,6 +826,81 @@ mod x86_wide {
 mod tests {
     use super::*;
     use crate::SplitMix64;
+
+    /// The bits of `N` lanes.
+    fn bits<const N: usize, L: Lanes<N>>(v: L) -> [u32; N] {
+        let mut out = [0f32; N];
+        v.store(&mut out);
+        out.map(f32::to_bits)
+    }
+
+    /// The lane masks and selects of the SSE and AVX2 lanes against the scalar reference's,
+    /// bit for bit, with NaNs, infinities and zeros of both signs among the values.
+    #[test]
+    fn lane_masks_and_selects_are_the_scalar_ones() {
+        let mut rng = SplitMix64::new(11);
+        let avx2 = std::arch::is_x86_feature_detected!("avx2")
+            && std::arch::is_x86_feature_detected!("fma");
+        for _ in 0..10_000 {
+            let mut value = || match rng.next_u64() % 6 {
+                0 => 0.0,
+                1 => -0.0,
+                2 => f32::NAN,
+                3 => f32::INFINITY,
+                _ => (rng.next_f32() - 0.5) * 4.0,
+            };
+            let (a, b, c): ([f32; 8], [f32; 8], [f32; 8]) = (
+                std::array::from_fn(|_| value()),
+                std::array::from_fn(|_| value()),
+                std::array::from_fn(|_| value()),
+            );
+            let (sa, sb, sc) = (Scalar(a), Scalar(b), Scalar(c));
+            let want = [
+                bits(sa.le_lanes(sb)),
+                bits(sa.ge_lanes(sb)),
+                bits(sa.nan_lanes()),
+                bits(sa.le_lanes(sb).and_bits(sa.ge_lanes(sc))),
+                bits(sa.le_lanes(sc).select(sb, sc)),
+            ];
+            if avx2 {
+                // SAFETY: the machine has AVX2 and FMA, just checked.
+                let got = unsafe { avx2_masks(a, b, c) };
+                assert_eq!(got, want, "{a:?} {b:?} {c:?}");
+            }
+            let half = |v: [f32; 8]| -> [f32; 4] { v[..4].try_into().unwrap() };
+            let (xa, xb, xc) = (
+                Sse::load(&half(a)),
+                Sse::load(&half(b)),
+                Sse::load(&half(c)),
+            );
+            let got = [
+                bits(xa.le_lanes(xb)),
+                bits(xa.ge_lanes(xb)),
+                bits(xa.nan_lanes()),
+                bits(xa.le_lanes(xb).and_bits(xa.ge_lanes(xc))),
+                bits(xa.le_lanes(xc).select(xb, xc)),
+            ];
+            assert_eq!(got, want.map(half_bits), "{a:?} {b:?} {c:?}");
+        }
+    }
+
+    fn half_bits(v: [u32; 8]) -> [u32; 4] {
+        v[..4].try_into().unwrap()
+    }
+
+    /// # Safety
+    /// The machine must have AVX2 and FMA.
+    #[target_feature(enable = "avx2,fma")]
+    unsafe fn avx2_masks(a: [f32; 8], b: [f32; 8], c: [f32; 8]) -> [[u32; 8]; 5] {
+        let (a, b, c) = (Avx2::load(&a), Avx2::load(&b), Avx2::load(&c));
+        [
+            bits(a.le_lanes(b)),
+            bits(a.ge_lanes(b)),
+            bits(a.nan_lanes()),
+            bits(a.le_lanes(b).and_bits(a.ge_lanes(c))),
+            bits(a.le_lanes(c).select(b, c)),
+        ]
+    }
 
     /// `masked_min` of the AVX2 and AVX2-pair lanes against the scalar fold, on masks of
     /// every size, with zeros of both signs and infinities among the values; and their

@@ -24,6 +24,7 @@
 
 use glam::Vec3;
 
+use super::lanes::Lanes;
 use super::leaves::TriangleBlock;
 use super::node::{EMPTY, LEAF};
 use super::{Isa, TriangleBlocks, WideBvh};
@@ -71,20 +72,22 @@ impl<const N: usize> WideBvh<N, TriangleBlocks> {
         #[cfg(target_arch = "x86_64")]
         if matches!(self.isa, Isa::Avx2 | Isa::Avx512)
             && std::arch::is_x86_feature_detected!("avx2")
+            && std::arch::is_x86_feature_detected!("fma")
         {
-            // SAFETY: the machine has AVX2, just checked.
+            // SAFETY: the machine has AVX2 and FMA, just checked.
             return unsafe { self.search_avx2(mesh, p, max_distance, hint) };
         }
-        self.search::<F4>(mesh, p, max_distance, hint)
+        self.search::<Four, 4>(mesh, p, max_distance, hint)
     }
 
     /// [`WideBvh::closest_point_hinted`] with the leaves' bounds eight lanes (two blocks) at a
     /// time.
     ///
     /// # Safety
-    /// The machine must have AVX2.
+    /// The machine must have AVX2 and FMA (the eight-lane type's contract; these bounds
+    /// fuse nothing).
     #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx2")]
+    #[target_feature(enable = "avx2,fma")]
     unsafe fn search_avx2(
         &self,
         mesh: &TriangleMesh,
@@ -92,13 +95,13 @@ impl<const N: usize> WideBvh<N, TriangleBlocks> {
         max_distance: f32,
         hint: Option<u32>,
     ) -> Option<PointHit> {
-        self.search::<lanes8::F8>(mesh, p, max_distance, hint)
+        self.search::<super::lanes::Avx2, 8>(mesh, p, max_distance, hint)
     }
 
-    /// The search, its leaves' bounds in lanes `F` (one block of four triangles at a time, or
+    /// The search, its leaves' bounds in `K` lanes of `W` (one block of four triangles at a time, or
     /// two).
     #[inline(always)]
-    fn search<F: Wide>(
+    fn search<W: Wide<K>, const K: usize>(
         &self,
         mesh: &TriangleMesh,
         p: Vec3,
@@ -167,12 +170,12 @@ impl<const N: usize> WideBvh<N, TriangleBlocks> {
                 let blocks = &self.leaves.blocks[first..first + count.div_ceil(4) as usize];
                 // The bound, kept up to date as the leaf's lanes change it.
                 let mut b64 = bound(&best, estimate);
-                for (k, chunk) in blocks.chunks(F::BLOCKS).enumerate() {
-                    let lanes = (count as usize - 4 * F::BLOCKS * k).min(4 * F::BLOCKS);
+                for (k, chunk) in blocks.chunks(W::BLOCKS).enumerate() {
+                    let lanes = (count as usize - K * k).min(K);
                     // Rounded up (by at least an ulp), so the lanes kept include every one
                     // within `b64`.
                     let up = (b64 as f32) * (1.0 + f32::EPSILON);
-                    let Some((lower, kept)) = lower_bounds::<F>(chunk, pf, up) else {
+                    let Some((lower, kept)) = lower_bounds::<W, K>(chunk, pf, up) else {
                         continue;
                     };
                     let mut kept = kept & ((1 << lanes) - 1);
@@ -204,7 +207,7 @@ impl<const N: usize> WideBvh<N, TriangleBlocks> {
                 continue;
             }
             let node = &self.nodes[child as usize];
-            let d = box_distances::<F, N>(node, pf);
+            let d = box_distances::<W, K, N>(node, pf);
             let b32 = bound(&best, estimate) as f32;
             // The children near enough, sorted by insertion (at most N), pushed farthest
             // first.
@@ -257,406 +260,119 @@ impl<const N: usize> ClosestPointTree for WideBvh<N, TriangleBlocks> {
 /// The squared distances from `p` to a node's child boxes, four or eight children at a time
 /// (an unused slot's empty box gives infinity or NaN, and is skipped by its `EMPTY` child).
 #[inline(always)]
-fn box_distances<F: Wide, const N: usize>(node: &super::WideNode<N>, p: [f32; 3]) -> [f32; N] {
-    // In lanes of `F` where they divide the width (eight children in one AVX register), else
+fn box_distances<W: Wide<K>, const K: usize, const N: usize>(
+    node: &super::WideNode<N>,
+    p: [f32; 3],
+) -> [f32; N] {
+    // In lanes of `W` where they divide the width (eight children in one AVX register), else
     // four at a time.
-    if N.is_multiple_of(4 * F::BLOCKS) {
-        in_lanes::<F, N>(node, p)
+    if N.is_multiple_of(K) {
+        in_lanes::<W, K, N>(node, p)
     } else {
-        in_lanes::<F4, N>(node, p)
+        in_lanes::<Four, 4, N>(node, p)
     }
 }
 
 #[inline(always)]
-fn in_lanes<F: Wide, const N: usize>(node: &super::WideNode<N>, p: [f32; 3]) -> [f32; N] {
-    let k = 4 * F::BLOCKS;
+fn in_lanes<W: Wide<K>, const K: usize, const N: usize>(
+    node: &super::WideNode<N>,
+    p: [f32; 3],
+) -> [f32; N] {
     let mut out = [0f32; N];
-    let zero = F::splat(0.0);
-    for part in 0..N / k {
+    let zero = W::splat(0.0);
+    for part in 0..N / K {
         let mut sum = zero;
         for (axis, &pa) in p.iter().enumerate() {
-            let q = F::splat(pa);
+            let q = W::splat(pa);
             let (lo, hi) = (
-                F::row(&node.min[axis][k * part..]),
-                F::row(&node.max[axis][k * part..]),
+                W::row(&node.min[axis][K * part..]),
+                W::row(&node.max[axis][K * part..]),
             );
-            let gap = (lo - q).max(q - hi).max(zero);
+            let gap = max(max(lo - q, q - hi), zero);
             sum = sum + gap * gap;
         }
-        out[k * part..k * part + k].copy_from_slice(&sum.store8()[..k]);
+        let lanes: &mut [f32; K] = (&mut out[K * part..K * part + K])
+            .try_into()
+            .expect("K lanes");
+        sum.store(lanes);
     }
     out
 }
 
-/// Four lanes of `f32`. On x86-64 one SSE register (SSE2 is part of the x86-64 baseline, so
-/// no run-time dispatch is needed): written as plain loops the compiler left these scalar, at
-/// 2.5 times the instructions of the whole binary-tree query. Elsewhere an array, lane by
-/// lane.
-#[derive(Clone, Copy)]
-struct F4(lanes4::Reg);
-
-/// A lane mask: all bits set where true.
-#[derive(Clone, Copy)]
-struct M4(lanes4::Reg);
-
+/// Four lanes of `f32`: on x86-64 one SSE register (SSE2 is part of the x86-64 baseline, so
+/// no run-time dispatch is needed: written as plain loops the compiler left these scalar, at
+/// 2.5 times the instructions of the whole binary-tree query); elsewhere lane by lane.
 #[cfg(target_arch = "x86_64")]
-mod lanes4 {
-    use super::{F4, M4};
-    use std::arch::x86_64::*;
-
-    pub(super) type Reg = __m128;
-
-    // SAFETY (every block below): SSE and SSE2 are enabled on every x86-64 target.
-    macro_rules! op {
-        ($trait:ident, $method:ident, $intr:ident) => {
-            impl std::ops::$trait for F4 {
-                type Output = F4;
-                #[inline(always)]
-                fn $method(self, o: F4) -> F4 {
-                    F4(unsafe { $intr(self.0, o.0) })
-                }
-            }
-        };
-    }
-    op!(Add, add, _mm_add_ps);
-    op!(Sub, sub, _mm_sub_ps);
-    op!(Mul, mul, _mm_mul_ps);
-    op!(Div, div, _mm_div_ps);
-
-    impl F4 {
-        #[inline(always)]
-        pub(super) fn load(v: &[f32; 4]) -> F4 {
-            F4(unsafe { _mm_loadu_ps(v.as_ptr()) })
-        }
-        #[inline(always)]
-        pub(super) fn splat(x: f32) -> F4 {
-            F4(unsafe { _mm_set1_ps(x) })
-        }
-        /// `minps`: where a lane is NaN, the second operand's.
-        #[inline(always)]
-        pub(super) fn min(self, o: F4) -> F4 {
-            F4(unsafe { _mm_min_ps(self.0, o.0) })
-        }
-        #[inline(always)]
-        pub(super) fn max(self, o: F4) -> F4 {
-            F4(unsafe { _mm_max_ps(self.0, o.0) })
-        }
-        #[inline(always)]
-        pub(super) fn ge(self, o: F4) -> M4 {
-            M4(unsafe { _mm_cmpge_ps(self.0, o.0) })
-        }
-        #[inline(always)]
-        pub(super) fn le(self, o: F4) -> M4 {
-            M4(unsafe { _mm_cmple_ps(self.0, o.0) })
-        }
-        #[inline(always)]
-        pub(super) fn is_nan(self) -> M4 {
-            M4(unsafe { _mm_cmpunord_ps(self.0, self.0) })
-        }
-        #[inline(always)]
-        pub(super) fn store(self) -> [f32; 4] {
-            let mut out = [0.0; 4];
-            unsafe { _mm_storeu_ps(out.as_mut_ptr(), self.0) };
-            out
-        }
-    }
-
-    impl M4 {
-        #[inline(always)]
-        pub(super) fn and(self, o: M4) -> M4 {
-            M4(unsafe { _mm_and_ps(self.0, o.0) })
-        }
-        /// Lanes of `yes` where set, of `no` elsewhere.
-        #[inline(always)]
-        pub(super) fn select(self, yes: F4, no: F4) -> F4 {
-            F4(unsafe { _mm_or_ps(_mm_and_ps(self.0, yes.0), _mm_andnot_ps(self.0, no.0)) })
-        }
-        #[inline(always)]
-        pub(super) fn or(self, o: M4) -> M4 {
-            M4(unsafe { _mm_or_ps(self.0, o.0) })
-        }
-        /// The lanes set, a bit a lane.
-        #[inline(always)]
-        pub(super) fn bits(self) -> u32 {
-            unsafe { _mm_movemask_ps(self.0) as u32 }
-        }
-    }
-}
-
+type Four = super::lanes::Sse;
 #[cfg(not(target_arch = "x86_64"))]
-mod lanes4 {
-    use super::{F4, M4};
+type Four = super::lanes::Scalar<4>;
 
-    pub(super) type Reg = [f32; 4];
-
-    fn zip(a: Reg, b: Reg, f: impl Fn(f32, f32) -> f32) -> Reg {
-        [0, 1, 2, 3].map(|i| f(a[i], b[i]))
-    }
-    fn mask(a: Reg, b: Reg, f: impl Fn(f32, f32) -> bool) -> M4 {
-        M4([0, 1, 2, 3].map(|i| {
-            if f(a[i], b[i]) {
-                f32::from_bits(!0)
-            } else {
-                0.0
-            }
-        }))
-    }
-    macro_rules! op {
-        ($trait:ident, $method:ident, $op:tt) => {
-            impl std::ops::$trait for F4 {
-                type Output = F4;
-                fn $method(self, o: F4) -> F4 {
-                    F4(zip(self.0, o.0, |a, b| a $op b))
-                }
-            }
-        };
-    }
-    op!(Add, add, +);
-    op!(Sub, sub, -);
-    op!(Mul, mul, *);
-    op!(Div, div, /);
-
-    impl F4 {
-        pub(super) fn load(v: &[f32; 4]) -> F4 {
-            F4(*v)
-        }
-        pub(super) fn splat(x: f32) -> F4 {
-            F4([x; 4])
-        }
-        pub(super) fn min(self, o: F4) -> F4 {
-            F4(zip(self.0, o.0, |a, b| if a < b { a } else { b }))
-        }
-        pub(super) fn max(self, o: F4) -> F4 {
-            F4(zip(self.0, o.0, |a, b| if a > b { a } else { b }))
-        }
-        pub(super) fn ge(self, o: F4) -> M4 {
-            mask(self.0, o.0, |a, b| a >= b)
-        }
-        pub(super) fn le(self, o: F4) -> M4 {
-            mask(self.0, o.0, |a, b| a <= b)
-        }
-        pub(super) fn is_nan(self) -> M4 {
-            mask(self.0, self.0, |a, _| a.is_nan())
-        }
-        pub(super) fn store(self) -> [f32; 4] {
-            self.0
-        }
-    }
-
-    impl M4 {
-        pub(super) fn and(self, o: M4) -> M4 {
-            M4(zip(self.0, o.0, |a, b| {
-                f32::from_bits(a.to_bits() & b.to_bits())
-            }))
-        }
-        pub(super) fn or(self, o: M4) -> M4 {
-            M4(zip(self.0, o.0, |a, b| {
-                f32::from_bits(a.to_bits() | b.to_bits())
-            }))
-        }
-        pub(super) fn select(self, yes: F4, no: F4) -> F4 {
-            F4([0, 1, 2, 3].map(|i| {
-                if self.0[i].to_bits() != 0 {
-                    yes.0[i]
-                } else {
-                    no.0[i]
-                }
-            }))
-        }
-        pub(super) fn bits(self) -> u32 {
-            (0..4).fold(0, |m, i| m | ((self.0[i].to_bits() != 0) as u32) << i)
-        }
-    }
-}
-
-/// Lanes of `f32` the leaves' bounds are computed in: [`F4`] (one block) or, with AVX,
-/// `F8` (two blocks, the second's triangles in the upper four lanes). Each lane's
+/// Lanes of `f32` the leaves' bounds are computed in: [`Four`] (one block) or, with AVX2,
+/// eight (two blocks, the second's triangles in the upper four lanes). Each lane's
 /// operations are the same in both, so each lane's bound is the same.
-trait Wide:
-    Copy
+trait Wide<const K: usize>:
+    Lanes<K>
     + std::ops::Add<Output = Self>
     + std::ops::Sub<Output = Self>
     + std::ops::Mul<Output = Self>
     + std::ops::Div<Output = Self>
 {
-    type Mask: Copy;
     /// Blocks of four triangles a value spans.
-    const BLOCKS: usize;
-    fn splat(x: f32) -> Self;
+    const BLOCKS: usize = K / 4;
     /// Row `axis` of corner `c` of `blocks` (one or [`Wide::BLOCKS`]; with fewer, the
     /// missing lanes repeat the first block's).
     fn corners(blocks: &[TriangleBlock], c: usize, axis: usize) -> Self;
-    /// The first `4 * BLOCKS` floats of `row` (which has at least that many).
-    fn row(row: &[f32]) -> Self;
-    fn min(self, o: Self) -> Self;
-    fn max(self, o: Self) -> Self;
-    fn ge(self, o: Self) -> Self::Mask;
-    fn le(self, o: Self) -> Self::Mask;
-    fn is_nan(self) -> Self::Mask;
-    /// The lanes, in the first `4 * BLOCKS` of eight.
-    fn store8(self) -> [f32; 8];
-    fn and(m: Self::Mask, o: Self::Mask) -> Self::Mask;
-    fn or(m: Self::Mask, o: Self::Mask) -> Self::Mask;
-    /// Lanes of `yes` where `m` is set, of `no` elsewhere.
-    fn select(m: Self::Mask, yes: Self, no: Self) -> Self;
-    /// The lanes set, a bit a lane.
-    fn bits(m: Self::Mask) -> u32;
-}
-
-impl Wide for F4 {
-    type Mask = M4;
-    const BLOCKS: usize = 1;
-    #[inline(always)]
-    fn splat(x: f32) -> Self {
-        F4::splat(x)
-    }
-    #[inline(always)]
-    fn corners(blocks: &[TriangleBlock], c: usize, axis: usize) -> Self {
-        F4::load(&blocks[0].v[c][axis])
-    }
+    /// The first `K` floats of `row` (which has at least that many).
     #[inline(always)]
     fn row(row: &[f32]) -> Self {
-        F4::load(row[..4].try_into().expect("four floats"))
+        Self::load(row[..K].try_into().expect("K floats"))
     }
-    #[inline(always)]
-    fn min(self, o: Self) -> Self {
-        F4::min(self, o)
-    }
-    #[inline(always)]
-    fn max(self, o: Self) -> Self {
-        F4::max(self, o)
-    }
-    #[inline(always)]
-    fn ge(self, o: Self) -> M4 {
-        F4::ge(self, o)
-    }
-    #[inline(always)]
-    fn le(self, o: Self) -> M4 {
-        F4::le(self, o)
-    }
-    #[inline(always)]
-    fn is_nan(self) -> M4 {
-        F4::is_nan(self)
-    }
+    /// The lanes, in the first `K` of eight.
     #[inline(always)]
     fn store8(self) -> [f32; 8] {
-        let [a, b, c, d] = self.store();
-        [a, b, c, d, 0.0, 0.0, 0.0, 0.0]
-    }
-    #[inline(always)]
-    fn and(m: M4, o: M4) -> M4 {
-        m.and(o)
-    }
-    #[inline(always)]
-    fn or(m: M4, o: M4) -> M4 {
-        m.or(o)
-    }
-    #[inline(always)]
-    fn select(m: M4, yes: Self, no: Self) -> Self {
-        m.select(yes, no)
-    }
-    #[inline(always)]
-    fn bits(m: M4) -> u32 {
-        m.bits()
+        let mut out = [0f32; 8];
+        self.store((&mut out[..K]).try_into().expect("at most eight lanes"));
+        out
     }
 }
 
-/// Eight lanes in an AVX register: two blocks' triangles.
+impl Wide<4> for Four {
+    #[inline(always)]
+    fn corners(blocks: &[TriangleBlock], c: usize, axis: usize) -> Self {
+        Four::load(&blocks[0].v[c][axis])
+    }
+}
+
 #[cfg(target_arch = "x86_64")]
-mod lanes8 {
-    use super::{TriangleBlock, Wide};
-    use std::arch::x86_64::*;
-
-    #[derive(Clone, Copy)]
-    pub(super) struct F8(__m256);
-
-    // SAFETY (every block below): reached only from `search_avx2`, compiled with AVX2 and
-    // called once the machine is known to have it.
-    macro_rules! op {
-        ($trait:ident, $method:ident, $intr:ident) => {
-            impl std::ops::$trait for F8 {
-                type Output = F8;
-                #[inline(always)]
-                fn $method(self, o: F8) -> F8 {
-                    F8(unsafe { $intr(self.0, o.0) })
-                }
-            }
-        };
+impl Wide<8> for super::lanes::Avx2 {
+    #[inline(always)]
+    fn corners(blocks: &[TriangleBlock], c: usize, axis: usize) -> Self {
+        let first = &blocks[0].v[c][axis];
+        let second = blocks.get(1).map_or(first, |b| &b.v[c][axis]);
+        Self::load_halves(first, second)
     }
-    op!(Add, add, _mm256_add_ps);
-    op!(Sub, sub, _mm256_sub_ps);
-    op!(Mul, mul, _mm256_mul_ps);
-    op!(Div, div, _mm256_div_ps);
+}
 
-    impl Wide for F8 {
-        type Mask = __m256;
-        const BLOCKS: usize = 2;
-        #[inline(always)]
-        fn splat(x: f32) -> Self {
-            F8(unsafe { _mm256_set1_ps(x) })
-        }
-        #[inline(always)]
-        fn corners(blocks: &[TriangleBlock], c: usize, axis: usize) -> Self {
-            let first = &blocks[0].v[c][axis];
-            let second = blocks.get(1).map_or(first, |b| &b.v[c][axis]);
-            F8(unsafe { _mm256_loadu2_m128(second.as_ptr(), first.as_ptr()) })
-        }
-        #[inline(always)]
-        fn row(row: &[f32]) -> Self {
-            let row: &[f32; 8] = row[..8].try_into().expect("eight floats");
-            F8(unsafe { _mm256_loadu_ps(row.as_ptr()) })
-        }
-        /// `minps`: where a lane is NaN, the second operand's (as [`super::F4::min`]).
-        #[inline(always)]
-        fn min(self, o: Self) -> Self {
-            F8(unsafe { _mm256_min_ps(self.0, o.0) })
-        }
-        #[inline(always)]
-        fn max(self, o: Self) -> Self {
-            F8(unsafe { _mm256_max_ps(self.0, o.0) })
-        }
-        #[inline(always)]
-        fn ge(self, o: Self) -> __m256 {
-            unsafe { _mm256_cmp_ps::<_CMP_GE_OS>(self.0, o.0) }
-        }
-        #[inline(always)]
-        fn le(self, o: Self) -> __m256 {
-            unsafe { _mm256_cmp_ps::<_CMP_LE_OS>(self.0, o.0) }
-        }
-        #[inline(always)]
-        fn is_nan(self) -> __m256 {
-            unsafe { _mm256_cmp_ps::<_CMP_UNORD_Q>(self.0, self.0) }
-        }
-        #[inline(always)]
-        fn store8(self) -> [f32; 8] {
-            let mut out = [0.0; 8];
-            unsafe { _mm256_storeu_ps(out.as_mut_ptr(), self.0) };
-            out
-        }
-        #[inline(always)]
-        fn and(m: __m256, o: __m256) -> __m256 {
-            unsafe { _mm256_and_ps(m, o) }
-        }
-        #[inline(always)]
-        fn or(m: __m256, o: __m256) -> __m256 {
-            unsafe { _mm256_or_ps(m, o) }
-        }
-        #[inline(always)]
-        fn select(m: __m256, yes: Self, no: Self) -> Self {
-            F8(unsafe { _mm256_blendv_ps(no.0, yes.0, m) })
-        }
-        #[inline(always)]
-        fn bits(m: __m256) -> u32 {
-            unsafe { _mm256_movemask_ps(m) as u32 }
-        }
-    }
+/// `minps(a, b)`: `a < b ? a : b`, so where a lane is NaN, `b`'s.
+#[inline(always)]
+fn min<W: Lanes<K>, const K: usize>(a: W, b: W) -> W {
+    b.min_nan(a)
+}
+
+/// `maxps(a, b)`: `a > b ? a : b`.
+#[inline(always)]
+fn max<W: Lanes<K>, const K: usize>(a: W, b: W) -> W {
+    b.max_nan(a)
 }
 
 /// Three rows of lanes: a vector per lane.
 #[derive(Clone, Copy)]
 struct V<F>([F; 3]);
 
-impl<F: Wide> V<F> {
+impl<F> V<F>
+where
+    F: Copy + std::ops::Add<Output = F> + std::ops::Sub<Output = F> + std::ops::Mul<Output = F>,
+{
     #[inline(always)]
     fn sub(self, o: V<F>) -> V<F> {
         V([self.0[0] - o.0[0], self.0[1] - o.0[1], self.0[2] - o.0[2]])
@@ -686,7 +402,7 @@ impl<F: Wide> V<F> {
 /// (NaN corners) gets NaN, so the caller tests it exactly. With the mask of the lanes the
 /// caller must look at (within `bound`, or NaN or infinite); `None` when there are none.
 #[inline(always)]
-fn lower_bounds<F: Wide>(
+fn lower_bounds<W: Wide<K>, const K: usize>(
     blocks: &[TriangleBlock],
     p: [f32; 3],
     bound: f32,
@@ -694,28 +410,37 @@ fn lower_bounds<F: Wide>(
     // Functions rather than closures, here and below: a closure is compiled without the
     // caller's target features, so with eight lanes its AVX operations became calls.
     #[inline(always)]
-    fn corner<F: Wide>(blocks: &[TriangleBlock], c: usize) -> V<F> {
+    fn corner<W: Wide<K>, const K: usize>(blocks: &[TriangleBlock], c: usize) -> V<W> {
         V([
-            F::corners(blocks, c, 0),
-            F::corners(blocks, c, 1),
-            F::corners(blocks, c, 2),
+            W::corners(blocks, c, 0),
+            W::corners(blocks, c, 1),
+            W::corners(blocks, c, 2),
         ])
     }
-    let (a, b, c) = (corner::<F>(blocks, 0), corner(blocks, 1), corner(blocks, 2));
-    let p = V(p.map(F::splat));
-    let zero = F::splat(0.0);
+    let (a, b, c) = (
+        corner::<W, K>(blocks, 0),
+        corner::<W, K>(blocks, 1),
+        corner::<W, K>(blocks, 2),
+    );
+    let p = V(p.map(W::splat));
+    let zero = W::splat(0.0);
     // First the triangles' boxes, which cost a fifth as much: a block whose four boxes are
     // all beyond the bound is done (unless a lane is a degenerate triangle's NaN).
     let mut boxed = zero;
     for k in 0..3 {
         let (lo, hi) = (
-            a.0[k].min(b.0[k]).min(c.0[k]),
-            a.0[k].max(b.0[k]).max(c.0[k]),
+            min(min(a.0[k], b.0[k]), c.0[k]),
+            max(max(a.0[k], b.0[k]), c.0[k]),
         );
-        let gap = (lo - p.0[k]).max(p.0[k] - hi).max(zero);
+        let gap = max(max(lo - p.0[k], p.0[k] - hi), zero);
         boxed = boxed + gap * gap;
     }
-    if F::bits(F::or(boxed.le(F::splat(bound)), a.0[0].is_nan())) == 0 {
+    if boxed
+        .le_lanes(W::splat(bound))
+        .or_bits(a.0[0].nan_lanes())
+        .sign_mask()
+        == 0
+    {
         return None;
     }
     let (ab, bc, ca) = (b.sub(a), c.sub(b), a.sub(c));
@@ -723,32 +448,35 @@ fn lower_bounds<F: Wide>(
     let n = ab.cross(c.sub(a));
     let nn = n.dot(n);
     // Inside the prism over the triangle: p is on the inner side of all three edges.
-    let inside = F::and(
-        F::and(ab.cross(ap).dot(n).ge(zero), bc.cross(bp).dot(n).ge(zero)),
-        ca.cross(cp).dot(n).ge(zero),
-    );
+    let inside = ab
+        .cross(ap)
+        .dot(n)
+        .ge_lanes(zero)
+        .and_bits(bc.cross(bp).dot(n).ge_lanes(zero))
+        .and_bits(ca.cross(cp).dot(n).ge_lanes(zero));
     let h = n.dot(ap);
     let plane = h * h / nn;
     /// The squared distance from the point (`sp` from the edge's start) to the edge `d`.
     #[inline(always)]
-    fn edge<F: Wide>(d: V<F>, sp: V<F>) -> F {
-        let t = (sp.dot(d) / d.dot(d)).max(F::splat(0.0)).min(F::splat(1.0));
+    fn edge<W: Wide<K>, const K: usize>(d: V<W>, sp: V<W>) -> W {
+        let t = min(max(sp.dot(d) / d.dot(d), W::splat(0.0)), W::splat(1.0));
         let e = sp.sub(d.scale(t));
         e.dot(e)
     }
-    let edges = edge(ab, ap).min(edge(bc, bp)).min(edge(ca, cp));
-    let longest = ab.dot(ab).max(bc.dot(bc)).max(ca.dot(ca));
-    let sliver = (nn - F::splat(1e-6) * longest * longest).le(zero);
+    let edges = min(min(edge(ab, ap), edge(bc, bp)), edge(ca, cp));
+    let longest = max(max(ab.dot(ab), bc.dot(bc)), ca.dot(ca));
+    let sliver = (nn - W::splat(1e-6) * longest * longest).le_lanes(zero);
     // A sliver's estimate is not to be trusted either way: NaN, so the caller tests it
     // exactly (as it does a degenerate triangle).
-    let lower = F::select(sliver, F::splat(f32::NAN), F::select(inside, plane, edges));
+    let lower = sliver.select(W::splat(f32::NAN), inside.select(plane, edges));
     // NaN corners make `nn` NaN: keep the lane NaN so the caller tests it exactly.
-    let lower = F::select(nn.is_nan(), nn, lower);
+    let lower = nn.nan_lanes().select(nn, lower);
     // The lanes the caller looks at: within the bound, or with no estimate (NaN, infinity).
-    let kept = F::bits(F::or(
-        F::or(lower.le(F::splat(bound)), lower.ge(F::splat(f32::INFINITY))),
-        lower.is_nan(),
-    ));
+    let kept = lower
+        .le_lanes(W::splat(bound))
+        .or_bits(lower.ge_lanes(W::splat(f32::INFINITY)))
+        .or_bits(lower.nan_lanes())
+        .sign_mask();
     (kept != 0).then(|| (lower.store8(), kept))
 }
 
