@@ -294,30 +294,32 @@ impl Plan {
         // The best share of `i` roots between the two halves: (cost, roots of the first).
         // (Costs may all be infinite, for boxes whose area overflows: then the first share
         // stands, and every choice is still a valid tree.)
-        let mut share = [(f64::INFINITY, 0u32); MAX_WIDTH + 1];
+        // For each `i`, the least `a[k] + b[i - k]`, the lowest `k` among equals: `k` in the
+        // outer loop and selects rather than branches, which the compiler unrolls (N is a
+        // constant) into straight-line code. The branches of a loop over `k` per `i` went
+        // either way at random (the DP took twice the time).
+        let mut shared = [f64::INFINITY; MAX_WIDTH + 1];
+        let mut split = [0u32; MAX_WIDTH + 1];
         for i in 2..=N {
-            let mut best = (a[1] + b[i - 1], 1);
-            for k in 2..i {
-                let c = a[k] + b[i - k];
-                if c < best.0 {
-                    best = (c, k as u32);
-                }
-            }
-            share[i] = best;
+            shared[i] = a[1] + b[i - 1];
+            split[i] = 1;
         }
-        let (children, inner_split) = share[N];
-        let as_node = area * costs.node + children;
+        for k in 2..N {
+            for i in k + 1..=N {
+                let c = a[k] + b[i - k];
+                let better = c < shared[i];
+                shared[i] = if better { c } else { shared[i] };
+                split[i] = if better { k as u32 } else { split[i] };
+            }
+        }
+        let as_node = area * costs.node + shared[N];
         let leaf = mergeable.is_some() && as_leaf <= as_node;
         cost[1] = as_leaf.min(as_node);
-        let mut packed = inner_split << Choice::INNER_SHIFT | if leaf { Choice::LEAF } else { 0 };
+        let mut packed = split[N] << Choice::INNER_SHIFT | if leaf { Choice::LEAF } else { 0 };
         for i in 2..=N {
-            let (shared, k) = share[i];
-            if shared < cost[1] {
-                cost[i] = shared;
-                packed |= k << (3 * (i - 2));
-            } else {
-                cost[i] = cost[1];
-            }
+            let better = shared[i] < cost[1];
+            cost[i] = if better { shared[i] } else { cost[1] };
+            packed |= if better { split[i] << (3 * (i - 2)) } else { 0 };
         }
         self.choice[n].store(packed, Relaxed);
         (cost, range)
