@@ -45,7 +45,7 @@ pub(crate) fn sorted_codes(input: &BuildInput) -> (Vec<u32>, Vec<u64>) {
     sort_pairs(&codes)
 }
 
-/// Digit width of the radix sort: 11 bits, so 63-bit keys take 6 passes.
+/// Digit width of the radix sort: 11 bits, so 44 bits take 4 passes (64 take 6).
 const DIGIT: u32 = 11;
 
 /// The least elements a task of the sort's passes takes.
@@ -58,32 +58,124 @@ pub(crate) fn radix_sort(keys: &[u64]) -> Vec<u32> {
     sort_pairs(keys).0
 }
 
-/// The permutation that sorts `keys` stably, and the sorted keys: a least-significant-digit
-/// radix sort of (key, index) pairs, every pass in parallel. Each chunk of the input counts
-/// its digits; the output is cut into one piece per (digit, chunk), digits in order and
-/// chunks in order within a digit, so each chunk scatters into pieces of its own and the
-/// result is the sequential sort's. Passes whose digit is the same for every key are skipped.
+/// The permutation that sorts `keys` stably, and the sorted keys.
+///
+/// The sort reads and writes every key once a pass, so its time is memory traffic: sorting
+/// (key, index) pairs (16 bytes) by 63 bits took six passes. Here each key's top bits and its
+/// index are packed in 8 bytes and sorted in four passes (44 bits of the key, for up to 2^20
+/// keys) or three (33 bits, up to 2^31): the index breaks ties, so this is stable. Then the
+/// runs that share those top bits are put in order by the whole key; the result is the plain
+/// stable sort's. With 33 bits, 280,000 of conference's 331,000 codes were in such runs, and
+/// ordering them took longer than the fourth pass. Keys of 64 bits, or more than 2^31 of
+/// them, sort as pairs by every bit.
 fn sort_pairs(keys: &[u64]) -> (Vec<u32>, Vec<u64>) {
     let n = keys.len();
-    let buckets = 1usize << DIGIT;
-    let mask = (buckets - 1) as u64;
-    let chunk = (n / (4 * rayon::current_num_threads())).max(PARALLEL_CHUNK);
-    let mut cur: Vec<(u64, u32)> = keys
+    if n > 1 << 31 || keys.par_iter().any(|&k| k >> 63 != 0) {
+        let pairs: Vec<(u64, u32)> = keys
+            .par_iter()
+            .enumerate()
+            .with_min_len(PARALLEL_CHUNK)
+            .map(|(i, &k)| (k, i as u32))
+            .collect();
+        return radix_passes(pairs, |&(k, _)| k, 0)
+            .into_par_iter()
+            .with_min_len(PARALLEL_CHUNK)
+            .map(|(k, i)| (i, k))
+            .unzip();
+    }
+    // The packed key: the top `64 - index_bits` bits of the 63-bit key, then the index.
+    let index_bits = if n <= 1 << 20 { 20 } else { 31 };
+    let low_bits = index_bits - 1;
+    let index_mask = (1u64 << index_bits) - 1;
+    let packed: Vec<u64> = keys
         .par_iter()
         .enumerate()
         .with_min_len(PARALLEL_CHUNK)
-        .map(|(i, &k)| (k, i as u32))
+        .map(|(i, &k)| (k >> low_bits) << index_bits | i as u64)
         .collect();
-    let mut next = vec![(0u64, 0u32); n];
-    let mut shift = 0;
+    let packed = radix_passes(packed, |&p| p, index_bits);
+    let mut order: Vec<u32> = packed
+        .par_iter()
+        .with_min_len(PARALLEL_CHUNK)
+        .map(|&p| (p & index_mask) as u32)
+        .collect();
+    let mut sorted: Vec<u64> = order
+        .par_iter()
+        .with_min_len(PARALLEL_CHUNK)
+        .map(|&i| keys[i as usize])
+        .collect();
+    // Each run of equal top bits, in index order so far, by (key, index): in parallel, over
+    // pieces cut at the starts of runs.
+    let prefix = |j: usize| sorted[j] >> low_bits;
+    let parts = 4 * rayon::current_num_threads();
+    let mut cuts: Vec<usize> = (0..=parts)
+        .map(|p| {
+            let mut j = p * n / parts;
+            while j > 0 && j < n && prefix(j) == prefix(j - 1) {
+                j += 1;
+            }
+            j
+        })
+        .collect();
+    cuts.dedup();
+    let (mut keys_rest, mut order_rest) = (&mut sorted[..], &mut order[..]);
+    let mut pieces = Vec::with_capacity(cuts.len());
+    for w in cuts.windows(2) {
+        let (k, kt) = std::mem::take(&mut keys_rest).split_at_mut(w[1] - w[0]);
+        let (o, ot) = std::mem::take(&mut order_rest).split_at_mut(w[1] - w[0]);
+        pieces.push((k, o));
+        (keys_rest, order_rest) = (kt, ot);
+    }
+    pieces.into_par_iter().for_each(|(keys, order)| {
+        let mut run: Vec<(u64, u32)> = Vec::new();
+        let mut start = 0;
+        for j in 1..=keys.len() {
+            if j == keys.len() || keys[j] >> low_bits != keys[start] >> low_bits {
+                // (Runs of equal keys, common in some scenes, are in order already.)
+                if j - start > 1 && !keys[start..j].is_sorted() {
+                    run.clear();
+                    run.extend(
+                        keys[start..j]
+                            .iter()
+                            .copied()
+                            .zip(order[start..j].iter().copied()),
+                    );
+                    run.sort_unstable();
+                    for (k, &(key, i)) in run.iter().enumerate() {
+                        keys[start + k] = key;
+                        order[start + k] = i;
+                    }
+                }
+                start = j;
+            }
+        }
+    });
+    (order, sorted)
+}
+
+/// Least-significant-digit radix sort of `items` by bits `from..64` of `key`, every pass in
+/// parallel; stable. Each chunk of the input counts its digits; the output is cut into one
+/// piece per (digit, chunk), digits in order and chunks in order within a digit, so each
+/// chunk scatters into pieces of its own and the result is the sequential sort's. Passes
+/// whose digit is the same for every item are skipped.
+fn radix_passes<T>(mut cur: Vec<T>, key: impl Fn(&T) -> u64 + Sync, from: u32) -> Vec<T>
+where
+    T: Copy + Default + Send + Sync,
+{
+    let n = cur.len();
+    let buckets = 1usize << DIGIT;
+    let mask = (buckets - 1) as u64;
+    let chunk = (n / (4 * rayon::current_num_threads())).max(PARALLEL_CHUNK);
+    let mut next = vec![T::default(); n];
+    let mut shift = from;
     while shift < 64 {
-        let digit = |k: u64| ((k >> shift) & mask) as usize;
+        let digit = |x: &T| ((key(x) >> shift) & mask) as usize;
         let counts: Vec<Vec<u32>> = cur
             .par_chunks(chunk)
             .map(|c| {
                 let mut h = vec![0u32; buckets];
-                for &(k, _) in c {
-                    h[digit(k)] += 1;
+                for x in c {
+                    h[digit(x)] += 1;
                 }
                 h
             })
@@ -94,10 +186,10 @@ fn sort_pairs(keys: &[u64]) -> (Vec<u32>, Vec<u64>) {
             shift += DIGIT;
             continue;
         }
-        let mut pieces: Vec<Vec<&mut [(u64, u32)]>> = (0..counts.len())
+        let mut pieces: Vec<Vec<&mut [T]>> = (0..counts.len())
             .map(|_| Vec::with_capacity(buckets))
             .collect();
-        let mut rest: &mut [(u64, u32)] = &mut next;
+        let mut rest: &mut [T] = &mut next;
         for d in 0..buckets {
             for (c, h) in counts.iter().enumerate() {
                 let (piece, tail) = std::mem::take(&mut rest).split_at_mut(h[d] as usize);
@@ -109,19 +201,16 @@ fn sort_pairs(keys: &[u64]) -> (Vec<u32>, Vec<u64>) {
             .zip(pieces.into_par_iter())
             .for_each(|(c, mut out)| {
                 let mut at = vec![0usize; buckets];
-                for &(k, i) in c {
-                    let d = digit(k);
-                    out[d][at[d]] = (k, i);
+                for x in c {
+                    let d = digit(x);
+                    out[d][at[d]] = *x;
                     at[d] += 1;
                 }
             });
         std::mem::swap(&mut cur, &mut next);
         shift += DIGIT;
     }
-    cur.into_par_iter()
-        .with_min_len(PARALLEL_CHUNK)
-        .map(|(k, i)| (i, k))
-        .unzip()
+    cur
 }
 
 #[cfg(test)]
@@ -149,6 +238,45 @@ mod tests {
             assert!(keys[a] < keys[b] || (keys[a] == keys[b] && a < b));
         }
         assert_eq!(radix_sort(&[]), Vec::<u32>::new());
+    }
+
+    /// Keys that share their top bits in runs (as codes of nearby centroids do), with 64-bit
+    /// keys too: the same permutation and keys as a stable comparison sort.
+    #[test]
+    fn sorting_by_top_bits_then_runs_is_the_stable_sort() {
+        let mut x = 0x9e37_79b9_7f4a_7c15u64;
+        let mut next = move || {
+            x ^= x << 13;
+            x ^= x >> 7;
+            x ^= x << 17;
+            x
+        };
+        // Both packings (up to 2^20 keys, and more), 64-bit keys, and a tiny input.
+        for (wide, n) in [
+            (false, 70_000),
+            (false, (1 << 20) + 5000),
+            (true, 20_000),
+            (false, 3),
+        ] {
+            let keys: Vec<u64> = (0..n)
+                .map(|_| {
+                    let r = next();
+                    // Few distinct top bits, many distinct low bits, some repeated keys.
+                    let k = (r % 300) << 40 | (next() % 5) << 20 | (r >> 60);
+                    if wide && r % 11 == 0 {
+                        k | 1 << 63
+                    } else {
+                        k
+                    }
+                })
+                .collect();
+            let mut want: Vec<u32> = (0..n as u32).collect();
+            want.sort_by_key(|&i| keys[i as usize]);
+            let (order, sorted) = sort_pairs(&keys);
+            assert_eq!(order, want, "wide keys: {wide}");
+            let want_keys: Vec<u64> = want.iter().map(|&i| keys[i as usize]).collect();
+            assert_eq!(sorted, want_keys);
+        }
     }
 
     #[test]
