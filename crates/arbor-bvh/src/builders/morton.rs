@@ -65,9 +65,9 @@ pub(crate) fn radix_sort(keys: &[u64]) -> Vec<u32> {
 /// index are packed in 8 bytes and sorted in four passes (44 bits of the key, for up to 2^20
 /// keys) or three (33 bits, up to 2^31): the index breaks ties, so this is stable. Then the
 /// runs that share those top bits are put in order by the whole key; the result is the plain
-/// stable sort's. With 33 bits, 280,000 of conference's 331,000 codes were in such runs, and
-/// ordering them took longer than the fourth pass. Keys of 64 bits, or more than 2^31 of
-/// them, sort as pairs by every bit.
+/// stable sort's. With 33 bits for every size, 280,000 of conference's 331,000 codes were in
+/// such runs (7 to 10 ms to order); with 44, 200,000 still are. Keys of 64 bits, or more than
+/// 2^31 of them, sort as pairs by every bit.
 fn sort_pairs(keys: &[u64]) -> (Vec<u32>, Vec<u64>) {
     let n = keys.len();
     if n > 1 << 31 || keys.par_iter().any(|&k| k >> 63 != 0) {

@@ -291,13 +291,13 @@ impl Plan {
         // An inner node may be one leaf when its subtree's primitives are contiguous and few.
         let mergeable = range.filter(|&(_, count)| count <= costs.merge);
         let as_leaf = mergeable.map_or(f64::INFINITY, |(_, count)| area * (costs.leaf)(count));
-        // The best share of `i` roots between the two halves: (cost, roots of the first).
-        // (Costs may all be infinite, for boxes whose area overflows: then the first share
-        // stands, and every choice is still a valid tree.)
-        // For each `i`, the least `a[k] + b[i - k]`, the lowest `k` among equals: `k` in the
-        // outer loop and selects rather than branches, which the compiler unrolls (N is a
-        // constant) into straight-line code. The branches of a loop over `k` per `i` went
-        // either way at random (the DP took twice the time).
+        // The best share of `i` roots between the two halves: for each `i`, the least
+        // `a[k] + b[i - k]` (`shared`) and its `k` (`split`, the roots of the first half), the
+        // lowest `k` among equals. (Costs may all be infinite, for boxes whose area overflows:
+        // then the first share, k = 1, stands, and every choice is still a valid tree.) `k` is
+        // the outer loop and selects replace branches, so the compiler unrolls it (N is a
+        // constant) into straight-line code: a branch per (`i`, `k`) went either way at
+        // random, and the plan took half as many instructions again.
         let mut shared = [f64::INFINITY; MAX_WIDTH + 1];
         let mut split = [0u32; MAX_WIDTH + 1];
         for i in 2..=N {

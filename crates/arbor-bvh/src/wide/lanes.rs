@@ -867,11 +867,10 @@ mod tests {
                 let got = unsafe { avx2_masks(a, b, c) };
                 assert_eq!(got, want, "{a:?} {b:?} {c:?}");
             }
-            let half = |v: [f32; 8]| -> [f32; 4] { v[..4].try_into().unwrap() };
             let (xa, xb, xc) = (
-                Sse::load(&half(a)),
-                Sse::load(&half(b)),
-                Sse::load(&half(c)),
+                Sse::load(&first_half(a)),
+                Sse::load(&first_half(b)),
+                Sse::load(&first_half(c)),
             );
             let got = [
                 bits(xa.le_lanes(xb)),
@@ -880,11 +879,12 @@ mod tests {
                 bits(xa.le_lanes(xb).and_bits(xa.ge_lanes(xc))),
                 bits(xa.le_lanes(xc).select(xb, xc)),
             ];
-            assert_eq!(got, want.map(half_bits), "{a:?} {b:?} {c:?}");
+            assert_eq!(got, want.map(first_half), "{a:?} {b:?} {c:?}");
         }
     }
 
-    fn half_bits(v: [u32; 8]) -> [u32; 4] {
+    /// The first four of eight lanes.
+    fn first_half<T: Copy + std::fmt::Debug>(v: [T; 8]) -> [T; 4] {
         v[..4].try_into().unwrap()
     }
 

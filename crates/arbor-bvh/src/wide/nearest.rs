@@ -98,8 +98,8 @@ impl<const N: usize> WideBvh<N, TriangleBlocks> {
         self.search::<super::lanes::Avx2, 8>(mesh, p, max_distance, hint)
     }
 
-    /// The search, its leaves' bounds in `K` lanes of `W` (one block of four triangles at a time, or
-    /// two).
+    /// The search, its leaves' bounds in `K` lanes of `W` (one block of four triangles at a
+    /// time, or two).
     #[inline(always)]
     fn search<W: Wide<K>, const K: usize>(
         &self,
