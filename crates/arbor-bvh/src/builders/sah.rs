@@ -3,7 +3,8 @@
 //! bins are scored by the surface area heuristic; the best plane of the three axes wins, and
 //! a leaf is made when no split is cheaper than testing every primitive.
 //!
-//! Small ranges are binned too, with as many bins as primitives (up to the limit). Sweeping
+//! Small ranges are binned too, with fewer bins: `8 + n / 8` for `n` primitives (up to the
+//! limit, and no more than `n`). Sweeping
 //! ranges of 32 or fewer exactly, as this builder once did, took a fifth of its time for
 //! SAH costs within 0.6 % either way on the shared scenes (better on dabrovic-sponza, worse
 //! on conference).
@@ -136,10 +137,15 @@ impl BinnedSah<'_> {
     /// The best split plane between centroid bins over the three axes, or `None` when no
     /// plane separates the centroids (or no split has a finite score).
     pub(crate) fn best_object_split(&self, prims: &[PrimRef], cb: &Aabb) -> Option<ObjectSplit> {
-        // A small range gains nothing from more bins than primitives. The bin arrays are
-        // sized at compile time to the next power of two, so small ranges do not pay for
-        // clearing (and moving) 64 bins per axis.
-        let bins = self.bins.clamp(2, MAX_BINS).min(prims.len().max(4));
+        // A small range gains nothing from more bins than primitives, and hardly anything
+        // from one per primitive: `8 + n / 8` bins (all of them from 192 primitives on) cost
+        // 6 to 7 % less build time than `n` did (conference, igea; 1 thread) for 8-wide
+        // trees within 0.6 % of their SAH cost either way, better on conference (-5 %) and
+        // dabrovic-sponza (-2 %). Embree takes `4 + n / 20`, which cost up to 10 % here
+        // (suzanne). The bin arrays are sized at compile time to the next power of two, so
+        // small ranges do not pay for clearing (and moving) 64 bins per axis.
+        let n = prims.len();
+        let bins = self.bins.clamp(2, MAX_BINS).min((8 + n / 8).min(n).max(4));
         if let [a, b] = prims {
             return best_of_two(a, b, cb, bins);
         }
