@@ -34,13 +34,11 @@ pub(crate) struct BinnedSah<'a> {
 struct Bin {
     min: Vec3A,
     max: Vec3A,
-    count: u32,
 }
 
 const EMPTY_BIN: Bin = Bin {
     min: Vec3A::INFINITY,
     max: Vec3A::NEG_INFINITY,
-    count: 0,
 };
 
 impl Bin {
@@ -210,34 +208,38 @@ fn best_with<const B: usize>(prims: &[PrimRef], cb: &Aabb, bins: usize) -> Optio
     let n = prims.len();
     let ext = cb.extent();
     let binner = Binner::new(cb, bins);
-    let bin_into = |b: &mut [[Bin; B]; 3], chunk: &[PrimRef]| {
+    let bin_into = |b: &mut Binned<B>, chunk: &[PrimRef]| {
         for p in chunk {
             let (min, max) = (Vec3A::from(p.bounds.min), Vec3A::from(p.bounds.max));
-            for (axis, i) in b.iter_mut().zip(binner.bins(p.centroid)) {
-                let slot = &mut axis[i];
-                slot.grow(min, max);
-                slot.count += 1;
+            for ((axis, counts), i) in b
+                .boxes
+                .iter_mut()
+                .zip(&mut b.counts)
+                .zip(binner.bins(p.centroid))
+            {
+                axis[i].grow(min, max);
+                counts[i] += 1;
             }
         }
     };
     // Unions and sums do not depend on the order they are taken in, so the parallel
     // result is exactly the sequential one.
-    let mut binned = [[EMPTY_BIN; B]; 3];
+    let mut binned = Binned::<B>::EMPTY;
     if n >= PARALLEL_BINNING {
         binned = prims
             .par_chunks(PARALLEL_BINNING / 4)
             .map(|chunk| {
-                let mut b = [[EMPTY_BIN; B]; 3];
+                let mut b = Binned::<B>::EMPTY;
                 bin_into(&mut b, chunk);
                 b
             })
             .reduce(
-                || [[EMPTY_BIN; B]; 3],
+                || Binned::<B>::EMPTY,
                 |mut x, y| {
-                    for (xa, ya) in x.iter_mut().zip(&y) {
-                        for (bx, by) in xa[..bins].iter_mut().zip(&ya[..bins]) {
-                            bx.grow(by.min, by.max);
-                            bx.count += by.count;
+                    for a in 0..3 {
+                        for i in 0..bins {
+                            x.boxes[a][i].grow(y.boxes[a][i].min, y.boxes[a][i].max);
+                            x.counts[a][i] += y.counts[a][i];
                         }
                     }
                     x
@@ -247,42 +249,70 @@ fn best_with<const B: usize>(prims: &[PrimRef], cb: &Aabb, bins: usize) -> Optio
         // Binned in place: returning the bins from a closure had copied them.
         bin_into(&mut binned, prims);
     }
-    // Score planes by `A_L N_L + A_R N_R` (half areas); normalise only the winner.
-    let mut best: Option<ObjectSplit> = None;
-    let mut right = [EMPTY_BIN; B];
-    for (a, axis) in binned.iter().enumerate() {
+    // Score planes by `A_L N_L + A_R N_R` (half areas); normalise only the winner. The
+    // sweep from the right keeps only each plane's area and count; the winner's two boxes
+    // are taken again at the end (unions, so the same boxes).
+    let mut best: Option<(f32, usize, usize)> = None;
+    let mut right_area = [0.0f32; B];
+    let mut right_count = [0u32; B];
+    for (a, (boxes, counts)) in binned.boxes.iter().zip(&binned.counts).enumerate() {
         if ext[a] <= 0.0 {
             continue;
         }
         let mut acc = EMPTY_BIN;
+        let mut count = 0;
         for i in (1..bins).rev() {
-            acc.grow(axis[i].min, axis[i].max);
-            acc.count += axis[i].count;
-            right[i] = acc;
+            acc.grow(boxes[i].min, boxes[i].max);
+            count += counts[i];
+            right_area[i] = half_area(acc.min, acc.max);
+            right_count[i] = count;
         }
         let mut left = EMPTY_BIN;
+        let mut count = 0;
         for i in 1..bins {
-            left.grow(axis[i - 1].min, axis[i - 1].max);
-            left.count += axis[i - 1].count;
-            if left.count == 0 || left.count as usize == n {
+            left.grow(boxes[i - 1].min, boxes[i - 1].max);
+            count += counts[i - 1];
+            if count == 0 || count as usize == n {
                 continue;
             }
-            let r = &right[i];
-            let score = half_area(left.min, left.max) * left.count as f32
-                + half_area(r.min, r.max) * r.count as f32;
-            if score < best.map_or(f32::INFINITY, |b| b.score) {
-                best = Some(ObjectSplit {
-                    score,
-                    axis: a,
-                    plane: i,
-                    binner,
-                    left: Aabb::new(left.min.into(), left.max.into()),
-                    right: Aabb::new(r.min.into(), r.max.into()),
-                });
+            let score = half_area(left.min, left.max) * count as f32
+                + right_area[i] * right_count[i] as f32;
+            if score < best.map_or(f32::INFINITY, |b| b.0) {
+                best = Some((score, a, i));
             }
         }
     }
-    best
+    let (score, axis, plane) = best?;
+    let union = |bins: &[Bin]| {
+        let mut u = EMPTY_BIN;
+        for b in bins {
+            u.grow(b.min, b.max);
+        }
+        Aabb::new(u.min.into(), u.max.into())
+    };
+    let boxes = &binned.boxes[axis][..bins];
+    Some(ObjectSplit {
+        score,
+        axis,
+        plane,
+        binner,
+        left: union(&boxes[..plane]),
+        right: union(&boxes[plane..]),
+    })
+}
+
+/// The bins of all three axes: each bin's box, and apart from the boxes its count (a box is
+/// two SIMD registers; clearing and moving the bins costs less without a count beside it).
+struct Binned<const B: usize> {
+    boxes: [[Bin; B]; 3],
+    counts: [[u32; B]; 3],
+}
+
+impl<const B: usize> Binned<B> {
+    const EMPTY: Self = Self {
+        boxes: [[EMPTY_BIN; B]; 3],
+        counts: [[0; B]; 3],
+    };
 }
 
 #[cfg(test)]
