@@ -1,6 +1,7 @@
 //! Median build time of each builder over a scene, from its primitives (the input included): `cargo run --release --example buildtime -- SCENE [RUNS]`.
-//! With `WIDE=1`, also the median time of the 8-wide collapse with its triangle blocks, and
-//! of the build's input (boxes and centroids), which a traced tree pays as well.
+//! With `WIDE=1`, the tree built is the binary one a wide tree is collapsed from, and the
+//! median times of the 8-wide collapse with its triangle blocks and of the build's input
+//! (boxes and centroids), which a traced tree pays as well, follow.
 use arbor_bvh::{
     BuildInput, BuildOptions, Builder, BuilderKind, Bvh, Isa, SahCosts, TriangleBlocks, WideBvh,
 };
@@ -10,6 +11,7 @@ fn main() {
     let runs: usize = args.get(2).map_or(7, |r| r.parse().expect("runs"));
     let input = BuildInput::from_primitives(&scene.geometry).expect("input");
     let only = std::env::var("ONLY").ok();
+    let wide = std::env::var("WIDE").is_ok();
     for &b in BuilderKind::ALL
         .iter()
         .filter(|b| only.as_deref().is_none_or(|o| o == b.name()))
@@ -29,7 +31,12 @@ fn main() {
         let mut bvh = Bvh::default();
         for _ in 0..runs {
             let t = std::time::Instant::now();
-            bvh = Bvh::build_primitives(&scene.geometry, &opt).expect("build");
+            bvh = if wide {
+                Bvh::build_primitives_for_wide(&scene.geometry, &opt)
+            } else {
+                Bvh::build_primitives(&scene.geometry, &opt)
+            }
+            .expect("build");
             times.push(t.elapsed().as_secs_f64() * 1e3);
         }
         times.sort_by(f64::total_cmp);
@@ -41,7 +48,7 @@ fn main() {
             bvh.sah_cost(SahCosts::default()),
             bvh.order.len() as f64 / input.len().max(1) as f64
         );
-        if std::env::var("WIDE").is_ok() {
+        if wide {
             let median = |f: &dyn Fn()| {
                 let mut t: Vec<f64> = (0..runs)
                     .map(|_| {

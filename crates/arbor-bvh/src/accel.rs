@@ -226,7 +226,7 @@ impl<P: Permute + Send + Sync + 'static> Accel<P> {
             if prims.len() >= crate::wide::MAX_PRIMITIVES {
                 return Err(BuildError::TooMany(prims.len()));
             }
-            Ok((Bvh::build_primitives(prims, options)?, isa))
+            Ok((Bvh::build_primitives_for_wide(prims, options)?, isa))
         };
         let structure: Box<dyn Structure<P>> = match (kind.resolved(), layout) {
             (AccelKind::Bvh4, _) => {

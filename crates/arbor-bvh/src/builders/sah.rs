@@ -27,7 +27,19 @@ pub(crate) struct BinnedSah<'a> {
     pub options: &'a BuildOptions,
     /// Bins per axis.
     pub bins: usize,
+    /// Ranges of at most this many primitives are leaves, without a search for a split: 1
+    /// for a binary tree (every range of two or more is scored), [`WIDE_WHOLE`] for one that
+    /// is collapsed into triangle blocks.
+    pub whole: usize,
 }
+
+/// The ranges a binary tree made for a wide one leaves whole: three primitives fit one
+/// triangle block, which the wide tree tests at once, so splitting them lets the collapse
+/// give them two or three slots of a node instead of one block, which seldom pays. Not
+/// searching them saved 8 % of the build (conference, igea; 1 thread), for 8-wide SAH costs
+/// within 0.5 % of before on every shared scene; four saved 12 to 17 %, but cost up to
+/// 1.2 % (sibenik).
+pub(crate) const WIDE_WHOLE: usize = 3;
 
 /// A bin's box in SIMD registers: a union is two instructions.
 #[derive(Clone, Copy)]
@@ -93,6 +105,9 @@ impl SplitRule for BinnedSah<'_> {
         let o = self.options;
         let n = prims.len();
         let area = bounds.area();
+        if n <= self.whole && n <= o.max_leaf_size {
+            return Decision::Leaf;
+        }
         if area <= 0.0 {
             return without_sah(n, o.max_leaf_size);
         }

@@ -82,7 +82,11 @@ pub(crate) fn build(
     let range = range_bounds(&refs);
     let ctx = Context {
         options,
-        object: BinnedSah { options, bins },
+        object: BinnedSah {
+            options,
+            bins,
+            whole: 1,
+        },
         split,
         root_area: range.bounds().area(),
     };

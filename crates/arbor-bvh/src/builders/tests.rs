@@ -191,3 +191,56 @@ fn every_builder_puts_sibling_pairs_on_one_cache_line() {
         }
     }
 }
+
+#[test]
+fn a_tree_for_a_wide_one_leaves_ranges_of_three_whole_and_only_those() {
+    // Points in a jittered grid: every range splits somewhere, so the binary tree has inner
+    // nodes over two and three primitives, and the tree made for a wide one has none.
+    let mut rng = crate::SplitMix64::new(3);
+    let pts: Vec<Vec3> = (0..4000)
+        .map(|i| {
+            Vec3::new((i % 20) as f32, (i / 20 % 20) as f32, (i / 400) as f32) + rng.next_f32()
+        })
+        .collect();
+    let mesh = crate::TriangleMesh::new(
+        pts.iter()
+            .map(|&p| crate::Triangle::new(p, p + Vec3::X * 0.3, p + Vec3::Y * 0.3))
+            .collect(),
+    );
+    let input = BuildInput::from_primitives(&mesh).unwrap();
+    let options = BuildOptions::new(BuilderKind::Sah);
+    let sizes = |bvh: &Bvh| {
+        // Primitives under each node, children after parents.
+        let mut under = vec![0u32; bvh.nodes.len()];
+        for i in (0..bvh.nodes.len()).rev() {
+            let n = &bvh.nodes[i];
+            under[i] = if n.is_leaf() {
+                n.count
+            } else {
+                under[n.first as usize] + under[n.first as usize + 1]
+            };
+        }
+        (0..bvh.nodes.len())
+            .filter(|&i| !bvh.nodes[i].is_leaf())
+            .map(|i| under[i])
+            .min()
+            .unwrap()
+    };
+    let binary = Bvh::build_primitives(&mesh, &options).unwrap();
+    binary.validate(&input.boxes).unwrap();
+    assert_eq!(sizes(&binary), 2, "the binary tree splits pairs");
+    let for_wide = Bvh::build_primitives_for_wide(&mesh, &options).unwrap();
+    for_wide.validate(&input.boxes).unwrap();
+    assert!(
+        sizes(&for_wide) >= 4,
+        "an inner node over {}",
+        sizes(&for_wide)
+    );
+    assert!(for_wide.stats(SahCosts::default()).max_leaf <= options.max_leaf_size);
+    // Other builders build the same tree either way.
+    let lbvh = BuildOptions::new(BuilderKind::Lbvh);
+    assert_eq!(
+        Bvh::build_primitives(&mesh, &lbvh).unwrap(),
+        Bvh::build_primitives_for_wide(&mesh, &lbvh).unwrap()
+    );
+}

@@ -26,7 +26,7 @@ pub fn run(a: Args) -> Result<()> {
     let stats = match accel.bvh() {
         Some(t) => Some(t.stats(costs)),
         None if accel.width() > 2 => Some(
-            pool.install(|| Bvh::build_primitives(&scene.geometry, &a.build.options()))?
+            pool.install(|| Bvh::build_primitives_for_wide(&scene.geometry, &a.build.options()))?
                 .stats(costs),
         ),
         None => None,
