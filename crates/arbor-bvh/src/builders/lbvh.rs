@@ -8,7 +8,8 @@
 //! top down, each subtree is a parallel task writing its own slice of the node array (as the
 //! top-down builders do), and the same pass computes the boxes and merges leaves on the way
 //! back up: a subtree of at most `max_leaf_size` primitives becomes one leaf when testing
-//! them all costs less than its nodes. No arena, no parent links, no sequential pass over the
+//! them all costs less than its nodes (and, in a tree made for a wide one, a subtree of three
+//! or fewer always: one triangle block). No arena, no parent links, no sequential pass over the
 //! tree; the same tree as the bottom-up construction, laid out depth first.
 
 use super::morton::sorted_codes;
@@ -25,9 +26,12 @@ struct Radix<'a> {
     boxes: &'a [Aabb],
     costs: SahCosts,
     max_leaf: usize,
+    /// Subtrees of at most this many primitives are one leaf whatever they cost (see
+    /// [`super::sah::WIDE_WHOLE`]).
+    whole: usize,
 }
 
-pub(crate) fn build(input: &BuildInput, o: &BuildOptions) -> Bvh {
+pub(crate) fn build(input: &BuildInput, o: &BuildOptions, whole: usize) -> Bvh {
     use rayon::prelude::*;
     let n = input.len();
     if n == 0 {
@@ -45,6 +49,7 @@ pub(crate) fn build(input: &BuildInput, o: &BuildOptions) -> Bvh {
         boxes: &boxes,
         costs: o.costs,
         max_leaf: o.max_leaf_size,
+        whole: whole.min(o.max_leaf_size),
     };
     let mut slots = unused_slots(2 * n - 1);
     let (root, rest) = slots.split_first_mut().expect("n > 0");
@@ -123,7 +128,7 @@ impl Radix<'_> {
         let area = bounds.area();
         let split_cost = c.traversal * area + lc + rc;
         let leaf_cost = c.intersection * k as f32 * area;
-        if k <= self.max_leaf && leaf_cost <= split_cost {
+        if k <= self.whole || (k <= self.max_leaf && leaf_cost <= split_cost) {
             // One leaf over the whole range: its nodes below are dropped.
             *node = Node::leaf(bounds, lo as u32, k as u32);
             region[..2 * (k - 1)].fill(UNUSED);

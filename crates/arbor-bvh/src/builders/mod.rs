@@ -342,7 +342,7 @@ impl Bvh {
             Builder::Sbvh { duplication } => {
                 sbvh::build(input, options, Builder::DEFAULT_BINS, duplication, split)
             }
-            Builder::Lbvh => lbvh::build(input, options),
+            Builder::Lbvh => lbvh::build(input, options, whole),
             Builder::Ploc { radius } => ploc::build(input, options, radius),
             Builder::Insertion => insertion::build(input, options),
         }
@@ -359,8 +359,10 @@ impl Bvh {
 
     /// The binary tree to collapse into a wide one ([`crate::WideBvh`], the `bvh4` and
     /// `bvh8` accelerators): as [`Bvh::build_primitives`], but `sah` leaves ranges of three
-    /// primitives or fewer whole (one triangle block), without searching them for a split.
-    /// The wide tree costs the same within 0.5 % on the shared scenes, and the build 8 % less.
+    /// primitives or fewer whole (one triangle block), without searching them for a split,
+    /// and `lbvh` makes every subtree of three or fewer one leaf. On the shared scenes the
+    /// 8-wide tree of `sah` costs the same within 0.5 % for 8 % less build time; `lbvh`'s
+    /// costs up to 2.4 % more (dabrovic-sponza) for 10 to 18 % less time with the collapse.
     pub fn build_primitives_for_wide<P: Primitives + ?Sized>(
         prims: &P,
         options: &BuildOptions,

@@ -193,7 +193,7 @@ fn every_builder_puts_sibling_pairs_on_one_cache_line() {
 }
 
 #[test]
-fn a_tree_for_a_wide_one_leaves_ranges_of_three_whole_and_only_those() {
+fn a_tree_for_a_wide_one_leaves_ranges_of_three_whole_and_only_for_it() {
     // Points in a jittered grid: every range splits somewhere, so the binary tree has inner
     // nodes over two and three primitives, and the tree made for a wide one has none.
     let mut rng = crate::SplitMix64::new(3);
@@ -208,7 +208,6 @@ fn a_tree_for_a_wide_one_leaves_ranges_of_three_whole_and_only_those() {
             .collect(),
     );
     let input = BuildInput::from_primitives(&mesh).unwrap();
-    let options = BuildOptions::new(BuilderKind::Sah);
     let sizes = |bvh: &Bvh| {
         // Primitives under each node, children after parents.
         let mut under = vec![0u32; bvh.nodes.len()];
@@ -226,21 +225,24 @@ fn a_tree_for_a_wide_one_leaves_ranges_of_three_whole_and_only_those() {
             .min()
             .unwrap()
     };
-    let binary = Bvh::build_primitives(&mesh, &options).unwrap();
-    binary.validate(&input.boxes).unwrap();
-    assert_eq!(sizes(&binary), 2, "the binary tree splits pairs");
-    let for_wide = Bvh::build_primitives_for_wide(&mesh, &options).unwrap();
-    for_wide.validate(&input.boxes).unwrap();
-    assert!(
-        sizes(&for_wide) >= 4,
-        "an inner node over {}",
-        sizes(&for_wide)
-    );
-    assert!(for_wide.stats(SahCosts::default()).max_leaf <= options.max_leaf_size);
+    for kind in [BuilderKind::Sah, BuilderKind::Lbvh] {
+        let options = BuildOptions::new(kind);
+        let binary = Bvh::build_primitives(&mesh, &options).unwrap();
+        binary.validate(&input.boxes).unwrap();
+        assert_eq!(sizes(&binary), 2, "{kind}: the binary tree splits pairs");
+        let for_wide = Bvh::build_primitives_for_wide(&mesh, &options).unwrap();
+        for_wide.validate(&input.boxes).unwrap();
+        assert!(
+            sizes(&for_wide) >= 4,
+            "{kind}: an inner node over {}",
+            sizes(&for_wide)
+        );
+        assert!(for_wide.stats(SahCosts::default()).max_leaf <= options.max_leaf_size);
+    }
     // Other builders build the same tree either way.
-    let lbvh = BuildOptions::new(BuilderKind::Lbvh);
+    let ploc = BuildOptions::new(BuilderKind::Ploc);
     assert_eq!(
-        Bvh::build_primitives(&mesh, &lbvh).unwrap(),
-        Bvh::build_primitives_for_wide(&mesh, &lbvh).unwrap()
+        Bvh::build_primitives(&mesh, &ploc).unwrap(),
+        Bvh::build_primitives_for_wide(&mesh, &ploc).unwrap()
     );
 }
