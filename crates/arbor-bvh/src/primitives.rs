@@ -123,6 +123,7 @@ impl TriangleMesh {
 
 /// The box of a triangle, or a NaN box when a corner is not finite (so that builders refuse
 /// it rather than silently dropping the bad corner, as `min`/`max` would).
+#[inline]
 pub fn triangle_bounds(t: &Triangle) -> Aabb {
     if t.v.iter().all(|p| p.is_finite()) {
         t.bounds()

@@ -90,6 +90,7 @@ impl Triangle {
 
     /// The mean of the corners. Corners near the largest float, whose sum overflows, get the
     /// mean in double precision (fuzzing found one), so a finite triangle has a finite centroid.
+    #[inline]
     pub fn centroid(&self) -> Vec3 {
         let c = (self.v[0] + self.v[1] + self.v[2]) / 3.0;
         if c.is_finite() || !self.v.iter().all(|p| p.is_finite()) {

@@ -174,6 +174,7 @@ impl Primitives for SceneGeometry {
         self.first_instance() + self.instances.len()
     }
 
+    #[inline]
     fn bounds(&self, i: usize) -> Aabb {
         match self.triangles.get(i) {
             Some(t) => arbor_bvh::triangle_bounds(t),
@@ -189,6 +190,7 @@ impl Primitives for SceneGeometry {
             .and_then(|t| t.split_bounds(axis, pos, within))
     }
 
+    #[inline]
     fn centroid(&self, i: usize) -> Vec3 {
         match self.triangles.get(i) {
             Some(t) => t.centroid(),
