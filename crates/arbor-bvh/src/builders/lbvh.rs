@@ -26,8 +26,8 @@ struct Radix<'a> {
     boxes: &'a [Aabb],
     costs: SahCosts,
     max_leaf: usize,
-    /// Subtrees of at most this many primitives are one leaf whatever they cost (see
-    /// [`super::sah::WIDE_WHOLE`]).
+    /// Subtrees of at most this many primitives are one leaf whatever they cost
+    /// ([`super::Target::whole`]; at most the largest leaf).
     whole: usize,
 }
 
@@ -49,7 +49,7 @@ pub(crate) fn build(input: &BuildInput, o: &BuildOptions, whole: usize) -> Bvh {
         boxes: &boxes,
         costs: o.costs,
         max_leaf: o.max_leaf_size,
-        whole: whole.min(o.max_leaf_size),
+        whole,
     };
     let mut slots = unused_slots(2 * n - 1);
     let (root, rest) = slots.split_first_mut().expect("n > 0");

@@ -323,10 +323,7 @@ impl Bvh {
         target: Target,
         split: &sbvh::SplitFn,
     ) -> Bvh {
-        let whole = match target {
-            Target::Binary => 1,
-            Target::Wide => sah::WIDE_WHOLE,
-        };
+        let whole = target.whole().min(options.max_leaf_size);
         match options.builder {
             Builder::Midpoint => topdown::build(input, &midpoint::Midpoint { options }),
             Builder::Median => topdown::build(input, &median::Median { options }),
@@ -392,6 +389,21 @@ enum Target {
     Binary,
     /// Collapsed into a wide tree.
     Wide,
+}
+
+impl Target {
+    /// The ranges (`sah`) and subtrees (`lbvh`) of at most this many primitives that stay one
+    /// leaf. For a wide tree three: they fit one triangle block, which the wide tree tests at
+    /// once, so splitting them lets the collapse give them two or three slots of a node
+    /// instead of one block, which seldom pays. Not searching them saved `sah` 8 % of its
+    /// build (conference, igea; 1 thread) for 8-wide SAH costs within 0.5 % of before on
+    /// every shared scene; four saved 12 to 17 %, but cost up to 1.2 % (sibenik).
+    fn whole(self) -> usize {
+        match self {
+            Target::Binary => 1,
+            Target::Wide => 3,
+        }
+    }
 }
 
 #[cfg(test)]

@@ -4,10 +4,9 @@
 //! a leaf is made when no split is cheaper than testing every primitive.
 //!
 //! Small ranges are binned too, with fewer bins: `8 + n / 8` for `n` primitives (up to the
-//! limit, and no more than `n`). Sweeping
-//! ranges of 32 or fewer exactly, as this builder once did, took a fifth of its time for
-//! SAH costs within 0.6 % either way on the shared scenes (better on dabrovic-sponza, worse
-//! on conference).
+//! limit, and no more than `n`). Sweeping ranges of 32 or fewer exactly, as this builder
+//! once did, took a fifth of its time for SAH costs within 0.6 % either way on the shared
+//! scenes (better on dabrovic-sponza, worse on conference).
 
 use glam::{Vec3, Vec3A};
 use rayon::prelude::*;
@@ -27,19 +26,10 @@ pub(crate) struct BinnedSah<'a> {
     pub options: &'a BuildOptions,
     /// Bins per axis.
     pub bins: usize,
-    /// Ranges of at most this many primitives are leaves, without a search for a split: 1
-    /// for a binary tree (every range of two or more is scored), [`WIDE_WHOLE`] for one that
-    /// is collapsed into triangle blocks.
+    /// Ranges of at most this many primitives are leaves, without a search for a split
+    /// ([`super::Target::whole`]; at most the largest leaf).
     pub whole: usize,
 }
-
-/// The ranges a binary tree made for a wide one leaves whole: three primitives fit one
-/// triangle block, which the wide tree tests at once, so splitting them lets the collapse
-/// give them two or three slots of a node instead of one block, which seldom pays. Not
-/// searching them saved 8 % of the build (conference, igea; 1 thread), for 8-wide SAH costs
-/// within 0.5 % of before on every shared scene; four saved 12 to 17 %, but cost up to
-/// 1.2 % (sibenik).
-pub(crate) const WIDE_WHOLE: usize = 3;
 
 /// A bin's box in SIMD registers: a union is two instructions.
 #[derive(Clone, Copy)]
@@ -105,7 +95,7 @@ impl SplitRule for BinnedSah<'_> {
         let o = self.options;
         let n = prims.len();
         let area = bounds.area();
-        if n <= self.whole && n <= o.max_leaf_size {
+        if n <= self.whole {
             return Decision::Leaf;
         }
         if area <= 0.0 {
