@@ -2,7 +2,9 @@
 //! Hierarchies"): at each node the best object split (binned SAH over the references'
 //! centroids, as `sah`) competes with the best spatial split, a plane that cuts the
 //! references crossing it in two, each part bounded by the box of the primitive's piece on
-//! its side ([`crate::Primitives::split_bounds`]: triangles are clipped against the plane).
+//! its side ([`crate::Primitives::split_bounds`]: triangles are clipped against the plane),
+//! or keeps one whole on a side where the SAH prefers that (the paper's reference
+//! unsplitting).
 //! Long thin triangles whose boxes overlap, which no partition of whole triangles can
 //! separate, are so divided between the children.
 //!
@@ -366,8 +368,16 @@ impl Context<'_> {
 
     /// The references of each side of a spatial split: those wholly on one side go there;
     /// those crossing the plane are cut, each piece going to its side (a piece the
-    /// primitive does not reach is dropped). A reference that is not split goes by its
-    /// centroid. `None` if the split sends nothing to one side.
+    /// primitive does not reach is dropped), unless the SAH prefers the whole reference on
+    /// one side. A reference that is not split goes by its centroid. `None` if the split
+    /// sends nothing to one side.
+    ///
+    /// Reference unsplitting (Stich et al., section 4.3): with the boxes and counts of the
+    /// two sides as the cut leaves them (`A_L, N_L`, `A_R, N_R`), a crossing reference stays
+    /// whole on the left where `area(A_L + box) N_L + A_R (N_R - 1)` is below the cut's
+    /// `A_L N_L + A_R N_R`, likewise on the right, and is cut otherwise. A reference that
+    /// barely reaches over the plane so costs no duplicate: on long thin triangles, whose
+    /// cuts would otherwise spend the budget high in the tree, the budget goes further.
     fn split_spatially(
         &self,
         refs: &[PrimRef],
@@ -378,6 +388,8 @@ impl Context<'_> {
         let slabs = Self::slabs(bounds, axis)?;
         let pos = slabs.plane(s.plane);
         let (mut left, mut right) = (Vec::new(), Vec::new());
+        // The crossing references that were cut: the reference and its two pieces.
+        let mut cut = Vec::new();
         for r in refs {
             let (first, last) = (slabs.bin(r.bounds.min[axis]), slabs.bin(r.bounds.max[axis]));
             if last < s.plane {
@@ -389,19 +401,55 @@ impl Context<'_> {
                     // Rounding cannot empty both sides of a primitive that is there, but
                     // if it did, the reference would stay whole rather than be lost.
                     Some((l, rr)) if l.is_empty() && rr.is_empty() => left.push(*r),
-                    Some((l, rr)) => {
-                        for (piece, side) in [(l, &mut left), (rr, &mut right)] {
-                            if !piece.is_empty() {
-                                side.push(PrimRef {
-                                    bounds: piece,
-                                    centroid: piece.center(),
-                                    index: r.index,
-                                });
-                            }
-                        }
-                    }
+                    Some((l, rr)) => cut.push((*r, l, rr)),
                     None if slabs.bin(r.centroid[axis]) < s.plane => left.push(*r),
                     None => right.push(*r),
+                }
+            }
+        }
+        // The two sides as the cut leaves them.
+        let side = |refs: &[PrimRef], pieces: &mut dyn Iterator<Item = Aabb>| {
+            let mut b = refs.iter().fold(Aabb::EMPTY, |b, r| b.union(r.bounds));
+            let mut n = refs.len();
+            for p in pieces {
+                b = b.union(p);
+                n += 1;
+            }
+            (b, n as f32)
+        };
+        let (left_box, n_left) = side(
+            &left,
+            &mut cut.iter().map(|c| c.1).filter(|b| !b.is_empty()),
+        );
+        let (right_box, n_right) = side(
+            &right,
+            &mut cut.iter().map(|c| c.2).filter(|b| !b.is_empty()),
+        );
+        let (a_left, a_right) = (left_box.area(), right_box.area());
+        let split_cost = a_left * n_left + a_right * n_right;
+        for (r, l, rr) in cut {
+            // A piece the primitive does not reach leaves nothing to unsplit.
+            if !l.is_empty() && !rr.is_empty() {
+                let whole_left =
+                    left_box.union(r.bounds).area() * n_left + a_right * (n_right - 1.0);
+                let whole_right =
+                    a_left * (n_left - 1.0) + right_box.union(r.bounds).area() * n_right;
+                if whole_left < split_cost && whole_left <= whole_right {
+                    left.push(r);
+                    continue;
+                }
+                if whole_right < split_cost {
+                    right.push(r);
+                    continue;
+                }
+            }
+            for (piece, side) in [(l, &mut left), (rr, &mut right)] {
+                if !piece.is_empty() {
+                    side.push(PrimRef {
+                        bounds: piece,
+                        centroid: piece.center(),
+                        index: r.index,
+                    });
                 }
             }
         }
