@@ -32,6 +32,14 @@ pub trait Primitives: Sync {
     }
 
     /// The point builders sort and split primitive `i` by; the box centre unless overridden.
+    ///
+    /// Triangles keep the box centre too (as Embree bins them), not their corners' mean: a
+    /// long thin triangle's mean sits near its two close corners, far from the middle of the
+    /// box a split has to place, and binning by it put boxes that overlap on both sides of
+    /// planes. Measured on the eight shared scenes, 8-wide trees: the box centre lowered the
+    /// SAH cost of every builder's tree on all of them but suzanne's `sah` and `sweep` trees
+    /// (968 triangles, whose 8-wide cost moves by 15 % with the bin count either way): `lbvh`
+    /// by 5 to 33 % (conference 39.6 to 26.4), `sah` by 1 to 9 %, `midpoint` by 7 to 33 %.
     fn centroid(&self, i: usize) -> Vec3 {
         self.bounds(i).center()
     }
@@ -139,10 +147,6 @@ impl Primitives for TriangleMesh {
 
     fn bounds(&self, i: usize) -> Aabb {
         triangle_bounds(&self.triangles[i])
-    }
-
-    fn centroid(&self, i: usize) -> Vec3 {
-        self.triangles[i].centroid()
     }
 
     fn split_bounds(&self, i: usize, axis: usize, pos: f32, within: &Aabb) -> Option<(Aabb, Aabb)> {

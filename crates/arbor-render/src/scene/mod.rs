@@ -193,7 +193,7 @@ impl Primitives for SceneGeometry {
     #[inline]
     fn centroid(&self, i: usize) -> Vec3 {
         match self.triangles.get(i) {
-            Some(t) => t.centroid(),
+            Some(t) => arbor_bvh::triangle_bounds(t).center(),
             None if i < self.first_instance() => self.spheres[i - self.triangles.len()].center,
             None => self.instances.centroid(i - self.first_instance()),
         }
