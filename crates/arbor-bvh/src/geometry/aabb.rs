@@ -78,7 +78,8 @@ impl Aabb {
     }
 
     /// The centre; for a finite box near the largest float, whose corners' sum overflows,
-    /// the halves are added instead.
+    /// the halves are added instead. Inlined: the build's input takes one per triangle.
+    #[inline]
     pub fn center(&self) -> Vec3 {
         let c = (self.min + self.max) * 0.5;
         if c.is_finite() || !self.is_finite() {
