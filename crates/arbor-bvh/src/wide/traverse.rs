@@ -1,8 +1,12 @@
 //! Closest-hit and any-hit traversal of an N-wide tree, generic over the lanes that test a
 //! node's N child boxes at once ([`super::lanes`]). Hit children are visited nearest first:
 //! of two, the nearer is visited next and the farther pushed; of more, all are pushed and
-//! sorted on the stack by entry distance (insertion: at most N), and the nearest popped. A popped entry farther than the closest hit (with the
-//! binary traversal's slack) is skipped; any-hit returns at the first primitive hit.
+//! sorted on the stack by entry distance (insertion: at most N), and the nearest popped. A
+//! popped entry farther than the closest hit (with the binary traversal's slack) is
+//! skipped; any-hit returns at the first primitive hit. Any-hit orders two children too (a
+//! shadow ray's occluder is likelier in the nearer one), but not more: callgrind, 16,384
+//! shadow rays, AVX2, instructions a ray, the bunny / Sibenik / conference, 692 / 765 / 784
+//! in slot order, 642 / 725 / 752 with two ordered, 656 / 757 / 787 with more sorted too.
 
 use super::lanes::Lanes;
 use super::leaves::Leaves;
@@ -218,8 +222,9 @@ pub(crate) fn traverse<
                 }
                 let second = mask.trailing_zeros() as usize;
                 mask &= mask - 1;
-                if mask == 0 && !ANY {
-                    // Two: the nearer next, the farther pushed.
+                if mask == 0 {
+                    // Two: the nearer next, the farther pushed (for any hit as well: see the
+                    // module's note).
                     // (Which is nearer is a coin toss: indices, not a branch.)
                     let pair = [entry(first), entry(second)];
                     let swap = (pair[1].t < pair[0].t) as usize;
@@ -228,8 +233,8 @@ pub(crate) fn traverse<
                     next = near;
                     continue;
                 }
-                // More (or any hit, which needs no order): pushed as they come, then (for the
-                // closest hit) the pushed ones sorted on the stack itself, nearest on top.
+                // More: pushed as they come, then (for the closest hit) the pushed ones
+                // sorted on the stack itself, nearest on top.
                 push(&mut stack, entry(first));
                 push(&mut stack, entry(second));
                 let mut k = 2;
