@@ -407,24 +407,24 @@ impl Context<'_> {
                 }
             }
         }
-        // The two sides as the cut leaves them.
-        let side = |refs: &[PrimRef], pieces: &mut dyn Iterator<Item = Aabb>| {
-            let mut b = refs.iter().fold(Aabb::EMPTY, |b, r| b.union(r.bounds));
-            let mut n = refs.len();
-            for p in pieces {
-                b = b.union(p);
-                n += 1;
-            }
-            (b, n as f32)
+        // The two sides as the cut leaves them: their whole references, then the pieces.
+        let whole = |refs: &[PrimRef]| {
+            let b = refs.iter().fold(Aabb::EMPTY, |b, r| b.union(r.bounds));
+            (b, refs.len() as f32)
         };
-        let (left_box, n_left) = side(
-            &left,
-            &mut cut.iter().map(|c| c.1).filter(|b| !b.is_empty()),
-        );
-        let (right_box, n_right) = side(
-            &right,
-            &mut cut.iter().map(|c| c.2).filter(|b| !b.is_empty()),
-        );
+        let ((mut left_box, mut n_left), (mut right_box, mut n_right)) =
+            (whole(&left), whole(&right));
+        for &(_, l, rr) in &cut {
+            for (piece, b, n) in [
+                (l, &mut left_box, &mut n_left),
+                (rr, &mut right_box, &mut n_right),
+            ] {
+                if !piece.is_empty() {
+                    *b = b.union(piece);
+                    *n += 1.0;
+                }
+            }
+        }
         let (a_left, a_right) = (left_box.area(), right_box.area());
         let split_cost = a_left * n_left + a_right * n_right;
         for (r, l, rr) in cut {

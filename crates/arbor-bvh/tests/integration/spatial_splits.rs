@@ -78,10 +78,6 @@ fn spatial_splits_cut_slivers_within_the_budget_and_lower_the_sah_cost() {
             bvh.sah_cost(SahCosts::default()),
             sah.sah_cost(SahCosts::default()),
         );
-        eprintln!(
-            "DBG {duplication} {cost} {sah_cost} refs {}",
-            bvh.order.len()
-        );
         // At 10 % the cuts hardly fit: a sliver crosses most planes, so cutting a node's
         // references adds about half of them again, above its share of the budget, and
         // the few cuts made change the cost by a few parts in ten thousand either way.
