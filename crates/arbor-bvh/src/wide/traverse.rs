@@ -36,9 +36,11 @@ pub(crate) struct RayLanes<L> {
     inv: [L; 3],
     /// `inv` widened by [`FAR_INV_SCALE`], for the far planes.
     inv_far: [L; 3],
-    /// Per axis, the row of [`WideNode::planes`] the ray enters a box by (its min for a
-    /// positive direction, its max for a negative one) and the row it leaves by: chosen once
-    /// here, so a node test reads six rows with no choice per node.
+    /// Per axis, where in a node the row of [`WideNode::planes`] the ray enters a box by
+    /// starts (its min for a positive direction, its max for a negative one) and where the
+    /// row it leaves by does, in bytes: chosen once here, so a node test reads six rows with
+    /// no choice per node, and no multiply of a row index by the row's size (six shifts a
+    /// node, with the offsets spilled to the stack, as they are).
     near: [usize; 3],
     far: [usize; 3],
     tmin: L,
@@ -60,12 +62,13 @@ impl<L> RayLanes<L> {
             3 * negative(inv.y),
             3 * negative(inv.z),
         );
+        let row = std::mem::size_of::<[f32; N]>();
         RayLanes {
             org: [L::splat(o.x), L::splat(o.y), L::splat(o.z)],
             inv: [L::splat(inv.x), L::splat(inv.y), L::splat(inv.z)],
             inv_far: [inv.x, inv.y, inv.z].map(|i| L::splat(i * FAR_INV_SCALE)),
-            near: [nx, 1 + ny, 2 + nz],
-            far: [3 - nx, 4 - ny, 5 - nz],
+            near: [nx, 1 + ny, 2 + nz].map(|r| r * row),
+            far: [3 - nx, 4 - ny, 5 - nz].map(|r| r * row),
             tmin: L::splat(r.ray.tmin),
         }
     }
@@ -113,13 +116,14 @@ fn test_children<const N: usize, L: Lanes<N>>(
     limit: f32,
     tnear: &mut [f32; N],
 ) -> u32 {
-    let planes = node.planes();
+    let planes = node.planes() as *const [[f32; N]; 6] as *const u8;
     let slab = |axis: usize| {
-        // SAFETY: `near` and `far` hold rows 0 to 5 (`RayLanes::new`).
+        // SAFETY: `near` and `far` hold the byte offsets of rows 0 to 5 of `planes`
+        // (`RayLanes::new`), each the start of an aligned `[f32; N]`.
         let (near, far) = unsafe {
             (
-                planes.get_unchecked(r.near[axis]),
-                planes.get_unchecked(r.far[axis]),
+                &*(planes.add(r.near[axis]) as *const [f32; N]),
+                &*(planes.add(r.far[axis]) as *const [f32; N]),
             )
         };
         (
