@@ -275,10 +275,19 @@ pub fn every_structure(
     options: &BuildOptions,
 ) -> Result<Vec<(String, Accel<TriangleMesh>)>, BuildError> {
     let mut out = Vec::new();
-    for kind in [AccelKind::Bvh2, AccelKind::Bvh4, AccelKind::Bvh8] {
+    let kinds = [
+        AccelKind::Bvh2,
+        AccelKind::Bvh4,
+        AccelKind::Bvh8,
+        AccelKind::Bvh8q,
+    ];
+    for kind in kinds {
         for layout in [Layout::Indexed, Layout::Ordered] {
             for isa in Isa::ALL.into_iter().filter(|i| i.available()) {
-                if kind == AccelKind::Bvh2 && isa != Isa::Scalar {
+                // The binary tree has one ISA; the quantised tree one layout (leaf order).
+                if (kind == AccelKind::Bvh2 && isa != Isa::Scalar)
+                    || (kind == AccelKind::Bvh8q && layout == Layout::Indexed)
+                {
                     continue;
                 }
                 let a = Accel::build_on(kind, mesh, options, layout, isa)?;
