@@ -11,8 +11,8 @@ use crate::primitives::Permute;
 use crate::query::forward_query;
 use crate::{
     BatchError, BatchOptions, Batched, Brute, BuildError, BuildInput, BuildOptions, Bvh, Hit,
-    Indexed, Isa, Layout, Leaves, PreparedRay, Primitives, QuantizedBvh8, Query, Ray, SahCosts,
-    TraversalStats, TriangleBlocks, WideBvh,
+    Indexed, Isa, Layout, Leaves, PreparedRay, Primitives, Query, Ray, SahCosts, TraversalStats,
+    TriangleBlocks, WideBvh,
 };
 
 /// Which acceleration to use.
@@ -26,20 +26,16 @@ pub enum AccelKind {
     Bvh4,
     /// The binary tree collapsed to 8 children a node, tested in AVX2 lanes.
     Bvh8,
-    /// The 8-wide tree with its child boxes quantised to a byte a plane (128-byte nodes
-    /// instead of 256); triangles only.
-    Bvh8q,
     /// No structure: every primitive for every ray.
     Brute,
 }
 
 impl AccelKind {
-    pub const ALL: [AccelKind; 6] = [
+    pub const ALL: [AccelKind; 5] = [
         AccelKind::Bvh,
         AccelKind::Bvh2,
         AccelKind::Bvh4,
         AccelKind::Bvh8,
-        AccelKind::Bvh8q,
         AccelKind::Brute,
     ];
 
@@ -53,7 +49,6 @@ impl AccelKind {
             AccelKind::Bvh2 => "bvh2",
             AccelKind::Bvh4 => "bvh4",
             AccelKind::Bvh8 => "bvh8",
-            AccelKind::Bvh8q => "bvh8q",
             AccelKind::Brute => "brute",
         }
     }
@@ -71,7 +66,7 @@ impl AccelKind {
         match self.resolved() {
             AccelKind::Bvh2 => 2,
             AccelKind::Bvh4 => 4,
-            AccelKind::Bvh8 | AccelKind::Bvh8q => 8,
+            AccelKind::Bvh8 => 8,
             _ => 0,
         }
     }
@@ -152,27 +147,6 @@ macro_rules! wide_structure {
 
 wide_structure!(4);
 wide_structure!(8);
-
-impl<Q: Primitives + ?Sized> Structure<Q> for QuantizedBvh8 {
-    fn bytes(&self) -> usize {
-        QuantizedBvh8::bytes(self)
-    }
-    fn tree(&self) -> Option<&Bvh> {
-        None
-    }
-    fn width(&self) -> usize {
-        8
-    }
-    fn isa(&self) -> Isa {
-        QuantizedBvh8::isa(self)
-    }
-    fn nodes(&self) -> usize {
-        QuantizedBvh8::nodes(self).len()
-    }
-    fn sah_cost(&self, costs: SahCosts) -> Option<f64> {
-        Some(QuantizedBvh8::sah_cost(self, costs))
-    }
-}
 
 impl<P: Permute + Send + Sync, Q: Primitives + ?Sized> Structure<Q> for OrderedBvh<P> {
     fn bytes(&self) -> usize {
@@ -269,19 +243,6 @@ impl<P: Permute + Send + Sync + 'static> Accel<P> {
                     kind,
                     Layout::Ordered,
                     wide_tree::<8, P>(&bvh, prims, isa),
-                ));
-            }
-            (AccelKind::Bvh8q, _) => {
-                let (bvh, isa) = wide(prims)?;
-                let tris = prims
-                    .as_triangles()
-                    .ok_or(BuildError::QuantizedNeedsTriangles)?;
-                let tree = WideBvh::<8, TriangleBlocks>::over_triangles(&bvh, tris, isa);
-                let quantized = QuantizedBvh8::new(tree).ok_or(BuildError::LeafTooLarge)?;
-                return Ok(Self::from_structure(
-                    kind,
-                    Layout::Ordered,
-                    Box::new(quantized),
                 ));
             }
             (AccelKind::Brute, _) => {

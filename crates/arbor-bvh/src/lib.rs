@@ -60,8 +60,7 @@ pub use query::{
 pub use rng::SplitMix64;
 pub use update::{UpdateReport, UpdateStrategy, UpdatedTree, Updater, WideUpdater};
 pub use wide::{
-    Indexed, Isa, Leaves, QuantizedBvh8, QuantizedNode, TriangleBlocks, WideBvh, WideNode,
-    WideValidationError, PACKET_SIZES,
+    Indexed, Isa, Leaves, TriangleBlocks, WideBvh, WideNode, WideValidationError, PACKET_SIZES,
 };
 
 /// Re-exported so users name the same vector type as the library.

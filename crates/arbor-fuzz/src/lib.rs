@@ -275,19 +275,10 @@ pub fn every_structure(
     options: &BuildOptions,
 ) -> Result<Vec<(String, Accel<TriangleMesh>)>, BuildError> {
     let mut out = Vec::new();
-    let kinds = [
-        AccelKind::Bvh2,
-        AccelKind::Bvh4,
-        AccelKind::Bvh8,
-        AccelKind::Bvh8q,
-    ];
-    for kind in kinds {
+    for kind in [AccelKind::Bvh2, AccelKind::Bvh4, AccelKind::Bvh8] {
         for layout in [Layout::Indexed, Layout::Ordered] {
             for isa in Isa::ALL.into_iter().filter(|i| i.available()) {
-                // The binary tree has one ISA; the quantised tree one layout (leaf order).
-                if (kind == AccelKind::Bvh2 && isa != Isa::Scalar)
-                    || (kind == AccelKind::Bvh8q && layout == Layout::Indexed)
-                {
+                if kind == AccelKind::Bvh2 && isa != Isa::Scalar {
                     continue;
                 }
                 let a = Accel::build_on(kind, mesh, options, layout, isa)?;

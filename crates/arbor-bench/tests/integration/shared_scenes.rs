@@ -127,27 +127,26 @@ fn check_scene(dir: &std::path::Path, name: &str, reference: &[Expected; 3]) {
             (label, accel)
         })
         .collect();
-    let wide: Vec<(String, Accel<SceneGeometry>)> =
-        [AccelKind::Bvh4, AccelKind::Bvh8, AccelKind::Bvh8q]
-            .into_iter()
-            .flat_map(|k| {
-                Isa::ALL
-                    .into_iter()
-                    .filter(|i| i.available())
-                    .map(move |i| (k, i))
-            })
-            .map(|(k, isa)| {
-                let o = BuildOptions::default();
-                let accel = Accel::build_on(k, g, &o, Layout::Ordered, isa).unwrap();
-                (format!("{k} {}", accel.isa()), accel)
-            })
-            // Spatial splits put a triangle in several leaves of the wide tree too.
-            .chain(std::iter::once_with(|| {
-                let o = BuildOptions::new(BuilderKind::Sbvh);
-                let accel = Accel::build(AccelKind::Bvh8, g, &o).unwrap();
-                (format!("sbvh bvh8 {}", accel.isa()), accel)
-            }))
-            .collect();
+    let wide: Vec<(String, Accel<SceneGeometry>)> = [AccelKind::Bvh4, AccelKind::Bvh8]
+        .into_iter()
+        .flat_map(|k| {
+            Isa::ALL
+                .into_iter()
+                .filter(|i| i.available())
+                .map(move |i| (k, i))
+        })
+        .map(|(k, isa)| {
+            let o = BuildOptions::default();
+            let accel = Accel::build_on(k, g, &o, Layout::Ordered, isa).unwrap();
+            (format!("{k} {}", accel.isa()), accel)
+        })
+        // Spatial splits put a triangle in several leaves of the wide tree too.
+        .chain(std::iter::once_with(|| {
+            let o = BuildOptions::new(BuilderKind::Sbvh);
+            let accel = Accel::build(AccelKind::Bvh8, g, &o).unwrap();
+            (format!("sbvh bvh8 {}", accel.isa()), accel)
+        }))
+        .collect();
     let fastest = Accel::build(AccelKind::Bvh, g, &BuildOptions::default()).unwrap();
     for (w, &(hash, hits, t_sum)) in Workload::ALL.into_iter().zip(reference) {
         let rays = generate(w, &frame);

@@ -52,10 +52,6 @@ pub enum BuildError {
     Instances(#[from] crate::InstanceError),
     #[error("the primitives no longer hold triangles only, which an 8-wide tree of triangle blocks needs")]
     NotTriangles,
-    #[error("a leaf holds more than the 65,535 primitives a quantised node counts")]
-    LeafTooLarge,
-    #[error("a tree of quantised nodes holds triangles only, and these primitives are not all triangles")]
-    QuantizedNeedsTriangles,
 }
 
 impl BuildInput {

@@ -104,11 +104,6 @@ pub(crate) trait Lanes<const N: usize>: Copy {
             }
         }
     }
-    /// N bytes as the floats 0 to 255 (a quantised node's planes, [`super::quantized`]).
-    #[inline(always)]
-    fn from_bytes(b: &[u8; N]) -> Self {
-        Self::load(&b.map(f32::from))
-    }
     /// The largest of the lanes in `mask` (not empty), of lanes that are numbers.
     #[inline(always)]
     fn masked_max(self, mask: u32) -> f32 {
@@ -494,15 +489,6 @@ mod x86 {
         #[inline(always)]
         fn select(self, yes: Self, no: Self) -> Self {
             Avx2(unsafe { _mm256_blendv_ps(no.0, yes.0, self.0) })
-        }
-        #[inline(always)]
-        fn from_bytes(b: &[u8; 8]) -> Self {
-            // Eight bytes widened to eight 32-bit integers, converted exactly.
-            Avx2(unsafe {
-                _mm256_cvtepi32_ps(_mm256_cvtepu8_epi32(_mm_loadl_epi64(
-                    b.as_ptr() as *const __m128i
-                )))
-            })
         }
         #[inline(always)]
         fn transpose_rays(m: &[[f32; 8]; 8], rows: &mut [[f32; 8]; 8]) {

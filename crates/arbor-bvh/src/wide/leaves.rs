@@ -54,12 +54,9 @@ pub trait Leaves: Send + Sync {
     /// index in `nodes`) or this leaf set's `count` primitives from slot `node & !LEAF`. By
     /// default only nodes are asked for.
     #[inline(always)]
-    fn prefetch_entry<Nd>(&self, nodes: &[Nd], node: u32, count: u32) {
+    fn prefetch_entry<const N: usize>(&self, nodes: &[super::WideNode<N>], node: u32, count: u32) {
         if count == 0 {
-            super::traverse::prefetch_lines(
-                nodes.as_ptr().wrapping_add(node as usize),
-                std::mem::size_of::<Nd>(),
-            );
+            super::traverse::prefetch_lines(nodes.as_ptr().wrapping_add(node as usize), 256);
         }
     }
 
@@ -487,7 +484,7 @@ impl Leaves for TriangleBlocks {
     /// address is a select and four lines are asked for either way (a node's four, or a
     /// leaf's first 256 bytes: one block and most of a second).
     #[inline(always)]
-    fn prefetch_entry<Nd>(&self, nodes: &[Nd], node: u32, count: u32) {
+    fn prefetch_entry<const N: usize>(&self, nodes: &[super::WideNode<N>], node: u32, count: u32) {
         let at_node = nodes.as_ptr().wrapping_add(node as usize) as *const u8;
         let at_leaf = self
             .blocks

@@ -10,7 +10,6 @@ mod leaves;
 mod nearest;
 mod node;
 mod packet;
-mod quantized;
 mod refit;
 mod traverse;
 
@@ -18,14 +17,13 @@ pub use leaves::{Indexed, Leaves, TriangleBlocks};
 pub use node::WideNode;
 use node::LEAF;
 pub use packet::PACKET_SIZES;
-pub use quantized::{QuantizedBvh8, QuantizedNode};
 
 use crate::primitives::Permute;
 use crate::{
     Aabb, Bvh, Hit, LeafOrdered, PreparedRay, Primitives, Query, SahCosts, TraversalStats, Triangle,
 };
 use lanes::Scalar;
-use traverse::{traverse, NodeTest};
+use traverse::traverse;
 
 /// Primitives a wide tree indexes at most: a leaf slot index must leave the top bit free.
 pub(crate) const MAX_PRIMITIVES: usize = LEAF as usize;
@@ -376,9 +374,52 @@ impl<const N: usize, V: Leaves> WideBvh<N, V> {
         hit: &mut Hit,
         stats: Option<&mut TraversalStats>,
     ) -> bool {
-        run_one::<N, _, L, T, V, ANY>(&self.nodes, &self.leaves, ray, hit, stats)
+        match stats {
+            Some(s) => traverse::<N, L, T, V, ANY, true>(&self.nodes, &self.leaves, ray, hit, s),
+            None => traverse::<N, L, T, V, ANY, false>(
+                &self.nodes,
+                &self.leaves,
+                ray,
+                hit,
+                &mut TraversalStats::default(),
+            ),
+        }
     }
+}
 
+impl<const N: usize, V: Leaves> WideBvh<N, V> {
+    /// [`WideBvh::run`] for a run of rays, answers into `out` (closest hits, or with `ANY`
+    /// whether any: `Answer` is `Option<Hit>` or `bool`).
+    #[inline(always)]
+    fn run_many<L: lanes::Lanes<N>, T: lanes::Lanes<4>, const ANY: bool, A>(
+        &self,
+        rays: &[crate::Ray],
+        out: &mut [A],
+        answer: impl Fn(&PreparedRay, Option<Hit>) -> A,
+        none: A,
+    ) where
+        A: Copy,
+    {
+        for (ray, o) in rays.iter().zip(out) {
+            *o = match PreparedRay::new(ray) {
+                Some(r) => {
+                    let mut hit = r.no_hit();
+                    let found = traverse::<N, L, T, V, ANY, false>(
+                        &self.nodes,
+                        &self.leaves,
+                        &r,
+                        &mut hit,
+                        &mut TraversalStats::default(),
+                    );
+                    answer(&r, found.then_some(hit))
+                }
+                None => none,
+            };
+        }
+    }
+}
+
+impl<const N: usize, V: Leaves> WideBvh<N, V> {
     /// A run of rays on the chosen lanes, answers into `closest` (closest hits) and `any`
     /// (whether any), each where given.
     #[inline(always)]
@@ -388,97 +429,12 @@ impl<const N: usize, V: Leaves> WideBvh<N, V> {
         closest: Option<&mut [Option<Hit>]>,
         any: Option<&mut [bool]>,
     ) {
-        answer_run::<N, _, L, T, V>(&self.nodes, &self.leaves, rays, closest, any)
-    }
-}
-
-/// One query of a tree of `Nd` nodes over leaves `V`, on the chosen lanes (N for nodes, 4
-/// for triangle blocks), counted or not.
-#[inline(always)]
-pub(crate) fn run_one<
-    const N: usize,
-    Nd: NodeTest<N>,
-    L: lanes::Lanes<N>,
-    T: lanes::Lanes<4>,
-    V: Leaves,
-    const ANY: bool,
->(
-    nodes: &[Nd],
-    leaves: &V,
-    ray: &PreparedRay,
-    hit: &mut Hit,
-    stats: Option<&mut TraversalStats>,
-) -> bool {
-    match stats {
-        Some(s) => traverse::<N, L, T, V, ANY, true, _>(nodes, leaves, ray, hit, s),
-        None => traverse::<N, L, T, V, ANY, false, _>(
-            nodes,
-            leaves,
-            ray,
-            hit,
-            &mut TraversalStats::default(),
-        ),
-    }
-}
-
-/// [`run_one`] for a run of rays, answers into `out` (closest hits, or with `ANY` whether
-/// any: `Answer` is `Option<Hit>` or `bool`).
-#[inline(always)]
-fn run_many<
-    const N: usize,
-    Nd: NodeTest<N>,
-    L: lanes::Lanes<N>,
-    T: lanes::Lanes<4>,
-    V: Leaves,
-    const ANY: bool,
-    A: Copy,
->(
-    nodes: &[Nd],
-    leaves: &V,
-    rays: &[crate::Ray],
-    out: &mut [A],
-    answer: impl Fn(&PreparedRay, Option<Hit>) -> A,
-    none: A,
-) {
-    for (ray, o) in rays.iter().zip(out) {
-        *o = match PreparedRay::new(ray) {
-            Some(r) => {
-                let mut hit = r.no_hit();
-                let found = traverse::<N, L, T, V, ANY, false, _>(
-                    nodes,
-                    leaves,
-                    &r,
-                    &mut hit,
-                    &mut TraversalStats::default(),
-                );
-                answer(&r, found.then_some(hit))
-            }
-            None => none,
-        };
-    }
-}
-
-/// A run of rays through a tree of `Nd` nodes on the chosen lanes, answers into `closest`
-/// (closest hits) and `any` (whether any), each where given.
-#[inline(always)]
-pub(crate) fn answer_run<
-    const N: usize,
-    Nd: NodeTest<N>,
-    L: lanes::Lanes<N>,
-    T: lanes::Lanes<4>,
-    V: Leaves,
->(
-    nodes: &[Nd],
-    leaves: &V,
-    rays: &[crate::Ray],
-    closest: Option<&mut [Option<Hit>]>,
-    any: Option<&mut [bool]>,
-) {
-    if let Some(out) = closest {
-        run_many::<N, _, L, T, V, false, _>(nodes, leaves, rays, out, closest_answer, None);
-    }
-    if let Some(out) = any {
-        run_many::<N, _, L, T, V, true, _>(nodes, leaves, rays, out, any_answer, false);
+        if let Some(out) = closest {
+            self.run_many::<L, T, false, _>(rays, out, closest_answer, None);
+        }
+        if let Some(out) = any {
+            self.run_many::<L, T, true, _>(rays, out, any_answer, false);
+        }
     }
 }
 
@@ -520,7 +476,7 @@ impl<const N: usize, V: Leaves> WideBvh<N, V> {
             alone &= alone - 1;
             let r = PreparedRay::new(&rays[i]).expect("a valid ray");
             let mut hit = r.no_hit();
-            if traverse::<N, L, T, V, ANY, false, _>(
+            if traverse::<N, L, T, V, ANY, false>(
                 &self.nodes,
                 &self.leaves,
                 &r,

@@ -32,24 +32,23 @@ pub(crate) const STACK: usize = 7 * MAX_DEPTH + 1;
 
 /// What a node test needs of the ray, in lanes, computed once per query.
 pub(crate) struct RayLanes<L> {
-    pub org: [L; 3],
-    pub inv: [L; 3],
+    org: [L; 3],
+    inv: [L; 3],
     /// `inv` widened by [`FAR_INV_SCALE`], for the far planes.
-    pub inv_far: [L; 3],
+    inv_far: [L; 3],
     /// Per axis, where in a node the row of [`WideNode::planes`] the ray enters a box by
     /// starts (its min for a positive direction, its max for a negative one) and where the
     /// row it leaves by does, in bytes: chosen once here, so a node test reads six rows with
     /// no choice per node, and no multiply of a row index by the row's size (six shifts a
-    /// node, with the offsets spilled to the stack, as they are). A row is
-    /// [`NodeTest::ROW`] bytes: N floats, or N bytes in a quantised node.
-    pub near: [usize; 3],
-    pub far: [usize; 3],
-    pub tmin: L,
+    /// node, with the offsets spilled to the stack, as they are).
+    near: [usize; 3],
+    far: [usize; 3],
+    tmin: L,
 }
 
 impl<L> RayLanes<L> {
     #[inline(always)]
-    pub fn new<const N: usize>(r: &PreparedRay, row: usize) -> Self
+    pub fn new<const N: usize>(r: &PreparedRay) -> Self
     where
         L: Lanes<N>,
     {
@@ -63,6 +62,7 @@ impl<L> RayLanes<L> {
             3 * negative(inv.y),
             3 * negative(inv.z),
         );
+        let row = std::mem::size_of::<[f32; N]>();
         RayLanes {
             org: [L::splat(o.x), L::splat(o.y), L::splat(o.z)],
             inv: [L::splat(inv.x), L::splat(inv.y), L::splat(inv.z)],
@@ -106,67 +106,34 @@ pub(crate) fn enters<const N: usize, L: Lanes<N>>(
     (near, near.le_mask(far))
 }
 
-/// What the traversal needs of a node: the box test of its children and what each child is.
-/// Implemented by [`WideNode`] (boxes as floats) and by
-/// [`super::quantized::QuantizedNode`] (boxes as bytes relative to the node's own box).
-pub(crate) trait NodeTest<const N: usize> {
-    /// Bytes of one row of planes (where [`RayLanes`]'s offsets point).
-    const ROW: usize;
-    /// Where in the node the children's references start: their line is asked for with the
-    /// box test's.
-    const REFS: usize;
-    /// The mask of children the segment `[tmin, limit]` enters, and their entry distances,
-    /// conservative as [`crate::Aabb::intersect`] is.
-    fn test_children<L: Lanes<N>>(&self, r: &RayLanes<L>, limit: f32, tnear: &mut [f32; N]) -> u32;
-    /// A child's node index, or `LEAF | first slot` for a leaf.
-    fn child(&self, i: usize) -> u32;
-    /// A leaf child's primitive count (0 for a node).
-    fn count(&self, i: usize) -> u32;
-    /// Children in use (for the statistics).
-    fn occupied(&self) -> usize;
-}
-
-impl<const N: usize> NodeTest<N> for WideNode<N> {
-    const ROW: usize = std::mem::size_of::<[f32; N]>();
-    const REFS: usize = 6 * Self::ROW;
-
-    /// The slab test of [`crate::Aabb::intersect`] on all N children, conservative as it
-    /// is. The far slack rides on the reciprocal, not on a multiply after the `min`.
-    #[inline(always)]
-    fn test_children<L: Lanes<N>>(&self, r: &RayLanes<L>, limit: f32, tnear: &mut [f32; N]) -> u32 {
-        let planes = self.planes() as *const [[f32; N]; 6] as *const u8;
-        let slab = |axis: usize| {
-            // SAFETY: `near` and `far` hold the byte offsets of rows 0 to 5 of `planes`
-            // (`RayLanes::new` with `ROW`), each the start of an aligned `[f32; N]`.
-            let (near, far) = unsafe {
-                (
-                    &*(planes.add(r.near[axis]) as *const [f32; N]),
-                    &*(planes.add(r.far[axis]) as *const [f32; N]),
-                )
-            };
+/// The slab test of [`crate::Aabb::intersect`] on all N children, conservative as it is: the
+/// mask of children the segment `[tmin, limit]` enters, and their entry distances. The far
+/// slack rides on the reciprocal, not on a multiply after the `min`.
+#[inline(always)]
+fn test_children<const N: usize, L: Lanes<N>>(
+    node: &WideNode<N>,
+    r: &RayLanes<L>,
+    limit: f32,
+    tnear: &mut [f32; N],
+) -> u32 {
+    let planes = node.planes() as *const [[f32; N]; 6] as *const u8;
+    let slab = |axis: usize| {
+        // SAFETY: `near` and `far` hold the byte offsets of rows 0 to 5 of `planes`
+        // (`RayLanes::new`), each the start of an aligned `[f32; N]`.
+        let (near, far) = unsafe {
             (
-                L::load(near).sub(r.org[axis]).mul(r.inv[axis]),
-                L::load(far).sub(r.org[axis]).mul(r.inv_far[axis]),
+                &*(planes.add(r.near[axis]) as *const [f32; N]),
+                &*(planes.add(r.far[axis]) as *const [f32; N]),
             )
         };
-        let (near, mask) = enters(r.tmin, L::splat(limit), slab(0), slab(1), slab(2));
-        near.store(tnear);
-        mask
-    }
-
-    #[inline(always)]
-    fn child(&self, i: usize) -> u32 {
-        self.child[i]
-    }
-
-    #[inline(always)]
-    fn count(&self, i: usize) -> u32 {
-        self.count[i]
-    }
-
-    fn occupied(&self) -> usize {
-        self.slots().count()
-    }
+        (
+            L::load(near).sub(r.org[axis]).mul(r.inv[axis]),
+            L::load(far).sub(r.org[axis]).mul(r.inv_far[axis]),
+        )
+    };
+    let (near, mask) = enters(r.tmin, L::splat(limit), slab(0), slab(1), slab(2));
+    near.store(tnear);
+    mask
 }
 
 /// Hint that the `bytes` from `p` (a multiple of 64, at most a few lines) will be read soon;
@@ -195,9 +162,8 @@ pub(crate) fn traverse<
     V: Leaves,
     const ANY: bool,
     const STATS: bool,
-    Nd: NodeTest<N>,
 >(
-    nodes: &[Nd],
+    nodes: &[WideNode<N>],
     leaves: &V,
     r: &PreparedRay,
     hit: &mut Hit,
@@ -206,7 +172,7 @@ pub(crate) fn traverse<
     if nodes.is_empty() {
         return false;
     }
-    let lanes = RayLanes::<L>::new::<N>(r, Nd::ROW);
+    let lanes = RayLanes::<L>::new::<N>(r);
     let mut stack: Stack<Entry, STACK> = Stack::new();
     let mut next = Entry {
         node: 0,
@@ -226,15 +192,18 @@ pub(crate) fn traverse<
         } else {
             let node = &nodes[next.node as usize];
             if STATS {
-                stats.box_tests += node.occupied() as u64;
+                stats.box_tests += node.slots().count() as u64;
             }
             // The line of the children's references, asked for with the box planes' three:
             // it is read only after the box test, and would otherwise be a second miss in turn.
-            prefetch_lines((node as *const Nd as *const u8).wrapping_add(Nd::REFS), 64);
-            let mut mask = node.test_children(&lanes, cull_limit(hit.t), &mut tnear);
+            prefetch_lines(
+                (node as *const WideNode<N> as *const u8).wrapping_add(192),
+                64,
+            );
+            let mut mask = test_children(node, &lanes, cull_limit(hit.t), &mut tnear);
             let entry = |i: usize| Entry {
-                node: node.child(i),
-                count: node.count(i),
+                node: node.child[i],
+                count: node.count[i],
                 t: tnear[i],
             };
             // What goes on the stack is asked for as it is pushed: the tree is larger than the
@@ -363,9 +332,9 @@ mod tests {
                 0 => f32::INFINITY,
                 _ => rng.next_f32() * 10.0,
             };
-            let lanes = RayLanes::<Scalar<8>>::new::<8>(&r, WideNode::<8>::ROW);
+            let lanes = RayLanes::<Scalar<8>>::new::<8>(&r);
             let mut tnear = [0f32; 8];
-            let mask = node.test_children(&lanes, limit, &mut tnear);
+            let mask = test_children(&node, &lanes, limit, &mut tnear);
             for (slot, b) in boxes {
                 if b.intersect(&r, limit).is_some() {
                     passed += 1;

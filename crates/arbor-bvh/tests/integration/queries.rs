@@ -4,9 +4,8 @@ use crate::common;
 
 use arbor_bvh::{
     Aabb, Accel, AccelKind, BatchError, BatchOptions, Brute, BuildOptions, BuilderKind, Bvh,
-    DynamicBvh, Hit, Indexed, Isa, Layout, Node, OrderedBvh, PreparedRay, QuantizedBvh8, Query,
-    Ray, Sphere, Triangle, TriangleBlocks, TriangleMesh, ValidationError, Vec3, WideBvh,
-    WindingNumbers,
+    DynamicBvh, Hit, Indexed, Isa, Layout, Node, OrderedBvh, PreparedRay, Query, Ray, Sphere,
+    Triangle, TriangleBlocks, TriangleMesh, ValidationError, Vec3, WideBvh, WindingNumbers,
 };
 use common::{boxes, rays, soup, Masked};
 use proptest::prelude::*;
@@ -46,7 +45,6 @@ proptest! {
             (AccelKind::Bvh2, Layout::Ordered),
             (AccelKind::Bvh4, Layout::Ordered),
             (AccelKind::Bvh8, Layout::Ordered),
-            (AccelKind::Bvh8q, Layout::Ordered),
             (AccelKind::Bvh, Layout::Ordered),
             (AccelKind::Brute, Layout::Ordered),
         ]
@@ -91,18 +89,6 @@ proptest! {
         for w in &b8 {
             w.validate(&boxes(&mesh)).unwrap();
             structures.push((format!("bvh8 blocks {}", w.isa()), w));
-        }
-        // Quantised nodes: the boxes their test sees hold the float tree's (validated above).
-        let q8: Vec<QuantizedBvh8> = b8
-            .iter()
-            .map(|w| {
-                let q = QuantizedBvh8::new(w.clone()).unwrap();
-                q.validate_against(w).unwrap();
-                q
-            })
-            .collect();
-        for q in &q8 {
-            structures.push((format!("bvh8q {}", q.isa()), q));
         }
         for r in &rays {
             let want = Brute.closest_hit(&mesh, r);
