@@ -26,7 +26,3 @@ fn main() -> anyhow::Result<()> {
     println!("{} rays, {hits} hits on {}", rays.len(), args[3]);
     Ok(())
 }
-
-// The benchmark's binary links Embree 3 from its build script; this example links it here.
-#[link(name = "embree3")]
-extern "C" {}

@@ -143,6 +143,9 @@ const _: () = assert!(std::mem::size_of::<RTCRayHit16>() == 21 * 64);
 
 type MemoryMonitor = extern "C" fn(*mut c_void, isize, bool) -> bool;
 
+// Embree 3 (Debian's libembree-dev; scripts/install-peers), linked by whatever binary uses
+// these functions: the benchmark's, the examples', the tests'.
+#[link(name = "embree3")]
 extern "C" {
     fn rtcNewDevice(config: *const i8) -> RTCDevice;
     fn rtcReleaseDevice(device: RTCDevice);
