@@ -15,6 +15,7 @@ pub struct Node {
 const _: () = assert!(std::mem::size_of::<Node>() == 32);
 
 impl Node {
+    #[inline]
     pub fn leaf(bounds: Aabb, first: u32, count: u32) -> Self {
         debug_assert!(count > 0);
         Self {
@@ -25,6 +26,7 @@ impl Node {
         }
     }
 
+    #[inline]
     pub fn inner(bounds: Aabb, first_child: u32) -> Self {
         Self {
             min: bounds.min.to_array(),

@@ -26,11 +26,13 @@ impl Aabb {
         max: Vec3::splat(f32::NEG_INFINITY),
     };
 
+    #[inline]
     pub fn new(min: Vec3, max: Vec3) -> Self {
         Self { min, max }
     }
 
     /// The box of a single point.
+    #[inline]
     pub fn from_point(p: Vec3) -> Self {
         Self { min: p, max: p }
     }
@@ -60,15 +62,18 @@ impl Aabb {
     }
 
     /// Whether the box contains no point.
+    #[inline]
     pub fn is_empty(&self) -> bool {
         !(self.min.x <= self.max.x && self.min.y <= self.max.y && self.min.z <= self.max.z)
     }
 
     /// Whether all six bounds are finite numbers.
+    #[inline]
     pub fn is_finite(&self) -> bool {
         self.min.is_finite() && self.max.is_finite()
     }
 
+    #[inline]
     pub fn extent(&self) -> Vec3 {
         if self.is_empty() {
             Vec3::ZERO
@@ -90,6 +95,7 @@ impl Aabb {
     }
 
     /// Surface area; 0 for an empty box.
+    #[inline]
     pub fn area(&self) -> f32 {
         let e = self.extent();
         2.0 * (e.x * e.y + e.y * e.z + e.z * e.x)
@@ -97,6 +103,7 @@ impl Aabb {
 
     /// The index of the longest axis; the first of equal ones (x before y before z), so the
     /// choice is deterministic when two axes tie.
+    #[inline]
     pub fn longest_axis(&self) -> usize {
         let e = self.extent();
         if e.x >= e.y && e.x >= e.z {
@@ -109,6 +116,7 @@ impl Aabb {
     }
 
     /// The points in both boxes (boundaries included): [`Aabb::EMPTY`] when they do not meet.
+    #[inline]
     pub fn intersection(&self, o: &Aabb) -> Aabb {
         let b = Aabb::new(self.min.max(o.min), self.max.min(o.max));
         if b.is_empty() {
@@ -120,6 +128,7 @@ impl Aabb {
 
     /// The parts of the box on either side of the plane `x[axis] = pos` (both include the
     /// plane), each [`Aabb::EMPTY`] where the box does not reach.
+    #[inline]
     pub fn split_at(&self, axis: usize, pos: f32) -> (Aabb, Aabb) {
         let (mut left, mut right) = (*self, *self);
         left.max[axis] = left.max[axis].min(pos);
@@ -129,6 +138,7 @@ impl Aabb {
     }
 
     /// Whether `o` lies inside this box (boundaries included). An empty `o` is inside any box.
+    #[inline]
     pub fn contains(&self, o: &Aabb) -> bool {
         o.is_empty() || (self.min.cmple(o.min).all() && self.max.cmpge(o.max).all())
     }

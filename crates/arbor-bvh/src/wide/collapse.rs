@@ -86,7 +86,10 @@ fn lay_out<const N: usize>(
     leaf: impl Fn(usize) -> Option<(u32, u32)>,
     mut kids: impl FnMut(usize, &mut Vec<usize>),
 ) -> Vec<WideNode<N>> {
-    let mut nodes = vec![WideNode::empty()];
+    // Room for the wide nodes a tree of full leaves needs (the shared scenes' trees have one
+    // wide node for 30 to 35 binary ones), so the array is seldom copied as it grows.
+    let mut nodes = Vec::with_capacity(bvh.nodes.len() / 16 + 1);
+    nodes.push(WideNode::empty());
     let mut todo = Vec::new();
     match leaf(0) {
         Some((first, count)) => {
@@ -100,6 +103,7 @@ fn lay_out<const N: usize>(
     while let Some((b, w)) = todo.pop() {
         children.clear();
         kids(b, &mut children);
+        let pending = todo.len();
         for (slot, &c) in children.iter().enumerate() {
             nodes[w].set_bounds(slot, bvh.nodes[c].bounds());
             if let Some((first, count)) = leaf(c) {
@@ -112,6 +116,12 @@ fn lay_out<const N: usize>(
                 todo.push((c, at));
             }
         }
+        // Taken left to right, so the walk reads the binary tree (laid out depth first) in
+        // the order of its addresses.
+        todo[pending..].reverse();
+    }
+    if nodes.capacity() > nodes.len() + nodes.len() / 2 {
+        nodes.shrink_to_fit();
     }
     nodes
 }
@@ -195,9 +205,9 @@ pub(crate) fn collapse<const N: usize>(bvh: &Bvh, costs: CollapseCosts) -> Vec<W
         bvh,
         |c| plan.leaf(c),
         |b, kids| {
-            let (first, k) = (bvh.nodes[b].first as usize, plan.choice(b).inner_split());
-            plan.roots(bvh, first, k, kids);
-            plan.roots(bvh, first + 1, N - k, kids);
+            let (first, k) = (plan.first(b), plan.choice(b).inner_split());
+            plan.roots(first, k, kids);
+            plan.roots(first + 1, N - k, kids);
         },
     )
 }
@@ -206,27 +216,44 @@ pub(crate) fn collapse<const N: usize>(bvh: &Bvh, costs: CollapseCosts) -> Vec<W
 /// tasks plan the subtrees below; 12 levels planned no faster).
 const PARALLEL_DEPTH: u32 = 6;
 
-/// The DP over the binary tree: each node's decisions ([`Choice`]) and, where its subtree's
-/// primitives are contiguous, their slots (`first << 32 | count`, `u64::MAX` otherwise).
-/// Computed by a recursion over the tree, children before their parent, the halves of the
-/// upper levels in parallel; each node's entries are written once, by the task that plans
-/// it.
+/// The DP over the binary tree: an [`Entry`] a node. Computed by a recursion over the tree,
+/// children before their parent, the halves of the upper levels in parallel; each node's
+/// entry is written once, by the task that plans it.
 struct Plan {
-    choice: Vec<AtomicU32>,
-    range: Vec<AtomicU64>,
+    entries: Vec<Entry>,
     /// `C(root, 1)`: the cost of the whole wide tree, times the root's area.
     root_cost: f64,
+}
+
+/// What the plan keeps of one binary node, together, as the lay-out reads them together
+/// (three arrays, and the binary node's `first` from the tree, were three to four cache
+/// misses a node where this is one): its decisions ([`Choice`]), its first child (for an
+/// inner node), and, where its subtree's primitives are contiguous, their slots
+/// (`first << 32 | count`, `u64::MAX` otherwise).
+#[repr(C, align(16))]
+struct Entry {
+    range: AtomicU64,
+    choice: AtomicU32,
+    first: AtomicU32,
+}
+
+const _: () = assert!(std::mem::size_of::<Entry>() == 16);
+
+impl Default for Entry {
+    fn default() -> Self {
+        Entry {
+            range: AtomicU64::new(u64::MAX),
+            choice: AtomicU32::new(0),
+            first: AtomicU32::new(0),
+        }
+    }
 }
 
 impl Plan {
     fn new<const N: usize>(bvh: &Bvh, costs: &CollapseCosts) -> Plan {
         let n = bvh.nodes.len();
         let mut plan = Plan {
-            choice: (0..n).into_par_iter().map(|_| AtomicU32::new(0)).collect(),
-            range: (0..n)
-                .into_par_iter()
-                .map(|_| AtomicU64::new(u64::MAX))
-                .collect(),
+            entries: (0..n).into_par_iter().map(|_| Entry::default()).collect(),
             root_cost: 0.0,
         };
         let (root, _) = plan.visit::<N>(bvh, costs, 0, 0);
@@ -235,17 +262,24 @@ impl Plan {
     }
 
     fn choice(&self, n: usize) -> Choice {
-        Choice(self.choice[n].load(Relaxed))
+        Choice(self.entries[n].choice.load(Relaxed))
+    }
+
+    /// The binary node's first child.
+    fn first(&self, n: usize) -> usize {
+        self.entries[n].first.load(Relaxed) as usize
     }
 
     /// The slots of `n`'s subtree, when they are contiguous.
     fn range(&self, n: usize) -> Option<(u32, u32)> {
-        let r = self.range[n].load(Relaxed);
+        let r = self.entries[n].range.load(Relaxed);
         (r != u64::MAX).then_some(((r >> 32) as u32, r as u32))
     }
 
     fn set_range(&self, n: usize, (first, count): (u32, u32)) {
-        self.range[n].store((first as u64) << 32 | count as u64, Relaxed);
+        self.entries[n]
+            .range
+            .store((first as u64) << 32 | count as u64, Relaxed);
     }
 
     /// A node the plan makes a leaf, and its slots.
@@ -268,7 +302,7 @@ impl Plan {
             // A builder's leaf stays whole whatever its size.
             let range = (node.first, node.count);
             self.set_range(n, range);
-            self.choice[n].store(Choice::LEAF, Relaxed);
+            self.entries[n].choice.store(Choice::LEAF, Relaxed);
             cost[1..=N].fill(area * (costs.leaf)(node.count));
             return (cost, Some(range));
         }
@@ -321,18 +355,19 @@ impl Plan {
             cost[i] = if better { shared[i] } else { cost[1] };
             packed |= if better { split[i] << (3 * (i - 2)) } else { 0 };
         }
-        self.choice[n].store(packed, Relaxed);
+        self.entries[n].choice.store(packed, Relaxed);
+        self.entries[n].first.store(node.first, Relaxed);
         (cost, range)
     }
 
     /// The binary nodes that cover `n`'s subtree as at most `i` roots, as the plan chose them.
-    fn roots(&self, bvh: &Bvh, n: usize, i: usize, out: &mut Vec<usize>) {
+    fn roots(&self, n: usize, i: usize, out: &mut Vec<usize>) {
         match self.choice(n).split(i) {
             0 => out.push(n),
             k => {
-                let first = bvh.nodes[n].first as usize;
-                self.roots(bvh, first, k, out);
-                self.roots(bvh, first + 1, i - k, out);
+                let first = self.first(n);
+                self.roots(first, k, out);
+                self.roots(first + 1, i - k, out);
             }
         }
     }

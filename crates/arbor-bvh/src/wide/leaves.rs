@@ -117,7 +117,7 @@ impl<P: crate::Permute + Send + Sync> Leaves for Indexed<P> {
 /// Aligned to 32 bytes, so a block (160 bytes, two and a half cache lines) starts on a line or
 /// half-way through one and spans three lines. At 16 bytes, as a large allocation starts,
 /// every other block started 48 bytes into a line and spanned four.
-#[derive(Clone, Copy, Debug)]
+#[derive(Clone, Copy, Debug, bytemuck::Zeroable)]
 #[repr(C, align(32))]
 pub(crate) struct TriangleBlock {
     pub v: [[[f32; 4]; 3]; 3],
@@ -158,7 +158,12 @@ impl TriangleBlocks {
             first.push(total as u32);
             total += leaf.len().div_ceil(4);
         }
-        let mut blocks = vec![TriangleBlock::EMPTY; total];
+        // Zeroed, as `EMPTY`'s corners are (the ids of the lanes a leaf leaves unused are
+        // set below): a large zeroed allocation is fresh pages the kernel zeroed, so the fill
+        // is the first pass over them, in parallel, where writing `EMPTY` into every block
+        // was a pass of its own on one thread (a 160-byte copy a block; a quarter of the
+        // instructions of the collapse and the blocks together, the bunny, callgrind).
+        let mut blocks: Vec<TriangleBlock> = bytemuck::zeroed_vec(total);
         // Each leaf's own blocks, as disjoint slices of `blocks`, so leaves fill in parallel.
         let mut rest = &mut blocks[..];
         let mut mine = Vec::with_capacity(leaves.len());
@@ -176,12 +181,20 @@ impl TriangleBlocks {
                     // the one 16 ahead overlaps the misses (conference, 1 thread: the fill
                     // took 7.8 ms instead of 10.5, medians of 3).
                     if let Some(&ahead) = order.get(leaf.start + k + PREFETCH_AHEAD) {
+                        // Both ends: a triangle (36 bytes) spans two lines about half the
+                        // time.
+                        let at = triangles.as_ptr().wrapping_add(ahead as usize);
+                        super::traverse::prefetch_lines(at, 64);
                         super::traverse::prefetch_lines(
-                            triangles.as_ptr().wrapping_add(ahead as usize),
+                            (at.wrapping_add(1) as *const u8).wrapping_sub(1),
                             64,
                         );
                     }
                     own[k / 4].set(k % 4, id, &triangles[id as usize]);
+                }
+                let used = leaf.len() - 4 * own.len().saturating_sub(1);
+                if let Some(last) = own.last_mut() {
+                    last.id[used..].fill(TriangleBlock::EMPTY.id[0]);
                 }
             });
         (Self { blocks }, first)
@@ -585,6 +598,44 @@ mod tests {
         {
             let (passed, _) = check::<crate::wide::lanes::Sse>(&mut rng);
             assert!(passed > 10_000, "passed {passed}");
+        }
+    }
+
+    #[test]
+    fn each_leaf_has_blocks_of_its_own_and_its_unused_lanes_are_empty() {
+        let mut rng = SplitMix64::new(5);
+        let triangles: Vec<Triangle> = (0..40)
+            .map(|_| {
+                let mut v = || crate::Vec3::new(rng.next_f32(), rng.next_f32(), rng.next_f32());
+                Triangle::new(v(), v(), v())
+            })
+            .collect();
+        // Leaves of 1 to 9 triangles over a shuffled order.
+        let order: Vec<u32> = (0..40u32).map(|i| (i * 17) % 40).collect();
+        let leaves = [0..1, 1..5, 5..14, 14..16, 16..19, 19..40];
+        let (blocks, first) = TriangleBlocks::from_leaves(&leaves, &order, &triangles);
+        assert_eq!(first, [0, 1, 2, 5, 6, 7]);
+        assert_eq!(blocks.blocks.len(), 13);
+        for (leaf, &f) in leaves.iter().zip(&first) {
+            for lane in 0..leaf.len().div_ceil(4) * 4 {
+                let b = &blocks.blocks[f as usize + lane / 4];
+                let corners: Vec<f32> = (0..3)
+                    .flat_map(|c| (0..3).map(move |a| (c, a)))
+                    .map(|(c, a)| b.v[c][a][lane % 4])
+                    .collect();
+                if lane < leaf.len() {
+                    let id = order[leaf.start + lane];
+                    assert_eq!(b.id[lane % 4], id);
+                    let t = &triangles[id as usize];
+                    let want: Vec<f32> = (0..3)
+                        .flat_map(|c| (0..3).map(move |a| t.v[c][a]))
+                        .collect();
+                    assert_eq!(corners, want);
+                } else {
+                    assert_eq!(b.id[lane % 4], u32::MAX, "leaf {leaf:?} lane {lane}");
+                    assert!(corners.iter().all(|&x| x == 0.0));
+                }
+            }
         }
     }
 }

@@ -28,6 +28,7 @@ const _: () = assert!(std::mem::size_of::<WideNode<4>>() == 128);
 
 impl<const N: usize> WideNode<N> {
     /// A node with every slot unused.
+    #[inline]
     pub fn empty() -> Self {
         Self {
             min: [[f32::INFINITY; N]; 3],
@@ -37,6 +38,7 @@ impl<const N: usize> WideNode<N> {
         }
     }
 
+    #[inline]
     pub fn set_bounds(&mut self, slot: usize, b: Aabb) {
         for axis in 0..3 {
             self.min[axis][slot] = b.min[axis];
@@ -44,6 +46,7 @@ impl<const N: usize> WideNode<N> {
         }
     }
 
+    #[inline]
     pub fn bounds(&self, slot: usize) -> Aabb {
         Aabb::new(
             glam::Vec3::new(self.min[0][slot], self.min[1][slot], self.min[2][slot]),
