@@ -21,7 +21,7 @@ use std::sync::atomic::Ordering::Relaxed;
 
 use rayon::prelude::*;
 
-use super::node::{WideNode, LEAF};
+use super::node::{WideNode, EMPTY, LEAF};
 use crate::{Aabb, Bvh};
 
 /// What the collapse charges, relative to one wide node's box test.
@@ -66,7 +66,7 @@ fn joined(a: Option<(u32, u32)>, b: Option<(u32, u32)>) -> Option<(u32, u32)> {
 /// Which binary nodes may be one wide leaf, and its slots: a builder's leaf always, an inner
 /// node when its subtree's primitives are contiguous and at most `merge`.
 #[cfg(test)]
-fn leaf_slots(bvh: &Bvh, merge: u32) -> impl Fn(usize) -> Option<(u32, u32)> + '_ {
+fn leaf_slots(bvh: &Bvh, merge: u32) -> impl Fn(usize) -> Option<(u32, u32)> + Sync + '_ {
     let range = subtree_ranges(bvh);
     move |i| {
         let n = &bvh.nodes[i];
@@ -77,53 +77,133 @@ fn leaf_slots(bvh: &Bvh, merge: u32) -> impl Fn(usize) -> Option<(u32, u32)> + '
     }
 }
 
-/// Lay the wide tree out: a root made from the binary root, then, depth first, each wide
-/// node made from binary node `b` with the children `kids(b, out)` gives it. A child is a
-/// leaf of `leaf(c)`'s slots, or (`None`) a wide node in turn; a root that is a leaf becomes a
-/// wide root with that leaf as its only child. Children are laid out after their parents.
+/// Levels of wide nodes below the root laid out by one thread before the subtrees below them
+/// are laid out in parallel (at most 8 + 64 nodes, then up to 512 subtrees).
+const SERIAL_LEVELS: usize = 2;
+
+/// Lay the wide tree out: a root made from the binary root, then each wide node made from
+/// binary node `b` with the children `kids(b, out)` gives it. A child is a leaf of
+/// `leaf(c)`'s slots, or (`None`) a wide node in turn; a root that is a leaf becomes a wide
+/// root with that leaf as its only child. Children are laid out after their parents: the
+/// root and [`SERIAL_LEVELS`] levels below it first, level by level, then the subtrees below
+/// them, each laid out depth first by a task of its own and appended in order (the lay-out
+/// was a sequential walk whose reads of the plan missed the cache: at 2 threads, the bunny's
+/// took about as long as the plan that runs in parallel). The order is the same whatever the
+/// thread count.
 fn lay_out<const N: usize>(
     bvh: &Bvh,
-    leaf: impl Fn(usize) -> Option<(u32, u32)>,
-    mut kids: impl FnMut(usize, &mut Vec<usize>),
+    leaf: impl Fn(usize) -> Option<(u32, u32)> + Sync,
+    kids: impl Fn(usize, &mut Vec<usize>) + Sync,
 ) -> Vec<WideNode<N>> {
-    // Room for the wide nodes a tree of full leaves needs (the shared scenes' trees have one
-    // wide node for 30 to 35 binary ones), so the array is seldom copied as it grows.
-    let mut nodes = Vec::with_capacity(bvh.nodes.len() / 16 + 1);
-    nodes.push(WideNode::empty());
-    let mut todo = Vec::new();
-    match leaf(0) {
-        Some((first, count)) => {
-            nodes[0].set_bounds(0, bvh.nodes[0].bounds());
-            nodes[0].child[0] = LEAF | first;
-            nodes[0].count[0] = count;
-        }
-        None => todo.push((0usize, 0usize)),
+    let mut nodes = vec![WideNode::empty()];
+    if let Some((first, count)) = leaf(0) {
+        nodes[0].set_bounds(0, bvh.nodes[0].bounds());
+        nodes[0].child[0] = LEAF | first;
+        nodes[0].count[0] = count;
+        return nodes;
     }
+    let mut level = vec![(0usize, 0usize)];
     let mut children = Vec::with_capacity(N);
-    while let Some((b, w)) = todo.pop() {
-        children.clear();
-        kids(b, &mut children);
-        let pending = todo.len();
-        for (slot, &c) in children.iter().enumerate() {
-            nodes[w].set_bounds(slot, bvh.nodes[c].bounds());
-            if let Some((first, count)) = leaf(c) {
-                nodes[w].child[slot] = LEAF | first;
-                nodes[w].count[slot] = count;
-            } else {
-                nodes.push(WideNode::empty());
-                let at = nodes.len() - 1;
-                nodes[w].child[slot] = at as u32;
-                todo.push((c, at));
+    for _ in 0..SERIAL_LEVELS {
+        let mut next = Vec::new();
+        for &(b, w) in &level {
+            fill_node(
+                bvh,
+                &leaf,
+                &kids,
+                b,
+                w,
+                &mut nodes,
+                &mut next,
+                &mut children,
+            );
+        }
+        level = next;
+    }
+    // The subtrees below, each with its root (the wide node `w` stands for) first and its
+    // own indices.
+    let parts: Vec<Vec<WideNode<N>>> = level
+        .par_iter()
+        .map(|&(b, _)| {
+            let mut own = vec![WideNode::empty()];
+            let mut todo = vec![(b, 0usize)];
+            let mut children = Vec::with_capacity(N);
+            while let Some((b, w)) = todo.pop() {
+                let pending = todo.len();
+                fill_node(bvh, &leaf, &kids, b, w, &mut own, &mut todo, &mut children);
+                // Taken left to right, so the walk reads the binary tree (laid out depth
+                // first) in the order of its addresses.
+                todo[pending..].reverse();
+            }
+            own
+        })
+        .collect();
+    // Part `j`'s nodes after its root go at `base[j]` on.
+    let top = nodes.len();
+    let mut base = Vec::with_capacity(parts.len());
+    let mut total = top;
+    for part in &parts {
+        base.push(total);
+        total += part.len() - 1;
+    }
+    let moved = |mut node: WideNode<N>, base: usize| {
+        for c in &mut node.child {
+            if *c != EMPTY && *c & LEAF == 0 {
+                *c = (base + *c as usize - 1) as u32;
             }
         }
-        // Taken left to right, so the walk reads the binary tree (laid out depth first) in
-        // the order of its addresses.
-        todo[pending..].reverse();
+        node
+    };
+    for ((&(_, w), part), &b) in level.iter().zip(&parts).zip(&base) {
+        nodes[w] = moved(part[0], b);
     }
-    if nodes.capacity() > nodes.len() + nodes.len() / 2 {
-        nodes.shrink_to_fit();
+    nodes.resize(total, WideNode::empty());
+    let mut rest = &mut nodes[top..];
+    let mut slices = Vec::with_capacity(parts.len());
+    for part in &parts {
+        let (own, tail) = std::mem::take(&mut rest).split_at_mut(part.len() - 1);
+        slices.push(own);
+        rest = tail;
     }
+    slices
+        .into_par_iter()
+        .zip(parts.par_iter().zip(base.par_iter()))
+        .for_each(|(own, (part, &b))| {
+            for (to, &from) in own.iter_mut().zip(&part[1..]) {
+                *to = moved(from, b);
+            }
+        });
     nodes
+}
+
+/// Fill wide node `w` (already in `nodes`) from binary node `b`: its children's boxes, and
+/// each a leaf or a new wide node, which goes on `todo` with its binary node.
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn fill_node<const N: usize>(
+    bvh: &Bvh,
+    leaf: &impl Fn(usize) -> Option<(u32, u32)>,
+    kids: &impl Fn(usize, &mut Vec<usize>),
+    b: usize,
+    w: usize,
+    nodes: &mut Vec<WideNode<N>>,
+    todo: &mut Vec<(usize, usize)>,
+    children: &mut Vec<usize>,
+) {
+    children.clear();
+    kids(b, children);
+    for (slot, &c) in children.iter().enumerate() {
+        nodes[w].set_bounds(slot, bvh.nodes[c].bounds());
+        if let Some((first, count)) = leaf(c) {
+            nodes[w].child[slot] = LEAF | first;
+            nodes[w].count[slot] = count;
+        } else {
+            nodes.push(WideNode::empty());
+            let at = nodes.len() - 1;
+            nodes[w].child[slot] = at as u32;
+            todo.push((c, at));
+        }
+    }
 }
 
 /// The greedy collapse (the baseline of Ylitie et al.): a wide node starts with the two
