@@ -138,14 +138,8 @@ fn lay_out<const N: usize>(
             own
         })
         .collect();
-    // Part `j`'s nodes after its root go at `base[j]` on.
-    let top = nodes.len();
-    let mut base = Vec::with_capacity(parts.len());
-    let mut total = top;
-    for part in &parts {
-        base.push(total);
-        total += part.len() - 1;
-    }
+    // Each part appended in order, its root in the slot `w` kept for it; its own indices
+    // (the root 0, the rest from 1) move to where its nodes land.
     let moved = |mut node: WideNode<N>, base: usize| {
         for c in &mut node.child {
             if *c != EMPTY && *c & LEAF == 0 {
@@ -154,25 +148,12 @@ fn lay_out<const N: usize>(
         }
         node
     };
-    for ((&(_, w), part), &b) in level.iter().zip(&parts).zip(&base) {
-        nodes[w] = moved(part[0], b);
+    nodes.reserve(parts.iter().map(|p| p.len() - 1).sum());
+    for (&(_, w), part) in level.iter().zip(&parts) {
+        let base = nodes.len();
+        nodes[w] = moved(part[0], base);
+        nodes.extend(part[1..].iter().map(|&node| moved(node, base)));
     }
-    nodes.resize(total, WideNode::empty());
-    let mut rest = &mut nodes[top..];
-    let mut slices = Vec::with_capacity(parts.len());
-    for part in &parts {
-        let (own, tail) = std::mem::take(&mut rest).split_at_mut(part.len() - 1);
-        slices.push(own);
-        rest = tail;
-    }
-    slices
-        .into_par_iter()
-        .zip(parts.par_iter().zip(base.par_iter()))
-        .for_each(|(own, (part, &b))| {
-            for (to, &from) in own.iter_mut().zip(&part[1..]) {
-                *to = moved(from, b);
-            }
-        });
     nodes
 }
 
