@@ -110,6 +110,16 @@ impl Radix<'_> {
             *node = Node::leaf(b, lo as u32, 1);
             return (b, c.intersection * b.area());
         }
+        if k <= self.whole {
+            // One leaf whatever its subtree would cost (below), so its subtree is not built:
+            // the same box (a union, in any order) and cost.
+            let bounds = self.boxes[lo..hi]
+                .iter()
+                .fold(Aabb::EMPTY, |b, &p| b.union(p));
+            *node = Node::leaf(bounds, lo as u32, k as u32);
+            region[..2 * (k - 1)].fill(UNUSED);
+            return (bounds, c.intersection * k as f32 * bounds.area());
+        }
         let mid = self.split(lo, hi, depth);
         let kl = mid - lo;
         let (children, rest) = region.split_at_mut(2);

@@ -3,6 +3,9 @@
 
 use rayon::prelude::*;
 
+use glam::Vec3A;
+
+use super::sah::truncate;
 use crate::{Aabb, BuildInput};
 
 /// Bits per axis of a code: 3 x 21 = 63 bits.
@@ -19,7 +22,9 @@ fn spread(v: u64) -> u64 {
     x
 }
 
-/// The 63-bit Morton code of `p` quantised in `bounds`.
+/// The 63-bit Morton code of `p` quantised in `bounds`, one axis at a time: the reference
+/// [`Quantiser`] is tested against.
+#[cfg(test)]
 pub(crate) fn code(p: glam::Vec3, bounds: &Aabb) -> u64 {
     let e = bounds.extent();
     let scale = ((1u32 << BITS) - 1) as f32;
@@ -33,6 +38,42 @@ pub(crate) fn code(p: glam::Vec3, bounds: &Aabb) -> u64 {
     spread(q(0)) << 2 | spread(q(1)) << 1 | spread(q(2))
 }
 
+/// Morton codes of points in a box: the three axes quantised at once in SIMD registers, by
+/// the same operations per axis as one at a time (a division by the extent, not a multiply
+/// by its reciprocal, so the codes are the same), and converted without the saturating
+/// `as`'s fix-ups (the value is clamped to `[0, 2^21 - 1]` first). The scalar form, three
+/// divisions and three checked conversions a point, had been a third of the codes' and the
+/// sort's time together (igea, 1 thread).
+#[derive(Clone, Copy)]
+pub(crate) struct Quantiser {
+    min: Vec3A,
+    extent: Vec3A,
+    /// The axes the box spans (an axis it does not span quantises to 0).
+    spans: glam::BVec3A,
+}
+
+impl Quantiser {
+    pub fn new(bounds: &Aabb) -> Self {
+        let extent = Vec3A::from(bounds.extent());
+        Self {
+            min: bounds.min.into(),
+            extent,
+            spans: extent.cmpgt(Vec3A::ZERO),
+        }
+    }
+
+    /// The 63-bit code of `p` (a point in the box).
+    #[inline(always)]
+    pub fn code(&self, p: glam::Vec3) -> u64 {
+        let scale = ((1u32 << BITS) - 1) as f32;
+        let q = ((Vec3A::from(p) - self.min) / self.extent * scale)
+            .min(Vec3A::splat(scale))
+            .max(Vec3A::ZERO);
+        let [x, y, z] = truncate(Vec3A::select(self.spans, q, Vec3A::ZERO)).map(|v| v as u64);
+        spread(x) << 2 | spread(y) << 1 | spread(z)
+    }
+}
+
 /// Primitive indices sorted by the Morton codes of their centroids (ties by index), and the
 /// codes in that order. Codes are computed in parallel.
 pub(crate) fn sorted_codes(input: &BuildInput) -> (Vec<u32>, Vec<u64>) {
@@ -41,7 +82,13 @@ pub(crate) fn sorted_codes(input: &BuildInput) -> (Vec<u32>, Vec<u64>) {
         .par_chunks(PARALLEL_CHUNK)
         .map(|c| c.iter().fold(Aabb::EMPTY, |b, &p| b.union_point(p)))
         .reduce(|| Aabb::EMPTY, Aabb::union);
-    let codes: Vec<u64> = input.centroids.par_iter().map(|&c| code(c, &cb)).collect();
+    let quantiser = Quantiser::new(&cb);
+    let codes: Vec<u64> = input
+        .centroids
+        .par_iter()
+        .with_min_len(PARALLEL_CHUNK)
+        .map(|&c| quantiser.code(c))
+        .collect();
     sort_pairs(&codes)
 }
 
@@ -280,9 +327,44 @@ mod tests {
     }
 
     #[test]
+    fn the_quantiser_gives_the_scalar_codes() {
+        let mut x = 0x2545_f491_4f6c_dd1du64;
+        let mut next = move || {
+            x ^= x << 13;
+            x ^= x >> 7;
+            x ^= x << 17;
+            (x >> 40) as f32 / (1u64 << 24) as f32
+        };
+        // Boxes of every shape, flat ones (an axis of no extent) and tiny ones among them;
+        // points inside them, on their faces and corners.
+        for case in 0..2000 {
+            let lo = glam::Vec3::new(next(), next(), next()) * 100.0 - 50.0;
+            let mut size = glam::Vec3::new(next(), next(), next()) * 10.0;
+            if case % 5 == 0 {
+                size[case % 3] = 0.0;
+            }
+            if case % 7 == 0 {
+                size *= 1e-30;
+            }
+            let b = Aabb::new(lo, lo + size);
+            let q = Quantiser::new(&b);
+            for k in 0..50 {
+                let t = glam::Vec3::new(next(), next(), next());
+                let t = match k % 5 {
+                    0 => t.round(),
+                    _ => t,
+                };
+                let p = (b.min + t * b.extent()).clamp(b.min, b.max);
+                assert_eq!(q.code(p), code(p, &b), "{p} in {b:?}");
+            }
+        }
+    }
+
+    #[test]
     fn codes_interleave_the_axes() {
         let b = Aabb::new(glam::Vec3::ZERO, glam::Vec3::ONE);
         assert_eq!(code(glam::Vec3::ZERO, &b), 0);
+        assert_eq!(Quantiser::new(&b).code(glam::Vec3::ONE), (1u64 << 63) - 1);
         assert_eq!(code(glam::Vec3::ONE, &b), (1u64 << 63) - 1);
         assert!(
             code(glam::Vec3::new(1.0, 0.0, 0.0), &b) > code(glam::Vec3::new(0.0, 1.0, 1.0), &b)

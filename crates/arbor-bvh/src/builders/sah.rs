@@ -75,7 +75,7 @@ impl Binner {
 /// The integer parts of three floats in `[0, last]`.
 #[cfg(target_arch = "x86_64")]
 #[inline(always)]
-fn truncate(f: Vec3A) -> [usize; 3] {
+pub(crate) fn truncate(f: Vec3A) -> [usize; 3] {
     use std::arch::x86_64::{_mm_cvttps_epi32, _mm_storeu_si128};
     let mut out = [0i32; 4];
     // SAFETY: SSE2 is part of x86-64, so the instruction is always there; `out` is 16
@@ -86,7 +86,7 @@ fn truncate(f: Vec3A) -> [usize; 3] {
 
 #[cfg(not(target_arch = "x86_64"))]
 #[inline(always)]
-fn truncate(f: Vec3A) -> [usize; 3] {
+pub(crate) fn truncate(f: Vec3A) -> [usize; 3] {
     [f.x as usize, f.y as usize, f.z as usize]
 }
 
