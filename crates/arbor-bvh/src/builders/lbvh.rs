@@ -5,15 +5,16 @@
 //! The radix tree splits each range of sorted codes where its highest differing bit changes
 //! (found by binary search); equal codes are told apart by their positions, as Karras' index
 //! fallback does, which splits a run of equal codes near its middle without any SAH. Built
-//! top down, each subtree is a parallel task writing its own slice of the node array (as the
-//! top-down builders do), and the same pass computes the boxes and merges leaves on the way
-//! back up: a subtree of at most `max_leaf_size` primitives becomes one leaf when testing
+//! top down, large subtrees as parallel tasks, each small one by one task appending its
+//! nodes to a vector of its own ([`super::assemble`]), and the same pass computes the boxes
+//! and merges leaves on the way back up: a subtree of at most `max_leaf_size` primitives becomes one leaf when testing
 //! them all costs less than its nodes (and, in a tree made for a wide one, a subtree of three
 //! or fewer always: one triangle block). No arena, no parent links, no sequential pass over the
 //! tree; the same tree as the bottom-up construction, laid out depth first.
 
+use super::assemble::{assemble, Below};
 use super::morton::sorted_codes;
-use super::topdown::{compact, unused_slots, MEDIAN_DEPTH, UNUSED};
+use super::topdown::{MEDIAN_DEPTH, UNUSED};
 use crate::bvh::Node;
 use crate::{Aabb, BuildInput, BuildOptions, Bvh, SahCosts};
 
@@ -51,11 +52,9 @@ pub(crate) fn build(input: &BuildInput, o: &BuildOptions, whole: usize) -> Bvh {
         max_leaf: o.max_leaf_size,
         whole,
     };
-    let mut slots = unused_slots(2 * n - 1);
-    let (root, rest) = slots.split_first_mut().expect("n > 0");
-    radix.subtree(0, n, root, 1, rest, 0);
+    let (root, _, _, below) = radix.tree(0, n, 0);
     Bvh {
-        nodes: compact(&slots),
+        nodes: assemble(root, &below),
         order,
     }
 }
@@ -92,59 +91,93 @@ impl Radix<'_> {
         at + 1
     }
 
-    /// Build the subtree over keys `lo..hi` into `node`, its descendants into `region`
-    /// (whose first slot is `base`); returns its box and SAH cost (unnormalised).
-    fn subtree(
-        &self,
-        lo: usize,
-        hi: usize,
-        node: &mut Node,
-        base: usize,
-        region: &mut [Node],
-        depth: usize,
-    ) -> (Aabb, f32) {
+    /// The subtree over keys `lo..hi`: its root (an inner root's children numbered from
+    /// the start of its descendants), box, SAH cost (unnormalised) and descendants. Ranges
+    /// of at least [`PARALLEL_THRESHOLD`] keys build their halves as parallel tasks, smaller
+    /// ones as one ([`Radix::run`]).
+    fn tree(&self, lo: usize, hi: usize, depth: usize) -> (Node, Aabb, f32, Below) {
+        let k = hi - lo;
+        if k < PARALLEL_THRESHOLD {
+            // A subtree of `k` keys has at most `2 (k - 1)` descendants.
+            let mut below = Vec::with_capacity(2 * (k - 1));
+            let (root, bounds, cost) = self.run(lo, hi, depth, &mut below);
+            return (root, bounds, cost, Below::Run(below));
+        }
+        let mid = self.split(lo, hi, depth);
+        let ((l, lb, lc, left), (r, rb, rc, right)) = rayon::join(
+            || self.tree(lo, mid, depth + 1),
+            || self.tree(mid, hi, depth + 1),
+        );
+        match self.merged(lo, k, lb.union(rb), lc + rc) {
+            Ok((leaf, bounds, cost)) => (leaf, bounds, cost, Below::NONE),
+            Err((bounds, cost)) => (
+                Node::inner(bounds, 0),
+                bounds,
+                cost,
+                Below::split([l, r], left, right),
+            ),
+        }
+    }
+
+    /// The subtree over keys `lo..hi` by one task, its descendants appended to `out` in the
+    /// builders' order: its two children, then the left one's descendants, then the right
+    /// one's (so a subtree merged into a leaf is cut off the end). Returns its root (an inner
+    /// root's children numbered as their place in `out`), box and SAH cost.
+    fn run(&self, lo: usize, hi: usize, depth: usize, out: &mut Vec<Node>) -> (Node, Aabb, f32) {
         let c = self.costs;
         let k = hi - lo;
         if k == 1 {
             let b = self.boxes[lo];
-            *node = Node::leaf(b, lo as u32, 1);
-            return (b, c.intersection * b.area());
+            return (Node::leaf(b, lo as u32, 1), b, c.intersection * b.area());
         }
         if k <= self.whole {
-            // One leaf whatever its subtree would cost (below), so its subtree is not built:
-            // the same box (a union, in any order) and cost.
+            // One leaf whatever its subtree would cost (as `merged` decides), so its subtree
+            // is not built: the same box (a union, in any order) and cost.
             let bounds = self.boxes[lo..hi]
                 .iter()
                 .fold(Aabb::EMPTY, |b, &p| b.union(p));
-            *node = Node::leaf(bounds, lo as u32, k as u32);
-            region[..2 * (k - 1)].fill(UNUSED);
-            return (bounds, c.intersection * k as f32 * bounds.area());
+            let cost = c.intersection * k as f32 * bounds.area();
+            return (Node::leaf(bounds, lo as u32, k as u32), bounds, cost);
         }
         let mid = self.split(lo, hi, depth);
-        let kl = mid - lo;
-        let (children, rest) = region.split_at_mut(2);
-        let (left_node, right_node) = children.split_at_mut(1);
-        let (left_region, right_region) = rest.split_at_mut(2 * (kl - 1));
-        let (lbase, rbase) = (base + 2, base + 2 + 2 * (kl - 1));
-        let mut left = || self.subtree(lo, mid, &mut left_node[0], lbase, left_region, depth + 1);
-        let mut right =
-            || self.subtree(mid, hi, &mut right_node[0], rbase, right_region, depth + 1);
-        let ((lb, lc), (rb, rc)) = if k >= PARALLEL_THRESHOLD {
-            rayon::join(left, right)
-        } else {
-            (left(), right())
-        };
-        let bounds = lb.union(rb);
+        let at = out.len();
+        out.extend([UNUSED; 2]);
+        let (l, lb, lc) = self.run(lo, mid, depth + 1, out);
+        let (r, rb, rc) = self.run(mid, hi, depth + 1, out);
+        match self.merged(lo, k, lb.union(rb), lc + rc) {
+            Ok(leaf) => {
+                out.truncate(at);
+                leaf
+            }
+            Err((bounds, cost)) => {
+                out[at] = l;
+                out[at + 1] = r;
+                (Node::inner(bounds, at as u32), bounds, cost)
+            }
+        }
+    }
+
+    /// Whether the `k` keys from `lo`, whose children's boxes' union is `bounds` and whose
+    /// children cost `children` together, are one leaf: a subtree of at most `max_leaf_size`
+    /// primitives becomes one when testing them all costs less than its nodes (and one of
+    /// at most `whole` always). `Ok` with the leaf, its box and cost, or `Err` with the
+    /// inner node's box and cost.
+    #[allow(clippy::type_complexity)]
+    fn merged(
+        &self,
+        lo: usize,
+        k: usize,
+        bounds: Aabb,
+        children: f32,
+    ) -> Result<(Node, Aabb, f32), (Aabb, f32)> {
+        let c = self.costs;
         let area = bounds.area();
-        let split_cost = c.traversal * area + lc + rc;
+        let split_cost = c.traversal * area + children;
         let leaf_cost = c.intersection * k as f32 * area;
         if k <= self.whole || (k <= self.max_leaf && leaf_cost <= split_cost) {
-            // One leaf over the whole range: its nodes below are dropped.
-            *node = Node::leaf(bounds, lo as u32, k as u32);
-            region[..2 * (k - 1)].fill(UNUSED);
-            return (bounds, leaf_cost);
+            Ok((Node::leaf(bounds, lo as u32, k as u32), bounds, leaf_cost))
+        } else {
+            Err((bounds, split_cost))
         }
-        *node = Node::inner(bounds, base as u32);
-        (bounds, split_cost)
     }
 }

@@ -2,6 +2,7 @@
 //! same [`Bvh`], so one tree type serves triangles, spheres and any later primitive.
 
 pub(crate) mod arena;
+mod assemble;
 mod insertion;
 mod lbvh;
 mod median;

@@ -1,20 +1,21 @@
 //! The driver shared by the top-down builders: recursive partitioning of the primitive order,
-//! parallel over subtrees, then compaction into the node array.
+//! parallel over subtrees, then put together into the node array.
 //!
 //! A split rule decides only where to split a range; the driver guarantees termination and
 //! bounded depth: a split that leaves one side empty, a range whose centroids all coincide and
 //! anything deeper than [`MEDIAN_DEPTH`] fall back to the object median (which halves the
 //! range). The reference tracer looped forever in those cases.
 //!
-//! Determinism without locks: a subtree over `k` primitives has at most `2k - 1` nodes, so
-//! every subtree gets its own slice of a preallocated array (its two children, then the
-//! left subtree's slice, then the right's). Parallel tasks write disjoint slices; the result
-//! depends only on the input, never on scheduling. A final pass drops the unused slots.
+//! Determinism without locks: each subtree below the parallel ranges is built by one task
+//! into a vector of its own (its two children, then the left subtree's nodes, then the
+//! right's), and [`super::assemble`] puts them together in that order; the result depends
+//! only on the input, never on scheduling.
 
 use glam::{Vec3, Vec3A};
 use rayon::prelude::*;
 
-use crate::bvh::{Node, Nodes};
+use super::assemble::{assemble, Below};
+use crate::bvh::Node;
 use crate::{Aabb, BuildInput, Bvh};
 
 /// A primitive as the top-down builders move it around: its box and centroid travel with
@@ -136,7 +137,7 @@ impl PrimRef {
     };
 }
 
-/// A slot never written: `count == u32::MAX` marks it.
+/// A child's place before it is built (always overwritten; `count == u32::MAX` marks it).
 pub(crate) const UNUSED: Node = Node {
     min: [0.0; 3],
     first: 0,
@@ -164,12 +165,9 @@ pub(crate) fn build(input: &BuildInput, rule: &impl SplitRule) -> Bvh {
         .par_chunks(PARALLEL_PASS)
         .map(range_bounds)
         .reduce(|| RangeBounds::EMPTY, RangeBounds::union);
-    // Slot 0 is the root; slots 1.. hold its descendants, children pairs adjacent.
-    let mut slots = unused_slots(2 * n - 1);
-    let (root, rest) = slots.split_first_mut().expect("n > 0");
-    build_range(rule, &mut prims, bounds, 0, root, 1, rest, 0);
+    let (root, below) = tree(rule, &mut prims, bounds, 0, 0);
     Bvh {
-        nodes: compact(&slots),
+        nodes: assemble(root, &below),
         order: prims
             .par_iter()
             .with_min_len(PARALLEL_PASS)
@@ -178,26 +176,22 @@ pub(crate) fn build(input: &BuildInput, rule: &impl SplitRule) -> Bvh {
     }
 }
 
-/// Build the subtree over `prims` (which start at `offset` in the order) into `node`, with
-/// its descendants in `region`, whose first slot has index `base`.
-#[allow(clippy::too_many_arguments)]
-fn build_range(
+/// How the range `prims` (whose bounds are `range`) splits, or `None` for a leaf: by the
+/// rule, or by the object median where the rule cannot split it (past [`MEDIAN_DEPTH`], all
+/// centroids in one point, or a split with an empty side).
+fn decide(
     rule: &impl SplitRule,
     prims: &mut [PrimRef],
-    range: RangeBounds,
-    offset: usize,
-    node: &mut Node,
-    base: usize,
-    region: &mut [Node],
+    range: &RangeBounds,
     depth: usize,
-) {
+) -> Option<Partitioned> {
     let (bounds, cbounds) = (range.bounds(), range.centroids());
     let n = prims.len();
     let median = |prims: &mut [PrimRef]| {
         let k = median_split(prims, cbounds.longest_axis());
         Partitioned::at(prims, k)
     };
-    let split = if n <= 1 {
+    if n <= 1 {
         None
     } else if depth >= MEDIAN_DEPTH || cbounds.extent() == glam::Vec3::ZERO {
         Some(median(prims))
@@ -212,108 +206,64 @@ fn build_range(
             Decision::Split(k) => Some(Partitioned::at(prims, k)),
             Decision::Partitioned(p) => Some(p),
         }
-    };
-    let Some(Partitioned {
-        k,
-        left: left_range,
-        right: right_range,
-    }) = split
-    else {
-        *node = Node::leaf(bounds, offset as u32, n as u32);
-        return;
-    };
-    *node = Node::inner(bounds, base as u32);
-    let (children, rest) = region.split_at_mut(2);
-    let (left_node, right_node) = children.split_at_mut(1);
-    let (left_region, right_region) = rest.split_at_mut(2 * (k - 1));
-    let (left, right) = prims.split_at_mut(k);
-    let (lbase, rbase) = (base + 2, base + 2 + 2 * (k - 1));
-    let mut l = || {
-        build_range(
-            rule,
-            left,
-            left_range,
-            offset,
-            &mut left_node[0],
-            lbase,
-            left_region,
-            depth + 1,
-        )
-    };
-    let mut r = || {
-        build_range(
-            rule,
-            right,
-            right_range,
-            offset + k,
-            &mut right_node[0],
-            rbase,
-            right_region,
-            depth + 1,
-        )
-    };
-    if n >= PARALLEL_THRESHOLD {
-        rayon::join(l, r);
-    } else {
-        l();
-        r();
     }
 }
 
-/// `len` slots marked unused, written in parallel.
-pub(crate) fn unused_slots(len: usize) -> Vec<Node> {
-    let mut slots = Vec::with_capacity(len);
-    slots.par_extend(rayon::iter::repeat_n(UNUSED, len).with_min_len(PARALLEL_PASS));
-    slots
+/// The subtree over `prims` (which start at `offset` in the order): its root (an inner
+/// root's children numbered from the start of its descendants) and descendants
+/// ([`super::assemble`]). Ranges of at least [`PARALLEL_THRESHOLD`] build their two sides
+/// as parallel tasks, smaller ones as one ([`run`]).
+fn tree(
+    rule: &impl SplitRule,
+    prims: &mut [PrimRef],
+    range: RangeBounds,
+    offset: usize,
+    depth: usize,
+) -> (Node, Below) {
+    let n = prims.len();
+    if n < PARALLEL_THRESHOLD {
+        // A subtree of `n` primitives has at most `2 (n - 1)` descendants.
+        let mut below = Vec::with_capacity(2 * n.saturating_sub(1));
+        let root = run(rule, prims, range, offset, depth, &mut below);
+        return (root, Below::Run(below));
+    }
+    let Some(Partitioned { k, left, right }) = decide(rule, prims, &range, depth) else {
+        return (
+            Node::leaf(range.bounds(), offset as u32, n as u32),
+            Below::NONE,
+        );
+    };
+    let (lp, rp) = prims.split_at_mut(k);
+    let ((l, left), (r, right)) = rayon::join(
+        || tree(rule, lp, left, offset, depth + 1),
+        || tree(rule, rp, right, offset + k, depth + 1),
+    );
+    (
+        Node::inner(range.bounds(), 0),
+        Below::split([l, r], left, right),
+    )
 }
 
-/// Drop the unused slots, keeping the order of the used ones (so parents stay before their
-/// children and sibling pairs stay adjacent): a count per chunk, then each chunk's ranks and
-/// nodes in parallel.
-pub(crate) fn compact(slots: &[Node]) -> Nodes {
-    let used = |s: &Node| s.count != u32::MAX;
-    let counts: Vec<usize> = slots
-        .par_chunks(PARALLEL_PASS)
-        .map(|c| c.iter().filter(|s| used(s)).count())
-        .collect();
-    let mut rank = vec![0u32; slots.len()];
-    let mut first_rank = 0;
-    let starts: Vec<usize> = counts
-        .iter()
-        .map(|c| {
-            first_rank += c;
-            first_rank - c
-        })
-        .collect();
-    rank.par_chunks_mut(PARALLEL_PASS)
-        .zip(slots.par_chunks(PARALLEL_PASS))
-        .zip(&starts)
-        .for_each(|((ranks, chunk), &start)| {
-            let mut r = start as u32;
-            for (rank, s) in ranks.iter_mut().zip(chunk) {
-                *rank = r;
-                r += u32::from(used(s));
-            }
-        });
-    let mut nodes = Nodes::filled(first_rank, UNUSED);
-    let mut rest: &mut [Node] = &mut nodes;
-    let mut outs = Vec::with_capacity(counts.len());
-    for &c in &counts {
-        let (out, tail) = rest.split_at_mut(c);
-        outs.push(out);
-        rest = tail;
-    }
-    outs.into_par_iter()
-        .zip(slots.par_chunks(PARALLEL_PASS))
-        .for_each(|(out, chunk)| {
-            for (o, s) in out.iter_mut().zip(chunk.iter().filter(|s| used(s))) {
-                *o = *s;
-                if !o.is_leaf() {
-                    o.first = rank[o.first as usize];
-                }
-            }
-        });
-    nodes
+/// The subtree over `prims` by one task, its descendants appended to `out`: its two
+/// children, then the left one's descendants, then the right one's. Returns its root (an
+/// inner root's children numbered as their place in `out`).
+fn run(
+    rule: &impl SplitRule,
+    prims: &mut [PrimRef],
+    range: RangeBounds,
+    offset: usize,
+    depth: usize,
+    out: &mut Vec<Node>,
+) -> Node {
+    let Some(Partitioned { k, left, right }) = decide(rule, prims, &range, depth) else {
+        return Node::leaf(range.bounds(), offset as u32, prims.len() as u32);
+    };
+    let at = out.len();
+    out.extend([UNUSED; 2]);
+    let (lp, rp) = prims.split_at_mut(k);
+    out[at] = run(rule, lp, left, offset, depth + 1, out);
+    out[at + 1] = run(rule, rp, right, offset + k, depth + 1, out);
+    Node::inner(range.bounds(), at as u32)
 }
 
 /// The union of the boxes and of the centroids of `prims`.

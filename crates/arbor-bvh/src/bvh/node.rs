@@ -4,7 +4,7 @@ use glam::Vec3;
 /// One tree node in 32 bytes: a box and either the first child (inner, `count == 0`) or the
 /// first primitive slot and the number of primitives (leaf, `count > 0`).
 #[repr(C)]
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, bytemuck::Zeroable)]
 pub struct Node {
     pub min: [f32; 3],
     pub first: u32,

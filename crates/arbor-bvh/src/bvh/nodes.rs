@@ -16,7 +16,7 @@ use super::Node;
 
 /// Two nodes on one cache line.
 #[repr(C, align(64))]
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, bytemuck::Zeroable)]
 struct Line([Node; 2]);
 
 const _: () = assert!(std::mem::size_of::<Line>() == 64);
@@ -55,6 +55,16 @@ impl Nodes {
     pub fn filled(n: usize, node: Node) -> Self {
         Self {
             lines: vec![Line([node; 2]); n / 2 + 1],
+            len: n,
+        }
+    }
+
+    /// `n` nodes of zeros (as [`FILLER`]), to be overwritten in place: a large zeroed
+    /// allocation is fresh pages, which the writes touch first, where [`Nodes::filled`]
+    /// writes every line once more before them, on one thread.
+    pub fn zeroed(n: usize) -> Self {
+        Self {
+            lines: bytemuck::zeroed_vec(n / 2 + 1),
             len: n,
         }
     }
