@@ -310,12 +310,10 @@ impl Bvh {
         target: Target,
         split: &sbvh::SplitFn,
     ) -> Bvh {
-        let bvh = Self::build_unoptimized(input, options, target, split);
-        if options.optimize {
-            optimize(&bvh, options.costs).bvh
-        } else {
-            bvh
-        }
+        Self::finished(
+            Self::build_unoptimized(input, options, target, split),
+            options,
+        )
     }
 
     fn build_unoptimized(
@@ -324,25 +322,29 @@ impl Bvh {
         target: Target,
         split: &sbvh::SplitFn,
     ) -> Bvh {
+        if let Some(rule) = split_rule(options, target) {
+            return topdown::build(input, &*rule);
+        }
         let whole = target.whole().min(options.max_leaf_size);
         match options.builder {
-            Builder::Midpoint => topdown::build(input, &midpoint::Midpoint { options }),
-            Builder::Median => topdown::build(input, &median::Median { options }),
-            Builder::Sah { bins } => topdown::build(
-                input,
-                &sah::BinnedSah {
-                    options,
-                    bins,
-                    whole,
-                },
-            ),
-            Builder::Sweep => topdown::build(input, &sweep::Sweep { options }),
             Builder::Sbvh { duplication } => {
                 sbvh::build(input, options, Builder::DEFAULT_BINS, duplication, split)
             }
             Builder::Lbvh => lbvh::build(input, options, whole),
             Builder::Ploc { radius } => ploc::build(input, options, radius),
             Builder::Insertion => insertion::build(input, options),
+            Builder::Midpoint | Builder::Median | Builder::Sah { .. } | Builder::Sweep => {
+                unreachable!("a top-down builder, built by its split rule above")
+            }
+        }
+    }
+
+    /// `bvh`, optimised when the options ask for it.
+    fn finished(bvh: Bvh, options: &BuildOptions) -> Bvh {
+        if options.optimize {
+            optimize(&bvh, options.costs).bvh
+        } else {
+            bvh
         }
     }
 
@@ -373,6 +375,23 @@ impl Bvh {
         options: &BuildOptions,
         target: Target,
     ) -> Result<Bvh, BuildError> {
+        // The top-down builders read the primitives straight into their references, with the
+        // input's checks on the way: one pass over the primitives and one over the
+        // references, where the input's arrays took two (and one to check them) before the
+        // references were copied from them. Bad input is named by the input's checks below.
+        if let Some(rule) = split_rule(options, target) {
+            if prims.len() < u32::MAX as usize {
+                let (refs, valid) =
+                    topdown::references(prims.len(), |i| (prims.bounds(i), prims.centroid(i)));
+                if valid {
+                    let (refs, bounds) = refs;
+                    return Ok(Self::finished(
+                        topdown::build_from(refs, bounds, &*rule),
+                        options,
+                    ));
+                }
+            }
+        }
         let input = BuildInput::from_primitives(prims)?;
         Ok(Self::build_split(
             &input,
@@ -381,6 +400,22 @@ impl Bvh {
             &|i, axis, pos, within| prims.split_bounds(i as usize, axis, pos, within),
         ))
     }
+}
+
+/// The split rule of a top-down builder (`None` for the others).
+fn split_rule(options: &BuildOptions, target: Target) -> Option<Box<dyn topdown::SplitRule + '_>> {
+    let whole = target.whole().min(options.max_leaf_size);
+    Some(match options.builder {
+        Builder::Midpoint => Box::new(midpoint::Midpoint { options }),
+        Builder::Median => Box::new(median::Median { options }),
+        Builder::Sah { bins } => Box::new(sah::BinnedSah {
+            options,
+            bins,
+            whole,
+        }),
+        Builder::Sweep => Box::new(sweep::Sweep { options }),
+        _ => return None,
+    })
 }
 
 /// What a binary tree is built for.

@@ -246,3 +246,39 @@ fn a_tree_for_a_wide_one_leaves_ranges_of_three_whole_and_only_for_it() {
         Bvh::build_primitives_for_wide(&mesh, &ploc).unwrap()
     );
 }
+
+#[test]
+fn every_builder_names_the_first_bad_primitive_as_the_input_check_does() {
+    // The top-down builders read primitives straight into their references; where one is
+    // bad they must refuse it as `BuildInput::from_primitives` does.
+    let t = |o: Vec3| crate::Triangle::new(o, o + Vec3::X, o + Vec3::Y);
+    let mut triangles: Vec<crate::Triangle> = (0..50_000)
+        .map(|i| t(Vec3::splat(i as f32 * 1e-3)))
+        .collect();
+    triangles[30_000].v[1].z = f32::NAN;
+    triangles[20_001].v[2].x = f32::INFINITY;
+    let mesh = crate::TriangleMesh::new(triangles);
+    let want = BuildInput::from_primitives(&mesh).map(|_| ());
+    assert!(
+        matches!(want, Err(BuildError::NonFiniteBox { index: 20_001, .. })),
+        "{want:?}"
+    );
+    // (Compared as messages: the box holds NaN, which equals nothing.)
+    let want = want.map_err(|e| e.to_string());
+    for &kind in BuilderKind::ALL {
+        for threads in [1, 2] {
+            let got = rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .unwrap()
+                .install(|| Bvh::build_primitives(&mesh, &BuildOptions::new(kind)))
+                .map(|_| ())
+                .map_err(|e| e.to_string());
+            assert_eq!(got, want, "{}, {threads} threads", kind.name());
+            let got = Bvh::build_primitives_for_wide(&mesh, &BuildOptions::new(kind))
+                .map(|_| ())
+                .map_err(|e| e.to_string());
+            assert_eq!(got, want, "{} for a wide tree", kind.name());
+        }
+    }
+}

@@ -145,26 +145,60 @@ pub(crate) const UNUSED: Node = Node {
     count: u32::MAX,
 };
 
-pub(crate) fn build(input: &BuildInput, rule: &impl SplitRule) -> Bvh {
-    let n = input.len();
-    if n == 0 {
-        return Bvh::default();
-    }
-    // The passes over the whole input run in parallel too: at two threads, done one after
-    // another they had been a sixth of conference's build.
-    let mut prims: Vec<PrimRef> = (0..n)
+pub(crate) fn build(input: &BuildInput, rule: &(impl SplitRule + ?Sized)) -> Bvh {
+    // Checked already.
+    let ((prims, bounds), _) = references(input.len(), |i| (input.boxes[i], input.centroids[i]));
+    build_from(prims, bounds, rule)
+}
+
+/// The references of primitives `0..n` (`of(i)` gives one's box and centroid) and their
+/// bounds; and whether every box is finite and not empty and every centroid finite, as
+/// [`BuildInput::new`] checks. Two passes over the primitives, each in parallel: at two
+/// threads, done one after another they had been a sixth of conference's build.
+pub(crate) fn references(
+    n: usize,
+    of: impl Fn(usize) -> (Aabb, Vec3) + Sync,
+) -> ((Vec<PrimRef>, RangeBounds), bool) {
+    let prims: Vec<PrimRef> = (0..n)
         .into_par_iter()
         .with_min_len(PARALLEL_PASS)
-        .map(|i| PrimRef {
-            bounds: input.boxes[i],
-            centroid: input.centroids[i],
-            index: i as u32,
+        .map(|i| {
+            let (bounds, centroid) = of(i);
+            PrimRef {
+                bounds,
+                centroid,
+                index: i as u32,
+            }
         })
         .collect();
-    let bounds = prims
+    let valid =
+        |p: &PrimRef| p.bounds.is_finite() && p.centroid.is_finite() && !p.bounds.is_empty();
+    let (bounds, all_valid) = prims
         .par_chunks(PARALLEL_PASS)
-        .map(range_bounds)
-        .reduce(|| RangeBounds::EMPTY, RangeBounds::union);
+        .map(|chunk| {
+            let (mut r, mut ok) = (RangeBounds::EMPTY, true);
+            for p in chunk {
+                r.grow(p);
+                ok &= valid(p);
+            }
+            (r, ok)
+        })
+        .reduce(
+            || (RangeBounds::EMPTY, true),
+            |(a, x), (b, y)| (a.union(b), x && y),
+        );
+    ((prims, bounds), all_valid)
+}
+
+/// The tree over checked references `prims`, whose bounds are `bounds`.
+pub(crate) fn build_from(
+    mut prims: Vec<PrimRef>,
+    bounds: RangeBounds,
+    rule: &(impl SplitRule + ?Sized),
+) -> Bvh {
+    if prims.is_empty() {
+        return Bvh::default();
+    }
     let (root, below) = tree(rule, &mut prims, bounds, 0, 0);
     Bvh {
         nodes: assemble(root, &below),
@@ -180,7 +214,7 @@ pub(crate) fn build(input: &BuildInput, rule: &impl SplitRule) -> Bvh {
 /// rule, or by the object median where the rule cannot split it (past [`MEDIAN_DEPTH`], all
 /// centroids in one point, or a split with an empty side).
 fn decide(
-    rule: &impl SplitRule,
+    rule: &(impl SplitRule + ?Sized),
     prims: &mut [PrimRef],
     range: &RangeBounds,
     depth: usize,
@@ -214,7 +248,7 @@ fn decide(
 /// ([`super::assemble`]). Ranges of at least [`PARALLEL_THRESHOLD`] build their two sides
 /// as parallel tasks, smaller ones as one ([`run`]).
 fn tree(
-    rule: &impl SplitRule,
+    rule: &(impl SplitRule + ?Sized),
     prims: &mut [PrimRef],
     range: RangeBounds,
     offset: usize,
@@ -248,7 +282,7 @@ fn tree(
 /// children, then the left one's descendants, then the right one's. Returns its root (an
 /// inner root's children numbered as their place in `out`).
 fn run(
-    rule: &impl SplitRule,
+    rule: &(impl SplitRule + ?Sized),
     prims: &mut [PrimRef],
     range: RangeBounds,
     offset: usize,
