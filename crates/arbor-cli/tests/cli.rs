@@ -1,7 +1,7 @@
 //! The command line as users meet it: its JSON contract, the answer dump, and clear errors
 //! (never a panic) for bad input.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::process::Command;
 
 fn arbor(args: &[&str]) -> std::process::Output {
@@ -11,10 +11,35 @@ fn arbor(args: &[&str]) -> std::process::Output {
         .expect("run arbor")
 }
 
-fn temp(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("arbor-cli-{}", std::process::id()));
-    std::fs::create_dir_all(&d).unwrap();
-    d.join(name)
+/// A path in a temporary directory of its own, which is removed when this is dropped: the
+/// tests leave nothing behind.
+struct Temp {
+    path: PathBuf,
+    _dir: tempfile::TempDir,
+}
+
+impl std::ops::Deref for Temp {
+    type Target = Path;
+    fn deref(&self) -> &Path {
+        &self.path
+    }
+}
+
+impl AsRef<Path> for Temp {
+    fn as_ref(&self) -> &Path {
+        &self.path
+    }
+}
+
+fn temp(name: &str) -> Temp {
+    let dir = tempfile::Builder::new()
+        .prefix("arbor-cli-")
+        .tempdir()
+        .unwrap();
+    Temp {
+        path: dir.path().join(name),
+        _dir: dir,
+    }
 }
 
 #[test]
@@ -265,7 +290,7 @@ fn render_places_the_camera_where_it_is_told() {
     let base = [
         "render", "default", "--width", "32", "--height", "24", "--spp", "1",
     ];
-    let run = |extra: &[&str], out: &PathBuf| {
+    let run = |extra: &[&str], out: &Path| {
         let mut args: Vec<&str> = base.to_vec();
         args.extend_from_slice(extra);
         args.extend_from_slice(&["-o", out.to_str().unwrap()]);

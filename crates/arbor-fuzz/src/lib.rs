@@ -38,15 +38,18 @@ pub const TARGETS: [(&str, Check); 4] = [
     ("query", query),
 ];
 
-/// A file of this process and thread in the temporary directory.
+thread_local! {
+    /// This thread's scratch directory, removed when the thread ends (a test's thread ends
+    /// with the test).
+    static SCRATCH: tempfile::TempDir = tempfile::Builder::new()
+        .prefix("arbor-fuzz-")
+        .tempdir()
+        .expect("a scratch directory");
+}
+
+/// A file of this thread's scratch directory.
 fn scratch(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!(
-        "arbor-fuzz-{}-{:?}",
-        std::process::id(),
-        std::thread::current().id()
-    ));
-    std::fs::create_dir_all(&dir).expect("a scratch directory");
-    dir.join(name)
+    SCRATCH.with(|dir| dir.path().join(name))
 }
 
 /// The bytes as an OBJ file: it loads with every triangle finite and every material index in

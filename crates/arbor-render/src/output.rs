@@ -211,8 +211,11 @@ mod tests {
 
     #[test]
     fn every_format_reads_back() {
-        let dir = std::env::temp_dir().join(format!("arbor-output-{}", std::process::id()));
-        std::fs::create_dir_all(&dir).unwrap();
+        let tmp = tempfile::Builder::new()
+            .prefix("arbor-output-")
+            .tempdir()
+            .unwrap();
+        let dir = tmp.path();
         let img = Image {
             width: 3,
             height: 2,
@@ -243,7 +246,7 @@ mod tests {
             }
         }
         // No temporary file is left behind, and a failed write leaves nothing.
-        let names: Vec<_> = std::fs::read_dir(&dir)
+        let names: Vec<_> = std::fs::read_dir(dir)
             .unwrap()
             .map(|e| e.unwrap().file_name())
             .collect();

@@ -3,16 +3,19 @@ use std::path::PathBuf;
 
 use super::*;
 
-/// A file in a fresh temporary directory, removed at the end of the test run's process.
-fn temp_file(name: &str, text: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("arbor-scene-{}-{}", std::process::id(), name));
-    std::fs::create_dir_all(&dir).unwrap();
-    let p = dir.join(name);
-    std::fs::File::create(&p)
+/// A file in a temporary directory of its own, which is removed when the directory is
+/// dropped: the tests leave nothing behind.
+fn temp_file(name: &str, text: &str) -> (tempfile::TempDir, PathBuf) {
+    let dir = tempfile::Builder::new()
+        .prefix("arbor-scene-")
+        .tempdir()
+        .unwrap();
+    let path = dir.path().join(name);
+    std::fs::File::create(&path)
         .unwrap()
         .write_all(text.as_bytes())
         .unwrap();
-    p
+    (dir, path)
 }
 
 fn err_of(spec: &std::path::Path) -> String {
@@ -21,7 +24,7 @@ fn err_of(spec: &std::path::Path) -> String {
 
 #[test]
 fn obj_polygons_are_fanned_in_file_order() {
-    let p = temp_file(
+    let (_p_dir, p) = temp_file(
         "fan.obj",
         "v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nv 0 2 0\nf 1 2 3\nf 1 2 3 4 5\n",
     );
@@ -37,7 +40,7 @@ fn obj_polygons_are_fanned_in_file_order() {
 
 #[test]
 fn obj_groups_and_negative_indices_keep_file_order() {
-    let p = temp_file(
+    let (_p_dir, p) = temp_file(
         "groups.obj",
         "v 0 0 0\nv 1 0 0\nv 0 1 0\ng a\nf 1 2 3\ng b\nv 5 5 5\nf -1 -2 -3\ng a\nf 3 2 1\n",
     );
@@ -49,10 +52,10 @@ fn obj_groups_and_negative_indices_keep_file_order() {
 
 #[test]
 fn malformed_obj_names_file_and_line() {
-    let p = temp_file("bad.obj", "# c\nv 0 0 0\nv 1 0 zero\nv 0 1 0\nf 1 2 3\n");
+    let (_p_dir, p) = temp_file("bad.obj", "# c\nv 0 0 0\nv 1 0 zero\nv 0 1 0\nf 1 2 3\n");
     let e = err_of(&p);
     assert!(e.contains("bad.obj:3:"), "{e}");
-    let p = temp_file("badface.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 x\n");
+    let (_p_dir, p) = temp_file("badface.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 x\n");
     let e = err_of(&p);
     assert!(e.contains("badface.obj:4:"), "{e}");
 }
@@ -60,31 +63,31 @@ fn malformed_obj_names_file_and_line() {
 #[test]
 fn truncated_obj_names_the_last_line() {
     // Cut in the middle of a vertex record, no final newline.
-    let p = temp_file("cut.obj", "v 0 0 0\nv 1 0 0\nv 0 1");
+    let (_p_dir, p) = temp_file("cut.obj", "v 0 0 0\nv 1 0 0\nv 0 1");
     let e = err_of(&p);
     assert!(e.contains("cut.obj:3:"), "{e}");
 }
 
 #[test]
 fn out_of_range_index_names_the_face_line() {
-    let p = temp_file(
+    let (_p_dir, p) = temp_file(
         "range.obj",
         "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\nf 1 2 9\nv 2 2 2\n",
     );
     let e = err_of(&p);
     assert!(e.contains("range.obj:5:") && e.contains("vertex 9"), "{e}");
-    let p = temp_file("zero.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 0 1 2\n");
+    let (_p_dir, p) = temp_file("zero.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 0 1 2\n");
     assert!(err_of(&p).contains("zero.obj:4:"));
-    let p = temp_file("neg.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nf -1 -2 -4\n");
+    let (_p_dir, p) = temp_file("neg.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nf -1 -2 -4\n");
     assert!(err_of(&p).contains("neg.obj:4:"));
 }
 
 #[test]
 fn non_finite_coordinates_name_the_line() {
-    let p = temp_file("nan.obj", "v 0 0 0\nv 1 0 0\nv 0 nan 0\nf 1 2 3\n");
+    let (_p_dir, p) = temp_file("nan.obj", "v 0 0 0\nv 1 0 0\nv 0 nan 0\nf 1 2 3\n");
     let e = err_of(&p);
     assert!(e.contains("nan.obj:3:") && e.contains("NaN"), "{e}");
-    let p = temp_file("inf.obj", "v 0 0 0\nv 1e39 0 0\nv 0 1 0\nf 1 2 3\n");
+    let (_p_dir, p) = temp_file("inf.obj", "v 0 0 0\nv 1e39 0 0\nv 0 1 0\nf 1 2 3\n");
     assert!(err_of(&p).contains("inf.obj:2:"));
 }
 
@@ -94,7 +97,7 @@ fn missing_empty_and_unknown_scenes_are_errors() {
         .unwrap_err()
         .to_string();
     assert!(e.contains("/nonexistent/thing.obj"), "{e}");
-    let p = temp_file("empty.obj", "# nothing here\nv 0 0 0\n");
+    let (_p_dir, p) = temp_file("empty.obj", "# nothing here\nv 0 0 0\n");
     assert!(err_of(&p).contains("no faces"));
     assert!(matches!(
         Scene::load("nosuchscene"),
@@ -105,7 +108,7 @@ fn missing_empty_and_unknown_scenes_are_errors() {
         Scene::load("soup:many"),
         Err(SceneError::BadBuiltin { .. })
     ));
-    let p = temp_file(
+    let (_p_dir, p) = temp_file(
         "empty.toml",
         "[camera]\nposition = [0, 0, 5]\nlook_at = [0, 0, 0]\n",
     );
@@ -117,7 +120,7 @@ fn missing_empty_and_unknown_scenes_are_errors() {
 
 #[test]
 fn degenerate_triangles_are_kept_and_counted() {
-    let p = temp_file(
+    let (_p_dir, p) = temp_file(
         "degen.obj",
         "v 0 0 0\nv 1 0 0\nv 0 1 0\nv 2 0 0\nf 1 2 3\nf 1 1 2\nf 1 2 4\n",
     );
@@ -128,12 +131,12 @@ fn degenerate_triangles_are_kept_and_counted() {
 
 #[test]
 fn scene_file_errors_name_the_line() {
-    let p = temp_file(
+    let (_p_dir, p) = temp_file(
         "syntax.toml",
         "[camera]\nposition = [0, 0, 5]\nfov = = 3\nlook_at = [0, 0, 0]\n",
     );
     assert!(err_of(&p).contains("syntax.toml:3:"), "{}", err_of(&p));
-    let p = temp_file(
+    let (_p_dir, p) = temp_file(
         "mat.toml",
         "[[sphere]]\ncenter = [0, 0, 0]\nradius = 1\n\n[[sphere]]\ncenter = [1, 0, 0]\nradius = 1\nmaterial = \"nope\"\n",
     );
@@ -142,22 +145,22 @@ fn scene_file_errors_name_the_line() {
         e.contains("mat.toml:5:") && e.contains("unknown material `nope`"),
         "{e}"
     );
-    let p = temp_file(
+    let (_p_dir, p) = temp_file(
         "radius.toml",
         "[[sphere]]\ncenter = [0, 0, 0]\nradius = -1\n",
     );
     assert!(err_of(&p).contains("radius.toml:1:"));
-    let p = temp_file(
+    let (_p_dir, p) = temp_file(
         "nanq.toml",
         "[[quad]]\ncorner = [0, nan, 0]\nu = [1, 0, 0]\nv = [0, 1, 0]\n",
     );
     assert!(err_of(&p).contains("NaN"));
-    let p = temp_file(
+    let (_p_dir, p) = temp_file(
         "field.toml",
         "[[sphere]]\ncenter = [0, 0, 0]\nradius = 1\ncolour = 3\n",
     );
     assert!(err_of(&p).contains("field.toml:4:"), "{}", err_of(&p));
-    let p = temp_file(
+    let (_p_dir, p) = temp_file(
         "cam.toml",
         "[camera]\nposition = [0, 0, 0]\nlook_at = [0, 0, 0]\n[[sphere]]\ncenter = [0, 0, 0]\nradius = 1\n",
     );
@@ -166,7 +169,7 @@ fn scene_file_errors_name_the_line() {
 
 #[test]
 fn scene_file_meshes_are_relative_to_the_file() {
-    let obj = temp_file("mesh-rel.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n");
+    let (_obj_dir, obj) = temp_file("mesh-rel.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n");
     let dir = obj.parent().unwrap();
     let toml = dir.join("with-mesh.toml");
     std::fs::write(
@@ -249,7 +252,7 @@ fn the_headlight_follows_a_moved_camera() {
 
 #[test]
 fn phong_materials_and_disk_lights_from_a_scene_file() {
-    let p = temp_file(
+    let (_p_dir, p) = temp_file(
         "phong.toml",
         r#"[render]
 encoding = "linear"
@@ -364,12 +367,12 @@ fn bad_phong_and_light_values_name_the_line() {
             "256",
         ),
     ] {
-        let p = temp_file("badphong.toml", &format!("{sphere}\n{body}"));
+        let (_p_dir, p) = temp_file("badphong.toml", &format!("{sphere}\n{body}"));
         let e = err_of(&p);
         assert!(e.contains("badphong.toml:5:") && e.contains(needle), "{e}");
     }
     // The value's own line.
-    let p = temp_file(
+    let (_p_dir, p) = temp_file(
         "badenc.toml",
         &format!("{sphere}\n[render]\nencoding = \"gamma\"\n"),
     );
@@ -379,7 +382,8 @@ fn bad_phong_and_light_values_name_the_line() {
 
 #[test]
 fn mtl_ambient_specular_and_shininess_are_read() {
-    let dir = temp_file("phong.mtl", "").parent().unwrap().to_path_buf();
+    let (_mtl_dir, mtl) = temp_file("phong.mtl", "");
+    let dir = mtl.parent().unwrap();
     std::fs::write(
         dir.join("phong.mtl"),
         "newmtl glossy\nKa 0.1 0.2 0.3\nKd 0.5 0.5 0.5\nKs 0.9 0.8 0.7\nNs 40\nillum 2\n\

@@ -98,9 +98,12 @@ fn png_is_written() {
 /// Two mirrors facing each other, the camera between them looking at one: every camera ray
 /// bounces to the depth limit.
 fn hall_of_mirrors() -> Scene {
-    let dir = std::env::temp_dir().join(format!("arbor-mirrors-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    let path = dir.join("mirrors.toml");
+    // Removed when the scene is loaded.
+    let dir = tempfile::Builder::new()
+        .prefix("arbor-mirrors-")
+        .tempdir()
+        .unwrap();
+    let path = dir.path().join("mirrors.toml");
     std::fs::write(
         &path,
         r#"[camera]
