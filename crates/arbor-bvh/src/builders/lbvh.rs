@@ -7,9 +7,9 @@
 //! fallback does, which splits a run of equal codes near its middle without any SAH. Built
 //! top down, large subtrees as parallel tasks, each small one by one task appending its
 //! nodes to a vector of its own ([`super::assemble`]), and the same pass computes the boxes
-//! and merges leaves on the way back up: a subtree of at most `max_leaf_size` primitives becomes one leaf when testing
-//! them all costs less than its nodes (and, in a tree made for a wide one, a subtree of three
-//! or fewer always: one triangle block). No arena, no parent links, no sequential pass over the
+//! and merges leaves on the way back up: a subtree of at most `max_leaf_size` primitives
+//! becomes one leaf when testing them all costs less than its nodes (and, in a tree made for
+//! a wide one, a subtree of three or fewer always: one triangle block). No arena, no parent links, no sequential pass over the
 //! tree; the same tree as the bottom-up construction, laid out depth first.
 
 use super::assemble::{assemble, Below};
@@ -108,9 +108,15 @@ impl Radix<'_> {
             || self.tree(lo, mid, depth + 1),
             || self.tree(mid, hi, depth + 1),
         );
-        match self.merged(lo, k, lb.union(rb), lc + rc) {
-            Ok((leaf, bounds, cost)) => (leaf, bounds, cost, Below::NONE),
-            Err((bounds, cost)) => (
+        let bounds = lb.union(rb);
+        match self.merged(k, bounds.area(), lc + rc) {
+            (true, cost) => (
+                Node::leaf(bounds, lo as u32, k as u32),
+                bounds,
+                cost,
+                Below::NONE,
+            ),
+            (false, cost) => (
                 Node::inner(bounds, 0),
                 bounds,
                 cost,
@@ -144,40 +150,29 @@ impl Radix<'_> {
         out.extend([UNUSED; 2]);
         let (l, lb, lc) = self.run(lo, mid, depth + 1, out);
         let (r, rb, rc) = self.run(mid, hi, depth + 1, out);
-        match self.merged(lo, k, lb.union(rb), lc + rc) {
-            Ok(leaf) => {
-                out.truncate(at);
-                leaf
-            }
-            Err((bounds, cost)) => {
-                out[at] = l;
-                out[at + 1] = r;
-                (Node::inner(bounds, at as u32), bounds, cost)
-            }
+        let bounds = lb.union(rb);
+        let (leaf, cost) = self.merged(k, bounds.area(), lc + rc);
+        if leaf {
+            out.truncate(at);
+            return (Node::leaf(bounds, lo as u32, k as u32), bounds, cost);
         }
+        out[at] = l;
+        out[at + 1] = r;
+        (Node::inner(bounds, at as u32), bounds, cost)
     }
 
-    /// Whether the `k` keys from `lo`, whose children's boxes' union is `bounds` and whose
-    /// children cost `children` together, are one leaf: a subtree of at most `max_leaf_size`
-    /// primitives becomes one when testing them all costs less than its nodes (and one of
-    /// at most `whole` always). `Ok` with the leaf, its box and cost, or `Err` with the
-    /// inner node's box and cost.
-    #[allow(clippy::type_complexity)]
-    fn merged(
-        &self,
-        lo: usize,
-        k: usize,
-        bounds: Aabb,
-        children: f32,
-    ) -> Result<(Node, Aabb, f32), (Aabb, f32)> {
+    /// Whether a subtree of `k` keys, whose box has area `area` and whose two children cost
+    /// `children` together, is one leaf, and its cost either way: a subtree of at most
+    /// `max_leaf_size` primitives becomes one when testing them all costs less than its
+    /// nodes (and one of at most `whole` always).
+    fn merged(&self, k: usize, area: f32, children: f32) -> (bool, f32) {
         let c = self.costs;
-        let area = bounds.area();
         let split_cost = c.traversal * area + children;
         let leaf_cost = c.intersection * k as f32 * area;
         if k <= self.whole || (k <= self.max_leaf && leaf_cost <= split_cost) {
-            Ok((Node::leaf(bounds, lo as u32, k as u32), bounds, leaf_cost))
+            (true, leaf_cost)
         } else {
-            Err((bounds, split_cost))
+            (false, split_cost)
         }
     }
 }

@@ -381,10 +381,9 @@ impl Bvh {
         // references were copied from them. Bad input is named by the input's checks below.
         if let Some(rule) = split_rule(options, target) {
             if prims.len() < u32::MAX as usize {
-                let (refs, valid) =
+                let (refs, bounds, valid) =
                     topdown::references(prims.len(), |i| (prims.bounds(i), prims.centroid(i)));
                 if valid {
-                    let (refs, bounds) = refs;
                     return Ok(Self::finished(
                         topdown::build_from(refs, bounds, &*rule),
                         options,

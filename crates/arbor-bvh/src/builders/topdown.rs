@@ -147,18 +147,19 @@ pub(crate) const UNUSED: Node = Node {
 
 pub(crate) fn build(input: &BuildInput, rule: &(impl SplitRule + ?Sized)) -> Bvh {
     // Checked already.
-    let ((prims, bounds), _) = references(input.len(), |i| (input.boxes[i], input.centroids[i]));
+    let (prims, bounds, _) = references(input.len(), |i| (input.boxes[i], input.centroids[i]));
     build_from(prims, bounds, rule)
 }
 
 /// The references of primitives `0..n` (`of(i)` gives one's box and centroid) and their
 /// bounds; and whether every box is finite and not empty and every centroid finite, as
-/// [`BuildInput::new`] checks. Two passes over the primitives, each in parallel: at two
-/// threads, done one after another they had been a sixth of conference's build.
+/// [`BuildInput::new`] checks. One pass over the primitives and one over the references,
+/// each in parallel: at two threads, done one after another they had been a sixth of
+/// conference's build.
 pub(crate) fn references(
     n: usize,
     of: impl Fn(usize) -> (Aabb, Vec3) + Sync,
-) -> ((Vec<PrimRef>, RangeBounds), bool) {
+) -> (Vec<PrimRef>, RangeBounds, bool) {
     let prims: Vec<PrimRef> = (0..n)
         .into_par_iter()
         .with_min_len(PARALLEL_PASS)
@@ -187,7 +188,7 @@ pub(crate) fn references(
             || (RangeBounds::EMPTY, true),
             |(a, x), (b, y)| (a.union(b), x && y),
         );
-    ((prims, bounds), all_valid)
+    (prims, bounds, all_valid)
 }
 
 /// The tree over checked references `prims`, whose bounds are `bounds`.
