@@ -312,31 +312,41 @@ impl Default for Entry {
 
 impl Plan {
     fn new<const N: usize>(bvh: &Bvh, costs: &CollapseCosts) -> Plan {
+        Self::planned::<N, true>(bvh, costs)
+    }
+
+    /// The plan, with the DP's shares trimmed to the roots that can change them (`TRIM`:
+    /// always, but for the test that checks the trimming changes nothing).
+    fn planned<const N: usize, const TRIM: bool>(bvh: &Bvh, costs: &CollapseCosts) -> Plan {
         let n = bvh.nodes.len();
         let mut plan = Plan {
             entries: (0..n).into_par_iter().map(|_| Entry::default()).collect(),
             root_cost: 0.0,
         };
-        let (root, _) = plan.visit::<N>(bvh, costs, 0, 0);
+        let (root, _, _) = plan.visit::<N, TRIM>(bvh, costs, 0, 0);
         plan.root_cost = root[1];
         plan
     }
 
+    #[inline(always)]
     fn choice(&self, n: usize) -> Choice {
         Choice(self.entries[n].choice.load(Relaxed))
     }
 
     /// The binary node's first child.
+    #[inline(always)]
     fn first(&self, n: usize) -> usize {
         self.entries[n].first.load(Relaxed) as usize
     }
 
     /// The slots of `n`'s subtree, when they are contiguous.
+    #[inline(always)]
     fn range(&self, n: usize) -> Option<(u32, u32)> {
         let r = self.entries[n].range.load(Relaxed);
         (r != u64::MAX).then_some(((r >> 32) as u32, r as u32))
     }
 
+    #[inline(always)]
     fn set_range(&self, n: usize, (first, count): (u32, u32)) {
         self.entries[n]
             .range
@@ -348,14 +358,15 @@ impl Plan {
         self.choice(n).leaf().then(|| self.range(n)).flatten()
     }
 
-    /// Plan `n`'s subtree; `n`'s costs and slots.
-    fn visit<const N: usize>(
+    /// Plan `n`'s subtree; `n`'s costs, slots, and the most roots a cover of its subtree
+    /// can use (its leaves, at most N: `C(n, i)` is the same for every `i` from there on).
+    fn visit<const N: usize, const TRIM: bool>(
         &self,
         bvh: &Bvh,
         costs: &CollapseCosts,
         n: usize,
         depth: u32,
-    ) -> (Costs, Option<(u32, u32)>) {
+    ) -> (Costs, Option<(u32, u32)>, usize) {
         let node = &bvh.nodes[n];
         let area = node.bounds().area() as f64;
         let mut cost = [f64::INFINITY; MAX_WIDTH + 1];
@@ -365,18 +376,18 @@ impl Plan {
             self.set_range(n, range);
             self.entries[n].choice.store(Choice::LEAF, Relaxed);
             cost[1..=N].fill(area * (costs.leaf)(node.count));
-            return (cost, Some(range));
+            return (cost, Some(range), 1);
         }
         let (first, second) = (node.first as usize, node.first as usize + 1);
-        let ((a, ra), (b, rb)) = if depth < PARALLEL_DEPTH {
+        let ((a, ra, roots_a), (b, rb, roots_b)) = if depth < PARALLEL_DEPTH {
             rayon::join(
-                || self.visit::<N>(bvh, costs, first, depth + 1),
-                || self.visit::<N>(bvh, costs, second, depth + 1),
+                || self.visit::<N, TRIM>(bvh, costs, first, depth + 1),
+                || self.visit::<N, TRIM>(bvh, costs, second, depth + 1),
             )
         } else {
             (
-                self.visit::<N>(bvh, costs, first, depth + 1),
-                self.visit::<N>(bvh, costs, second, depth + 1),
+                self.visit::<N, TRIM>(bvh, costs, first, depth + 1),
+                self.visit::<N, TRIM>(bvh, costs, second, depth + 1),
             )
         };
         let range = joined(ra, rb);
@@ -399,7 +410,13 @@ impl Plan {
             shared[i] = a[1] + b[i - 1];
             split[i] = 1;
         }
-        for k in 2..N {
+        // Past `roots_a` (the most roots the first half's cover can use: its leaves, at most
+        // N), its costs stay the same, `a[k] = a[roots_a]`, while `b` never rises with more
+        // roots, so no `k > roots_a` beats `k = roots_a` (which came first, and ties keep
+        // the lowest `k`): skipped, the same choices. Most nodes are near the leaves, where
+        // this leaves little or nothing to do.
+        let last_k = if TRIM { N.min(roots_a + 1) } else { N };
+        for k in 2..last_k {
             for i in k + 1..=N {
                 let c = a[k] + b[i - k];
                 let better = c < shared[i];
@@ -418,7 +435,7 @@ impl Plan {
         }
         self.entries[n].choice.store(packed, Relaxed);
         self.entries[n].first.store(node.first, Relaxed);
-        (cost, range)
+        (cost, range, (roots_a + roots_b).min(N))
     }
 
     /// The binary nodes that cover `n`'s subtree as at most `i` roots, as the plan chose them.
@@ -558,6 +575,31 @@ mod tests {
                 for costs in [TRIANGLES, ONE_BY_ONE] {
                     check::<4>(&bvh, &costs);
                     check::<8>(&bvh, &costs);
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn the_trimmed_plan_makes_the_full_plans_choices() {
+        // The DP skips the shares of more roots than the first half can use; every choice
+        // (and so every wide tree) must be the one the full DP makes, ties included.
+        for (seed, n) in [(11, 50), (12, 700), (13, 5000)] {
+            let mesh = soup(seed, n);
+            for &b in BuilderKind::ALL {
+                let bvh = Bvh::build_primitives(&mesh, &BuildOptions::new(b)).unwrap();
+                for costs in [TRIANGLES, ONE_BY_ONE] {
+                    let trimmed = Plan::planned::<8, true>(&bvh, &costs);
+                    let full = Plan::planned::<8, false>(&bvh, &costs);
+                    assert_eq!(trimmed.root_cost, full.root_cost, "{b}");
+                    for i in 0..bvh.nodes.len() {
+                        assert_eq!(trimmed.choice(i).0, full.choice(i).0, "{b}, node {i}");
+                    }
+                    let four = Plan::planned::<4, true>(&bvh, &costs);
+                    let four_full = Plan::planned::<4, false>(&bvh, &costs);
+                    for i in 0..bvh.nodes.len() {
+                        assert_eq!(four.choice(i).0, four_full.choice(i).0, "{b}, node {i}");
+                    }
                 }
             }
         }
