@@ -216,13 +216,15 @@ where
     let mut next = vec![T::default(); n];
     let mut shift = from;
     while shift < 64 {
-        let digit = |x: &T| ((key(x) >> shift) & mask) as usize;
-        let counts: Vec<Vec<u32>> = cur
+        let key = &key;
+        // Copied into each closure that uses it (`move`), shift and mask by value.
+        let digit = move |x: &T| ((key(x) >> shift) & mask) as usize;
+        let counts: Vec<Box<[u32; 1 << DIGIT]>> = cur
             .par_chunks(chunk)
             .map(|c| {
-                let mut h = vec![0u32; buckets];
+                let mut h = Box::new([0u32; 1 << DIGIT]);
                 for x in c {
-                    h[digit(x)] += 1;
+                    h[digit(x) & ((1 << DIGIT) - 1)] += 1;
                 }
                 h
             })
@@ -246,12 +248,37 @@ where
         }
         cur.par_chunks(chunk)
             .zip(pieces.into_par_iter())
-            .for_each(|(c, mut out)| {
-                let mut at = vec![0usize; buckets];
+            .for_each(|(c, out)| {
+                // Where the next item of each digit goes, and the end of its piece, as raw
+                // pointers into the pieces: indexing the pieces (a slice of slices, and a
+                // position in each) was three bounds checks and two loads more an item, two
+                // thirds of the pass's instructions.
+                let mut write_at: Box<[*mut T; 1 << DIGIT]> =
+                    Box::new([std::ptr::null_mut(); 1 << DIGIT]);
+                let mut end: Box<[*mut T; 1 << DIGIT]> =
+                    Box::new([std::ptr::null_mut(); 1 << DIGIT]);
+                for (d, piece) in out.into_iter().enumerate() {
+                    let range = piece.as_mut_ptr_range();
+                    (write_at[d], end[d]) = (range.start, range.end);
+                }
+                // A copy of the closure, so its shift and mask sit in registers.
+                let digit_of = digit;
                 for x in c {
-                    let d = digit(x);
-                    out[d][at[d]] = *x;
-                    at[d] += 1;
+                    let d = digit_of(x) & ((1 << DIGIT) - 1);
+                    // The piece has room for exactly this chunk's items of digit `d` (it was
+                    // cut from their count); the check keeps a key that changed its mind
+                    // from writing past it.
+                    assert!(
+                        write_at[d] < end[d],
+                        "radix sort: a key changed between its count and its scatter"
+                    );
+                    // SAFETY: `write_at[d]` is inside the piece for digit `d` (checked just
+                    // above), a part of the output disjoint from every other piece and
+                    // borrowed mutably by `out` for this whole closure.
+                    unsafe {
+                        write_at[d].write(*x);
+                        write_at[d] = write_at[d].add(1);
+                    }
                 }
             });
         std::mem::swap(&mut cur, &mut next);
