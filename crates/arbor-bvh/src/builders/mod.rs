@@ -325,7 +325,7 @@ impl Bvh {
         if let Some(rule) = split_rule(options, target) {
             return topdown::build(input, &*rule);
         }
-        let whole = target.whole().min(options.max_leaf_size);
+        let whole = target.whole(options);
         match options.builder {
             Builder::Sbvh { duplication } => {
                 sbvh::build(input, options, Builder::DEFAULT_BINS, duplication, split)
@@ -403,7 +403,7 @@ impl Bvh {
 
 /// The split rule of a top-down builder (`None` for the others).
 fn split_rule(options: &BuildOptions, target: Target) -> Option<Box<dyn topdown::SplitRule + '_>> {
-    let whole = target.whole().min(options.max_leaf_size);
+    let whole = target.whole(options);
     Some(match options.builder {
         Builder::Midpoint => Box::new(midpoint::Midpoint { options }),
         Builder::Median => Box::new(median::Median { options }),
@@ -432,12 +432,14 @@ impl Target {
     /// once, so splitting them lets the collapse give them two or three slots of a node
     /// instead of one block, which seldom pays. Not searching them saved `sah` 8 % of its
     /// build (conference, igea; 1 thread) for 8-wide SAH costs within 0.5 % of before on
-    /// every shared scene; four saved 12 to 17 %, but cost up to 1.2 % (sibenik).
-    fn whole(self) -> usize {
-        match self {
+    /// every shared scene; four saved 12 to 17 %, but cost up to 1.2 % (sibenik). Never more
+    /// than the options' largest leaf.
+    fn whole(self, options: &BuildOptions) -> usize {
+        let whole = match self {
             Target::Binary => 1,
             Target::Wide => 3,
-        }
+        };
+        whole.min(options.max_leaf_size)
     }
 }
 

@@ -95,6 +95,9 @@ pub(crate) fn sorted_codes(input: &BuildInput) -> (Vec<u32>, Vec<u64>) {
 /// Digit width of the radix sort: 11 bits, so 44 bits take 4 passes (64 take 6).
 const DIGIT: u32 = 11;
 
+/// Digits of the radix sort.
+const BUCKETS: usize = 1 << DIGIT;
+
 /// The least elements a task of the sort's passes takes.
 const PARALLEL_CHUNK: usize = 1 << 14;
 
@@ -210,36 +213,35 @@ where
     T: Copy + Default + Send + Sync,
 {
     let n = cur.len();
-    let buckets = 1usize << DIGIT;
-    let mask = (buckets - 1) as u64;
     let chunk = (n / (4 * rayon::current_num_threads())).max(PARALLEL_CHUNK);
     let mut next = vec![T::default(); n];
     let mut shift = from;
     while shift < 64 {
         let key = &key;
-        // Copied into each closure that uses it (`move`), shift and mask by value.
-        let digit = move |x: &T| ((key(x) >> shift) & mask) as usize;
-        let counts: Vec<Box<[u32; 1 << DIGIT]>> = cur
+        // Copied into each closure that uses it (`move`), the shift by value; below
+        // `BUCKETS`, a constant, so indexing a table of `BUCKETS` needs no bounds check.
+        let digit = move |x: &T| (key(x) >> shift) as usize & (BUCKETS - 1);
+        let counts: Vec<Box<[u32; BUCKETS]>> = cur
             .par_chunks(chunk)
             .map(|c| {
-                let mut h = Box::new([0u32; 1 << DIGIT]);
+                let mut h = Box::new([0u32; BUCKETS]);
                 for x in c {
-                    h[digit(x) & ((1 << DIGIT) - 1)] += 1;
+                    h[digit(x)] += 1;
                 }
                 h
             })
             .collect();
         let same_digit =
-            (0..buckets).any(|d| counts.iter().map(|h| h[d] as usize).sum::<usize>() == n);
+            (0..BUCKETS).any(|d| counts.iter().map(|h| h[d] as usize).sum::<usize>() == n);
         if same_digit {
             shift += DIGIT;
             continue;
         }
         let mut pieces: Vec<Vec<&mut [T]>> = (0..counts.len())
-            .map(|_| Vec::with_capacity(buckets))
+            .map(|_| Vec::with_capacity(BUCKETS))
             .collect();
         let mut rest: &mut [T] = &mut next;
-        for d in 0..buckets {
+        for d in 0..BUCKETS {
             for (c, h) in counts.iter().enumerate() {
                 let (piece, tail) = std::mem::take(&mut rest).split_at_mut(h[d] as usize);
                 pieces[c].push(piece);
@@ -253,18 +255,17 @@ where
                 // pointers into the pieces: indexing the pieces (a slice of slices, and a
                 // position in each) was three bounds checks and two loads more an item, two
                 // thirds of the pass's instructions.
-                let mut write_at: Box<[*mut T; 1 << DIGIT]> =
-                    Box::new([std::ptr::null_mut(); 1 << DIGIT]);
-                let mut end: Box<[*mut T; 1 << DIGIT]> =
-                    Box::new([std::ptr::null_mut(); 1 << DIGIT]);
+                let mut write_at: Box<[*mut T; BUCKETS]> =
+                    Box::new([std::ptr::null_mut(); BUCKETS]);
+                let mut end: Box<[*mut T; BUCKETS]> = Box::new([std::ptr::null_mut(); BUCKETS]);
                 for (d, piece) in out.into_iter().enumerate() {
                     let range = piece.as_mut_ptr_range();
                     (write_at[d], end[d]) = (range.start, range.end);
                 }
-                // A copy of the closure, so its shift and mask sit in registers.
+                // A copy of the closure, so its shift sits in a register.
                 let digit_of = digit;
                 for x in c {
-                    let d = digit_of(x) & ((1 << DIGIT) - 1);
+                    let d = digit_of(x);
                     // The piece has room for exactly this chunk's items of digit `d` (it was
                     // cut from their count); the check keeps a key that changed its mind
                     // from writing past it.

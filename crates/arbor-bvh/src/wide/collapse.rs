@@ -580,6 +580,20 @@ mod tests {
         }
     }
 
+    /// The trimmed plan's root cost and every choice are the full DP's.
+    fn same_choices<const N: usize>(bvh: &Bvh, costs: &CollapseCosts, b: BuilderKind) {
+        let trimmed = Plan::planned::<N, true>(bvh, costs);
+        let full = Plan::planned::<N, false>(bvh, costs);
+        assert_eq!(trimmed.root_cost, full.root_cost, "{b}, {N} wide");
+        for i in 0..bvh.nodes.len() {
+            assert_eq!(
+                trimmed.choice(i).0,
+                full.choice(i).0,
+                "{b}, {N} wide, node {i}"
+            );
+        }
+    }
+
     #[test]
     fn the_trimmed_plan_makes_the_full_plans_choices() {
         // The DP skips the shares of more roots than the first half can use; every choice
@@ -589,17 +603,8 @@ mod tests {
             for &b in BuilderKind::ALL {
                 let bvh = Bvh::build_primitives(&mesh, &BuildOptions::new(b)).unwrap();
                 for costs in [TRIANGLES, ONE_BY_ONE] {
-                    let trimmed = Plan::planned::<8, true>(&bvh, &costs);
-                    let full = Plan::planned::<8, false>(&bvh, &costs);
-                    assert_eq!(trimmed.root_cost, full.root_cost, "{b}");
-                    for i in 0..bvh.nodes.len() {
-                        assert_eq!(trimmed.choice(i).0, full.choice(i).0, "{b}, node {i}");
-                    }
-                    let four = Plan::planned::<4, true>(&bvh, &costs);
-                    let four_full = Plan::planned::<4, false>(&bvh, &costs);
-                    for i in 0..bvh.nodes.len() {
-                        assert_eq!(four.choice(i).0, four_full.choice(i).0, "{b}, node {i}");
-                    }
+                    same_choices::<8>(&bvh, &costs, b);
+                    same_choices::<4>(&bvh, &costs, b);
                 }
             }
         }
