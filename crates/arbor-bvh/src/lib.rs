@@ -35,6 +35,7 @@ mod geometry;
 mod instances;
 mod layout;
 mod named;
+mod prefetch;
 mod primitives;
 mod query;
 mod rng;

@@ -88,7 +88,9 @@ pub trait Query<P: Primitives + ?Sized>: Send + Sync {
     /// profiler can single out the queries (`scripts/instructions-per-ray`).
     #[inline(never)]
     fn closest_hits_into(&self, prims: &P, rays: &[Ray], out: &mut [Option<Hit>]) {
-        for (ray, o) in rays.iter().zip(out) {
+        let out_at = out.as_ptr();
+        for (i, (ray, o)) in rays.iter().zip(out).enumerate() {
+            crate::prefetch::rays_ahead(rays, out_at, i);
             *o = self.closest_hit(prims, ray);
         }
     }
@@ -96,7 +98,9 @@ pub trait Query<P: Primitives + ?Sized>: Send + Sync {
     /// [`Query::closest_hits_into`] for any hits (shadow rays).
     #[inline(never)]
     fn any_hits_into(&self, prims: &P, rays: &[Ray], out: &mut [bool]) {
-        for (ray, o) in rays.iter().zip(out) {
+        let out_at = out.as_ptr();
+        for (i, (ray, o)) in rays.iter().zip(out).enumerate() {
+            crate::prefetch::rays_ahead(rays, out_at, i);
             *o = self.any_hit(prims, ray);
         }
     }

@@ -56,7 +56,7 @@ pub trait Leaves: Send + Sync {
     #[inline(always)]
     fn prefetch_entry<const N: usize>(&self, nodes: &[super::WideNode<N>], node: u32, count: u32) {
         if count == 0 {
-            super::traverse::prefetch_lines(nodes.as_ptr().wrapping_add(node as usize), 256);
+            crate::prefetch::prefetch_lines(nodes.as_ptr().wrapping_add(node as usize), 256);
         }
     }
 
@@ -184,8 +184,8 @@ impl TriangleBlocks {
                         // Both ends: a triangle (36 bytes) spans two lines about half the
                         // time.
                         let at = triangles.as_ptr().wrapping_add(ahead as usize);
-                        super::traverse::prefetch_lines(at, 64);
-                        super::traverse::prefetch_lines(
+                        crate::prefetch::prefetch_lines(at, 64);
+                        crate::prefetch::prefetch_lines(
                             (at.wrapping_add(1) as *const u8).wrapping_sub(1),
                             64,
                         );
@@ -503,7 +503,7 @@ impl Leaves for TriangleBlocks {
             .blocks
             .as_ptr()
             .wrapping_add((node & !super::node::LEAF) as usize) as *const u8;
-        super::traverse::prefetch_lines(
+        crate::prefetch::prefetch_lines(
             std::hint::select_unpredictable(count == 0, at_node, at_leaf),
             256,
         );

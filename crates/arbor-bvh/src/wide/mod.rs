@@ -400,7 +400,9 @@ impl<const N: usize, V: Leaves> WideBvh<N, V> {
     ) where
         A: Copy,
     {
-        for (ray, o) in rays.iter().zip(out) {
+        let out_at = out.as_ptr();
+        for (i, (ray, o)) in rays.iter().zip(out).enumerate() {
+            crate::prefetch::rays_ahead(rays, out_at, i);
             *o = match PreparedRay::new(ray) {
                 Some(r) => {
                     let mut hit = r.no_hit();

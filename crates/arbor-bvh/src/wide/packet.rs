@@ -23,8 +23,9 @@
 use super::lanes::Lanes;
 use super::leaves::Leaves;
 use super::node::{WideNode, LEAF};
-use super::traverse::{enters, prefetch_lines, FAR_INV_SCALE, STACK};
+use super::traverse::{enters, FAR_INV_SCALE, STACK};
 use crate::bvh::traverse::cull_limit;
+use crate::prefetch::prefetch_lines;
 use crate::query::stack::Stack;
 use crate::{Hit, PreparedRay};
 

@@ -13,6 +13,7 @@ use super::leaves::Leaves;
 use super::node::{WideNode, LEAF};
 use crate::bvh::traverse::cull_limit;
 use crate::bvh::MAX_DEPTH;
+use crate::prefetch::prefetch_lines;
 use crate::query::stack::Stack;
 use crate::{Hit, PreparedRay, TraversalStats};
 
@@ -134,23 +135,6 @@ fn test_children<const N: usize, L: Lanes<N>>(
     let (near, mask) = enters(r.tmin, L::splat(limit), slab(0), slab(1), slab(2));
     near.store(tnear);
     mask
-}
-
-/// Hint that the `bytes` from `p` (a multiple of 64, at most a few lines) will be read soon;
-/// `p` may point anywhere (it is not dereferenced).
-#[inline(always)]
-pub(crate) fn prefetch_lines<T>(p: *const T, bytes: usize) {
-    #[cfg(target_arch = "x86_64")]
-    {
-        use std::arch::x86_64::{_mm_prefetch, _MM_HINT_T0};
-        let p = p as *const i8;
-        for line in 0..bytes / 64 {
-            // SAFETY: a prefetch never faults; the address is not dereferenced.
-            unsafe { _mm_prefetch::<_MM_HINT_T0>(p.wrapping_add(64 * line)) };
-        }
-    }
-    #[cfg(not(target_arch = "x86_64"))]
-    let _ = (p, bytes);
 }
 
 /// The traversal both queries share; returns whether `hit` was updated.
