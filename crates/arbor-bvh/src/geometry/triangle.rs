@@ -112,6 +112,7 @@ impl Triangle {
     /// Decided in double precision, where the products of single-precision edges are exact,
     /// so a tiny triangle (near 1e-38, whose single-precision cross product underflows) is not
     /// taken for a degenerate one.
+    #[inline(always)] // in the traversal's loop: see `edges_f64`
     pub fn is_degenerate(&self) -> bool {
         let [a, b, c] = self.v.map(|p| p.as_dvec3());
         (b - a).cross(c - a) == glam::DVec3::ZERO
@@ -251,10 +252,15 @@ impl Triangle {
 /// The edge functions of [`Triangle::intersect`] redone in double precision, for a ray on an
 /// edge or products below or beyond single precision (coordinates near 1e-30 or 1e30), and
 /// brought back to single precision divided by the largest, which keeps their signs; `None`
-/// when all are zero (the triangle is degenerate in the ray's view) or NaN. Out of line: the
-/// hot path stays small.
-#[cold]
-#[inline(never)]
+/// when all are zero (the triangle is degenerate in the ray's view) or NaN.
+///
+/// Inlined, though rarely run, as is [`Triangle::is_degenerate`]: a call inside the
+/// traversal's loop clobbers every vector register (all are the caller's to save), so the
+/// compiler kept the ray's lanes on the stack for the whole loop and reloaded them at every
+/// node test. Inlined, the 8-wide AVX-512 node test reads them from registers (its stack
+/// references 500 -> 295); callgrind, bvh8 AVX2 (16 registers, still spilled), the bunny,
+/// instructions a ray: primary -1.5 %, incoherent -1.6 %, shadow +0.6 %.
+#[inline(always)]
 fn edges_f64(sheared: [f32; 6]) -> Option<(f32, f32, f32)> {
     let [ax, ay, bx, by, cx, cy] = sheared.map(f64::from);
     let (u, v, w) = (cx * by - cy * bx, ax * cy - ay * cx, bx * ay - by * ax);
