@@ -34,9 +34,14 @@ pub(crate) const STACK: usize = 7 * MAX_DEPTH + 1;
 /// What a node test needs of the ray, in lanes, computed once per query.
 pub(crate) struct RayLanes<L> {
     org: [L; 3],
-    inv: [L; 3],
-    /// `inv` widened by [`FAR_INV_SCALE`], for the far planes.
-    inv_far: [L; 3],
+    /// `-1 / dir`: a slab distance is `(org - plane) * -inv`, which is `(plane - org) * inv`
+    /// exactly (IEEE rounding is symmetric under negation), with the plane as the second
+    /// operand of the subtraction, so that x86 reads it from memory in the same instruction
+    /// (six loads a node fewer; the sign of a zero distance may differ, which no comparison
+    /// sees).
+    neg_inv: [L; 3],
+    /// `neg_inv` widened by [`FAR_INV_SCALE`], for the far planes.
+    neg_inv_far: [L; 3],
     /// Per axis, where in a node the row of [`WideNode::planes`] the ray enters a box by
     /// starts (its min for a positive direction, its max for a negative one) and where the
     /// row it leaves by does, in bytes: chosen once here, so a node test reads six rows with
@@ -66,8 +71,8 @@ impl<L> RayLanes<L> {
         let row = std::mem::size_of::<[f32; N]>();
         RayLanes {
             org: [L::splat(o.x), L::splat(o.y), L::splat(o.z)],
-            inv: [L::splat(inv.x), L::splat(inv.y), L::splat(inv.z)],
-            inv_far: [inv.x, inv.y, inv.z].map(|i| L::splat(i * FAR_INV_SCALE)),
+            neg_inv: [-inv.x, -inv.y, -inv.z].map(L::splat),
+            neg_inv_far: [inv.x, inv.y, inv.z].map(|i| L::splat(-(i * FAR_INV_SCALE))),
             near: [nx, 1 + ny, 2 + nz].map(|r| r * row),
             far: [3 - nx, 4 - ny, 5 - nz].map(|r| r * row),
             tmin: L::splat(r.ray.tmin),
@@ -128,8 +133,8 @@ fn test_children<const N: usize, L: Lanes<N>>(
             )
         };
         (
-            L::load(near).sub(r.org[axis]).mul(r.inv[axis]),
-            L::load(far).sub(r.org[axis]).mul(r.inv_far[axis]),
+            r.org[axis].sub(L::load(near)).mul(r.neg_inv[axis]),
+            r.org[axis].sub(L::load(far)).mul(r.neg_inv_far[axis]),
         )
     };
     let (near, mask) = enters(r.tmin, L::splat(limit), slab(0), slab(1), slab(2));
