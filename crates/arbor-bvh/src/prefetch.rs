@@ -32,6 +32,11 @@ const RAYS_AHEAD: usize = 8;
 /// traversal then waits on. perf, the bunny's primary rays, 1 thread, AVX2, bvh8: a sixth of
 /// the run's samples sat on the load of the ray; asked for eight rays ahead, with the answers,
 /// the run took 14 % fewer samples.
+///
+/// A hint called from each loop, not one helper that runs the loop with a closure: the
+/// closure in the wide trees' SIMD entry points was compiled without their target features
+/// (its lane operations out of line), and the AVX2 run took three times the instructions
+/// (callgrind, the bunny, 2026-12-21).
 #[inline(always)]
 pub(crate) fn rays_ahead<A>(rays: &[Ray], out: *const A, i: usize) {
     prefetch_lines(rays.as_ptr().wrapping_add(i + RAYS_AHEAD), 64);
