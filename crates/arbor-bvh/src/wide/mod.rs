@@ -17,6 +17,7 @@ pub use leaves::{Indexed, Leaves, TriangleBlocks};
 pub use node::WideNode;
 use node::LEAF;
 pub use packet::PACKET_SIZES;
+use rayon::prelude::*;
 
 use crate::primitives::Permute;
 use crate::{
@@ -223,8 +224,12 @@ impl<const N: usize> WideBvh<N, TriangleBlocks> {
 }
 
 impl<const N: usize, V: Leaves> WideBvh<N, V> {
-    fn with_leaves(nodes: Vec<WideNode<N>>, leaves: V, isa: Isa) -> Self {
+    fn with_leaves(mut nodes: Vec<WideNode<N>>, leaves: V, isa: Isa) -> Self {
         const { assert!(N == 4 || N == 8, "wide trees are 4 or 8 wide") };
+        nodes
+            .par_iter_mut()
+            .with_min_len(1024)
+            .for_each(WideNode::order_slots_by_area);
         let mut t = Self {
             nodes,
             leaves,

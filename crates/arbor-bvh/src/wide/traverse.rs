@@ -1,12 +1,25 @@
 //! Closest-hit and any-hit traversal of an N-wide tree, generic over the lanes that test a
-//! node's N child boxes at once ([`super::lanes`]). Hit children are visited nearest first:
-//! of two, the nearer is visited next and the farther pushed; of more, all are pushed and
-//! sorted on the stack by entry distance (insertion: at most N), and the nearest popped. A
-//! popped entry farther than the closest hit (with the binary traversal's slack) is
-//! skipped; any-hit returns at the first primitive hit. Any-hit orders two children too (a
-//! shadow ray's occluder is likelier in the nearer one), but not more: callgrind, 16,384
-//! shadow rays, AVX2, instructions a ray, the bunny / Sibenik / conference, 692 / 765 / 784
-//! in slot order, 642 / 725 / 752 with two ordered, 656 / 757 / 787 with more sorted too.
+//! node's N child boxes at once ([`super::lanes`]). Closest-hit visits the hit children
+//! nearest first: of two, the nearer is visited next and the farther pushed; of more, all
+//! are pushed and sorted on the stack by entry distance (insertion: at most N), and the
+//! nearest popped. A popped entry farther than the closest hit (with the binary traversal's
+//! slack) is skipped.
+//!
+//! Any-hit returns at the first primitive hit, and visits the hit children largest box
+//! first: a node's slots are in ascending order of their boxes' surface area
+//! ([`WideNode::order_slots_by_area`], at build), so that is the last slot hit, with no
+//! work per node (of two, the second is visited next; of more, they are pushed in slot
+//! order and the top popped). A ray through an interior is likelier to meet its occluder in
+//! the larger box, a wall's or the floor's. Callgrind, 16,384 shadow rays, AVX2,
+//! instructions a ray, dabrovic-sponza / conference / Sibenik / the bunny: 908 / 731 / 694
+//! / 612 with the nearer of two first (the order before), 841 / 715 / 679 / 614 largest
+//! first; box tests a ray (`arbor trace --workload shadow`, bvh8) 38.5 -> 34.8 on
+//! dabrovic-sponza, 23.8 -> 22.4 on conference, 1 to 4 % more on the five single objects
+//! (where the nearer box first does a little better). Choosing per node, the nearer unless
+//! one box is four times the other's area, kept most of both, but the areas computed in the
+//! loop cost more instructions than it saved (the bunny 612 -> 674).
+//!
+//! [`WideNode::order_slots_by_area`]: super::node::WideNode::order_slots_by_area
 
 use super::lanes::Lanes;
 use super::leaves::Leaves;
@@ -216,18 +229,22 @@ pub(crate) fn traverse<
                 let second = mask.trailing_zeros() as usize;
                 mask &= mask - 1;
                 if mask == 0 {
-                    // Two: the nearer next, the farther pushed (for any hit as well: see the
-                    // module's note).
-                    // (Which is nearer is a coin toss: indices, not a branch.)
+                    // Two: for the closest hit the nearer next, the farther pushed (which
+                    // is nearer is a coin toss: indices, not a branch); for any hit the
+                    // larger box next (the later slot: see the module's note).
                     let pair = [entry(first), entry(second)];
-                    let swap = (pair[1].t < pair[0].t) as usize;
-                    let (near, far) = (pair[swap], pair[1 - swap]);
-                    push(&mut stack, far);
-                    next = near;
+                    let pick = if ANY {
+                        1
+                    } else {
+                        (pair[1].t < pair[0].t) as usize
+                    };
+                    push(&mut stack, pair[1 - pick]);
+                    next = pair[pick];
                     continue;
                 }
                 // More: pushed as they come, then (for the closest hit) the pushed ones
-                // sorted on the stack itself, nearest on top.
+                // sorted on the stack itself, nearest on top; for any hit the last slot,
+                // the largest box, is on top.
                 push(&mut stack, entry(first));
                 push(&mut stack, entry(second));
                 let mut k = 2;
