@@ -4,11 +4,12 @@
 //! `cargo run --release --example points_once -- SCENE POINTS [bvh2|bvh8]`. The points are
 //! uniform in the scene's box grown 1.2 times about its centre (as the Python benchmark's).
 //! `RUNS=k` runs the query k times and prints the median time; `THREADS=t` uses t threads;
-//! `ARBOR_ISA` chooses the 8-wide tree's ISA.
+//! `ARBOR_ISA` chooses the 8-wide tree's ISA; `QUERY=contain` times inside/outside (the
+//! winding numbers) instead.
 
 use arbor_bvh::{
     Aabb, BatchOptions, BuildOptions, BuilderKind, Bvh, Isa, SplitMix64, TriangleBlocks,
-    TriangleMesh, Vec3, WideBvh,
+    TriangleMesh, Vec3, WideBvh, WindingNumbers,
 };
 
 fn main() -> anyhow::Result<()> {
@@ -42,6 +43,21 @@ fn main() -> anyhow::Result<()> {
         &mesh.triangles,
         Isa::from_env().map_err(anyhow::Error::msg)?,
     );
+    if std::env::var("QUERY").is_ok_and(|q| q == "contain") {
+        let winding = WindingNumbers::new(&bvh, mesh);
+        let mut times = Vec::new();
+        let mut inside = 0;
+        for _ in 0..runs {
+            let start = std::time::Instant::now();
+            let found = winding.contain(&points, &options)?;
+            times.push(start.elapsed().as_secs_f64() * 1e3);
+            inside = found.answers.iter().filter(|&&a| a).count();
+        }
+        times.sort_by(f64::total_cmp);
+        eprintln!("median {:.2} ms of {runs} runs", times[runs / 2]);
+        println!("{n} points, {inside} inside");
+        return Ok(());
+    }
     let mut times = Vec::new();
     let mut found = None;
     for _ in 0..runs {

@@ -312,12 +312,12 @@ pub(crate) fn run_in_space_order<I, T, S, F>(
 ) -> Result<Batched<T>, BatchError>
 where
     I: Copy + Send + Sync,
-    T: Copy + Default + Send,
+    T: Copy + Default + Send + Sync,
     S: Default,
     F: Fn(&I, &mut S) -> T + Sync,
 {
     let work = || {
-        let order = space_order(points, &position);
+        let (order, rank) = space_order(points, &position);
         // Gathered into one sorted copy first: reading the items at random in a tight loop
         // overlaps the cache misses, where reading each just before its query stalls on each.
         let sorted: Vec<I> = order.par_iter().map(|&i| points[i as usize]).collect();
@@ -329,12 +329,14 @@ where
                 items.iter().map(|item| one(item, &mut state)).collect()
             })
             .collect();
-        let mut answers = vec![T::default(); points.len()];
-        for (ids, part) in order.chunks(chunk).zip(parts) {
-            for (&i, a) in ids.iter().zip(part) {
-                answers[i as usize] = a;
-            }
-        }
+        let in_order = parts.concat();
+        // Back to input order by gathering through each input's rank, in parallel (a
+        // scatter through `order` was a serial pass of random writes).
+        let answers = rank
+            .par_iter()
+            .with_min_len(PARALLEL_ORDER)
+            .map(|&r| in_order[r as usize])
+            .collect();
         Batched {
             answers,
             stats: TraversalStats::default(),
@@ -348,29 +350,59 @@ where
 /// other along the Morton curve.
 const ORDER_BITS: u32 = 5;
 
+/// `SPREAD[x]`: the ORDER_BITS bits of `x` with two zero bits after each, a Morton code's
+/// share of one axis (a table: the loop over bits was most of [`space_order`]'s 170
+/// instructions a point, a fifth of an inside/outside query's).
+const SPREAD: [u32; 1 << ORDER_BITS] = {
+    let mut table = [0u32; 1 << ORDER_BITS];
+    let mut x = 0;
+    while x < table.len() {
+        let mut b = 0;
+        while b < ORDER_BITS {
+            table[x] |= ((x as u32 >> b) & 1) << (3 * b);
+            b += 1;
+        }
+        x += 1;
+    }
+    table
+};
+
+/// Items a task of [`space_order`]'s parallel passes takes at least.
+const PARALLEL_ORDER: usize = 4096;
+
 /// The indices of `items` ordered by the Morton code of their positions on a coarse grid
-/// over the positions' box (one counting sort; positions that are not finite last).
-fn space_order<I>(items: &[I], position: impl Fn(&I) -> Vec3) -> Vec<u32> {
+/// over the positions' box (one counting sort; positions that are not finite last), and each
+/// item's place in that order (`order[rank[i]] == i`). The box and the codes are computed in
+/// parallel (the same box and codes as in turn: min and max are exact); only the counting
+/// is serial.
+fn space_order<I: Sync>(items: &[I], position: impl Fn(&I) -> Vec3 + Sync) -> (Vec<u32>, Vec<u32>) {
     let bounds = items
-        .iter()
+        .par_iter()
+        .with_min_len(PARALLEL_ORDER)
         .map(&position)
         .filter(|p| p.is_finite())
-        .fold(Aabb::EMPTY, |b, p| b.union_point(p));
+        .fold(|| Aabb::EMPTY, |b, p| b.union_point(p))
+        .reduce(|| Aabb::EMPTY, |a, b| a.union(b));
     let cells = 1usize << (3 * ORDER_BITS);
     let side = ((1u32 << ORDER_BITS) - 1) as f32;
     let scale = bounds
         .extent()
         .map(|e| if e > 0.0 { side / e } else { 0.0 });
-    // The low ORDER_BITS bits of x, two zero bits after each.
-    let spread = |x: u32| (0..ORDER_BITS).fold(0u32, |s, b| s | ((x >> b) & 1) << (3 * b));
     let key = |p: Vec3| -> usize {
         if !p.is_finite() {
             return cells; // a bucket of its own, after every cell
         }
         let q = ((p - bounds.min) * scale).clamp(Vec3::ZERO, Vec3::splat(side));
-        (spread(q.x as u32) << 2 | spread(q.y as u32) << 1 | spread(q.z as u32)) as usize
+        // In 0..=side after the clamp, so the plain conversion to i32 (one instruction; to
+        // usize it is saturated in several) is exact.
+        let spread = |c: f32| SPREAD[c as i32 as usize] as usize;
+        spread(q.x) << 2 | spread(q.y) << 1 | spread(q.z)
     };
-    let keys: Vec<u32> = items.iter().map(|i| key(position(i)) as u32).collect();
+    let keys: Vec<u32> = items
+        .par_iter()
+        .with_min_len(PARALLEL_ORDER)
+        .map(|i| key(position(i)) as u32)
+        .collect();
     let mut start = vec![0u32; cells + 2];
     for &k in &keys {
         start[k as usize + 1] += 1;
@@ -379,12 +411,14 @@ fn space_order<I>(items: &[I], position: impl Fn(&I) -> Vec3) -> Vec<u32> {
         start[c] += start[c - 1];
     }
     let mut order = vec![0u32; items.len()];
+    let mut rank = vec![0u32; items.len()];
     for (i, &k) in keys.iter().enumerate() {
         let at = &mut start[k as usize];
         order[*at as usize] = i as u32;
+        rank[i] = *at;
         *at += 1;
     }
-    order
+    (order, rank)
 }
 
 /// Run `work` on the pool `options` asks for. A pool of a given size is started once and

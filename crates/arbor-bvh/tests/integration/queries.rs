@@ -383,3 +383,45 @@ proptest! {
         }
     }
 }
+
+/// Batches of point queries large enough to be split between threads (the space order's box,
+/// codes and the answers' return to input order run in parallel tasks of thousands) answer
+/// each point as the single query does, in input order, non-finite points included.
+#[test]
+fn large_point_batches_answer_in_input_order() {
+    let mut rng = arbor_bvh::SplitMix64::new(7);
+    let mut coordinate = || rng.next_f32() * 10.0;
+    let tris: Vec<Triangle> = (0..300)
+        .map(|_| {
+            let c = Vec3::new(coordinate(), coordinate(), coordinate());
+            Triangle::new(c, c + Vec3::X, c + Vec3::Y)
+        })
+        .collect();
+    let mesh = TriangleMesh::new(tris);
+    let bvh = Bvh::build_primitives(&mesh, &BuildOptions::default()).unwrap();
+    let w8 = WideBvh::<8, TriangleBlocks>::over_triangles(&bvh, &mesh.triangles, Isa::best());
+    let winding = WindingNumbers::new(&bvh, &mesh);
+    let mut points: Vec<Vec3> = (0..20_000)
+        .map(|_| Vec3::new(coordinate(), coordinate(), coordinate()) * 1.2 - 1.0)
+        .collect();
+    points[123] = Vec3::NAN;
+    points[19_000] = Vec3::new(f32::INFINITY, 0.0, 0.0);
+    for threads in [1, 2] {
+        let o = BatchOptions::threads(threads);
+        let near = w8
+            .closest_points(&mesh, &points, f32::INFINITY, &o)
+            .unwrap()
+            .answers;
+        let inside = winding.contain(&points, &o).unwrap().answers;
+        let numbers = winding.at_points(&points, &o).unwrap().answers;
+        for (i, &p) in points.iter().enumerate() {
+            assert_eq!(
+                near[i],
+                w8.closest_point(&mesh, p, f32::INFINITY),
+                "point {i}"
+            );
+            assert_eq!(inside[i], winding.contains(p), "point {i}");
+            assert_eq!(numbers[i].to_bits(), winding.at(p).to_bits(), "point {i}");
+        }
+    }
+}
