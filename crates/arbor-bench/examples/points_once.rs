@@ -45,35 +45,18 @@ fn main() -> anyhow::Result<()> {
     );
     if std::env::var("QUERY").is_ok_and(|q| q == "contain") {
         let winding = WindingNumbers::new(&bvh, mesh);
-        let mut times = Vec::new();
-        let mut inside = 0;
-        for _ in 0..runs {
-            let start = std::time::Instant::now();
-            let found = winding.contain(&points, &options)?;
-            times.push(start.elapsed().as_secs_f64() * 1e3);
-            inside = found.answers.iter().filter(|&&a| a).count();
-        }
-        times.sort_by(f64::total_cmp);
-        eprintln!("median {:.2} ms of {runs} runs", times[runs / 2]);
+        let found = timed(runs, || winding.contain(&points, &options))?;
+        let inside = found.answers.iter().filter(|&&a| a).count();
         println!("{n} points, {inside} inside");
         return Ok(());
     }
-    let mut times = Vec::new();
-    let mut found = None;
-    for _ in 0..runs {
-        let start = std::time::Instant::now();
-        found = Some(if wide {
-            tree.closest_points(mesh, &points, f32::INFINITY, &options)?
+    let found = timed(runs, || {
+        if wide {
+            tree.closest_points(mesh, &points, f32::INFINITY, &options)
         } else {
-            bvh.closest_points(mesh, &points, f32::INFINITY, &options)?
-        });
-        times.push(start.elapsed().as_secs_f64() * 1e3);
-    }
-    times.sort_by(f64::total_cmp);
-    if runs > 1 {
-        eprintln!("median {:.2} ms of {runs} runs", times[runs / 2]);
-    }
-    let found = found.expect("at least one run");
+            bvh.closest_points(mesh, &points, f32::INFINITY, &options)
+        }
+    })?;
     let sum: f64 = found
         .answers
         .iter()
@@ -82,4 +65,24 @@ fn main() -> anyhow::Result<()> {
         .sum();
     println!("{n} points, distance sum {sum:.6}");
     Ok(())
+}
+
+/// The last answer of `query` run `runs` times (at least once), printing the median time
+/// when there was more than one run.
+fn timed<T, E: Into<anyhow::Error>>(
+    runs: usize,
+    mut query: impl FnMut() -> Result<T, E>,
+) -> anyhow::Result<T> {
+    let mut times = Vec::new();
+    let mut found = None;
+    for _ in 0..runs.max(1) {
+        let start = std::time::Instant::now();
+        found = Some(query().map_err(Into::into)?);
+        times.push(start.elapsed().as_secs_f64() * 1e3);
+    }
+    times.sort_by(f64::total_cmp);
+    if runs > 1 {
+        eprintln!("median {:.2} ms of {runs} runs", times[runs / 2]);
+    }
+    Ok(found.expect("at least one run"))
 }

@@ -351,8 +351,9 @@ where
 const ORDER_BITS: u32 = 5;
 
 /// `SPREAD[x]`: the ORDER_BITS bits of `x` with two zero bits after each, a Morton code's
-/// share of one axis (a table: the loop over bits was most of [`space_order`]'s 170
-/// instructions a point, a fifth of an inside/outside query's).
+/// share of one axis: one lookup an axis instead of a loop over the bits (with the plain
+/// `i32` conversion below, [`space_order`] went from 196 to 168 instructions a point;
+/// callgrind, the bunny, 200,000 points).
 const SPREAD: [u32; 1 << ORDER_BITS] = {
     let mut table = [0u32; 1 << ORDER_BITS];
     let mut x = 0;

@@ -74,23 +74,17 @@ impl<const N: usize> WideNode<N> {
     /// slots last): any-hit traversal visits the hit children from the last slot down, so
     /// the largest box first (see [`super::traverse`]).
     pub(crate) fn order_slots_by_area(&mut self) {
-        let mut slots = [0usize; N];
-        let mut area = [0f32; N];
+        let mut slots = [(0f32, 0usize); N];
         let mut used = 0;
         for s in self.slots() {
-            // Insertion, stable: at most N.
-            let a = self.bounds(s).area();
-            let mut at = used;
-            while at > 0 && area[at - 1] > a {
-                (slots[at], area[at]) = (slots[at - 1], area[at - 1]);
-                at -= 1;
-            }
-            (slots[at], area[at]) = (s, a);
+            slots[used] = (self.bounds(s).area(), s);
             used += 1;
         }
+        // Stable, so equal areas keep their slots' order.
+        slots[..used].sort_by(|a, b| a.0.total_cmp(&b.0));
         let old = *self;
         *self = Self::empty();
-        for (to, &from) in slots[..used].iter().enumerate() {
+        for (to, &(_, from)) in slots[..used].iter().enumerate() {
             self.set_bounds(to, old.bounds(from));
             self.child[to] = old.child[from];
             self.count[to] = old.count[from];
