@@ -77,23 +77,58 @@ fn leaf_slots(bvh: &Bvh, merge: u32) -> impl Fn(usize) -> Option<(u32, u32)> + S
     }
 }
 
-/// Levels of wide nodes below the root laid out by one thread before the subtrees below them
-/// are laid out in parallel (at most 8 + 64 nodes, then up to 512 subtrees).
-const SERIAL_LEVELS: usize = 2;
+/// Binary subtrees of at least this many nodes are planned as two parallel tasks, and the
+/// lay-out's parallel parts hold about this many at least (more where the tree is larger:
+/// [`lay_out`]).
+const PARALLEL_NODES: usize = 4096;
+
+/// Where the descendants of inner binary node `n`'s two children end, given where `n`'s
+/// descendants end (`end`), in the order the builders lay a tree out (`assemble`'s: below a
+/// node its two children, then the first one's descendants, then the second's). `0` is "not
+/// known" and stays so. Only what runs in parallel depends on it, so a tree laid out
+/// otherwise is still collapsed right.
+#[inline(always)]
+fn child_ends(bvh: &Bvh, n: usize, end: usize) -> [usize; 2] {
+    if end == 0 {
+        return [0, 0];
+    }
+    let second = &bvh.nodes[bvh.nodes[n].first as usize + 1];
+    let first_end = if second.is_leaf() {
+        end
+    } else {
+        second.first as usize
+    };
+    [first_end, end]
+}
+
+/// How many binary nodes lie below `n`, whose descendants end at `end` (0 when unknown), in
+/// the builders' order: the size that decides what runs in parallel. Depth alone had: the
+/// conference room's tree is so lopsided that one of the 64 subtrees two wide levels down
+/// held two thirds of the wide nodes, and the lay-out took as long at 2 threads as at 1.
+#[inline(always)]
+fn descendants(bvh: &Bvh, n: usize, end: usize) -> usize {
+    let node = &bvh.nodes[n];
+    if node.is_leaf() {
+        0
+    } else {
+        end.saturating_sub(node.first as usize)
+    }
+}
 
 /// Lay the wide tree out: a root made from the binary root, then each wide node made from
-/// binary node `b` with the children `kids(b, out)` gives it. A child is a leaf of
-/// `leaf(c)`'s slots, or (`None`) a wide node in turn; a root that is a leaf becomes a wide
-/// root with that leaf as its only child. Children are laid out after their parents: the
-/// root and [`SERIAL_LEVELS`] levels below it first, level by level, then the subtrees below
-/// them, each laid out depth first by a task of its own and appended in order (the lay-out
-/// was a sequential walk whose reads of the plan missed the cache: at 2 threads, the bunny's
-/// took about as long as the plan that runs in parallel). The order is the same whatever the
-/// thread count.
+/// binary node `b` with the children `kids(b, end, out)` gives it (each with where its
+/// descendants end: [`child_ends`]). A child is a leaf of `leaf(c)`'s slots, or (`None`) a
+/// wide node in turn; a root that is a leaf becomes a wide root with that leaf as its only
+/// child. Children are laid out after their parents: first, by one thread and breadth
+/// first, the root and every wide node whose binary subtree holds more than a 64th of the
+/// tree (and more than [`PARALLEL_NODES`]); then the subtrees below them, each laid out
+/// depth first by a task of its own and appended in order (the lay-out was a sequential walk
+/// whose reads of the plan missed the cache). The order is the same whatever the thread
+/// count.
 fn lay_out<const N: usize>(
     bvh: &Bvh,
     leaf: impl Fn(usize) -> Option<(u32, u32)> + Sync,
-    kids: impl Fn(usize, &mut Vec<usize>) + Sync,
+    kids: impl Fn(usize, usize, &mut Vec<(usize, usize)>) + Sync,
 ) -> Vec<WideNode<N>> {
     let mut nodes = vec![WideNode::empty()];
     if let Some((first, count)) = leaf(0) {
@@ -102,35 +137,41 @@ fn lay_out<const N: usize>(
         nodes[0].count[0] = count;
         return nodes;
     }
-    let mut level = vec![(0usize, 0usize)];
+    let total = bvh.nodes.len();
+    let limit = (total / 64).max(PARALLEL_NODES);
+    // (binary node, wide node, where the binary node's descendants end)
+    let mut serial = vec![(0usize, 0usize, total)];
+    let mut parts = Vec::new();
     let mut children = Vec::with_capacity(N);
-    for _ in 0..SERIAL_LEVELS {
-        let mut next = Vec::new();
-        for &(b, w) in &level {
-            fill_node(
-                bvh,
-                &leaf,
-                &kids,
-                b,
-                w,
-                &mut nodes,
-                &mut next,
-                &mut children,
-            );
+    let mut done = 0;
+    while done < serial.len() {
+        let (b, w, end) = serial[done];
+        done += 1;
+        if w != 0 && descendants(bvh, b, end) <= limit {
+            parts.push((b, w));
+            continue;
         }
-        level = next;
+        fill_node(
+            bvh,
+            &leaf,
+            &kids,
+            (b, w, end),
+            &mut nodes,
+            &mut serial,
+            &mut children,
+        );
     }
     // The subtrees below, each with its root (the wide node `w` stands for) first and its
     // own indices.
-    let parts: Vec<Vec<WideNode<N>>> = level
+    let laid: Vec<Vec<WideNode<N>>> = parts
         .par_iter()
         .map(|&(b, _)| {
             let mut own = vec![WideNode::empty()];
-            let mut todo = vec![(b, 0usize)];
+            let mut todo = vec![(b, 0usize, 0usize)];
             let mut children = Vec::with_capacity(N);
-            while let Some((b, w)) = todo.pop() {
+            while let Some(at) = todo.pop() {
                 let pending = todo.len();
-                fill_node(bvh, &leaf, &kids, b, w, &mut own, &mut todo, &mut children);
+                fill_node(bvh, &leaf, &kids, at, &mut own, &mut todo, &mut children);
                 // Taken left to right, so the walk reads the binary tree (laid out depth
                 // first) in the order of its addresses.
                 todo[pending..].reverse();
@@ -148,8 +189,8 @@ fn lay_out<const N: usize>(
         }
         node
     };
-    nodes.reserve(parts.iter().map(|p| p.len() - 1).sum());
-    for (&(_, w), part) in level.iter().zip(&parts) {
+    nodes.reserve(laid.iter().map(|p| p.len() - 1).sum());
+    for (&(_, w), part) in parts.iter().zip(&laid) {
         let base = nodes.len();
         nodes[w] = moved(part[0], base);
         nodes.extend(part[1..].iter().map(|&node| moved(node, base)));
@@ -159,21 +200,19 @@ fn lay_out<const N: usize>(
 
 /// Fill wide node `w` (already in `nodes`) from binary node `b`: its children's boxes, and
 /// each a leaf or a new wide node, which goes on `todo` with its binary node.
-#[allow(clippy::too_many_arguments)]
 #[inline(always)]
 fn fill_node<const N: usize>(
     bvh: &Bvh,
     leaf: &impl Fn(usize) -> Option<(u32, u32)>,
-    kids: &impl Fn(usize, &mut Vec<usize>),
-    b: usize,
-    w: usize,
+    kids: &impl Fn(usize, usize, &mut Vec<(usize, usize)>),
+    (b, w, end): (usize, usize, usize),
     nodes: &mut Vec<WideNode<N>>,
-    todo: &mut Vec<(usize, usize)>,
-    children: &mut Vec<usize>,
+    todo: &mut Vec<(usize, usize, usize)>,
+    children: &mut Vec<(usize, usize)>,
 ) {
     children.clear();
-    kids(b, children);
-    for (slot, &c) in children.iter().enumerate() {
+    kids(b, end, children);
+    for (slot, &(c, c_end)) in children.iter().enumerate() {
         nodes[w].set_bounds(slot, bvh.nodes[c].bounds());
         if let Some((first, count)) = leaf(c) {
             nodes[w].child[slot] = LEAF | first;
@@ -182,7 +221,7 @@ fn fill_node<const N: usize>(
             nodes.push(WideNode::empty());
             let at = nodes.len() - 1;
             nodes[w].child[slot] = at as u32;
-            todo.push((c, at));
+            todo.push((c, at, c_end));
         }
     }
 }
@@ -198,18 +237,22 @@ pub(crate) fn collapse_greedy<const N: usize>(bvh: &Bvh, merge: u32) -> Vec<Wide
     }
     let leaf_of = leaf_slots(bvh, merge);
     let area = |i: usize| bvh.nodes[i].bounds().area();
-    lay_out(bvh, &leaf_of, |b, kids| {
-        kids.extend([bvh.nodes[b].first as usize, bvh.nodes[b].first as usize + 1]);
+    let halves = |b: usize, end: usize| {
+        let (first, [a, z]) = (bvh.nodes[b].first as usize, child_ends(bvh, b, end));
+        [(first, a), (first + 1, z)]
+    };
+    lay_out(bvh, &leaf_of, |b, end, kids| {
+        kids.extend(halves(b, end));
         while kids.len() < N {
             let Some(open) = (0..kids.len())
-                .filter(|&k| leaf_of(kids[k]).is_none())
-                .max_by(|&x, &y| area(kids[x]).total_cmp(&area(kids[y])).then(y.cmp(&x)))
+                .filter(|&k| leaf_of(kids[k].0).is_none())
+                .max_by(|&x, &y| area(kids[x].0).total_cmp(&area(kids[y].0)).then(y.cmp(&x)))
             else {
                 break;
             };
-            let c = bvh.nodes[kids[open]].first as usize;
-            kids[open] = c;
-            kids.insert(open + 1, c + 1);
+            let [first, second] = halves(kids[open].0, kids[open].1);
+            kids[open] = first;
+            kids.insert(open + 1, second);
         }
     })
 }
@@ -265,17 +308,14 @@ pub(crate) fn collapse<const N: usize>(bvh: &Bvh, costs: CollapseCosts) -> Vec<W
     lay_out(
         bvh,
         |c| plan.leaf(c),
-        |b, kids| {
+        |b, end, kids| {
             let (first, k) = (plan.first(b), plan.choice(b).inner_split());
-            plan.roots(first, k, kids);
-            plan.roots(first + 1, N - k, kids);
+            let [a, z] = child_ends(bvh, b, end);
+            plan.roots(bvh, (first, a), k, kids);
+            plan.roots(bvh, (first + 1, z), N - k, kids);
         },
     )
 }
-
-/// Binary nodes less deep than this plan their two halves as parallel tasks (so at most 64
-/// tasks plan the subtrees below; 12 levels planned no faster).
-const PARALLEL_DEPTH: u32 = 6;
 
 /// The DP over the binary tree: an [`Entry`] a node. Computed by a recursion over the tree,
 /// children before their parent, the halves of the upper levels in parallel; each node's
@@ -323,7 +363,7 @@ impl Plan {
             entries: (0..n).into_par_iter().map(|_| Entry::default()).collect(),
             root_cost: 0.0,
         };
-        let (root, _, _) = plan.visit::<N, TRIM>(bvh, costs, 0, 0);
+        let (root, _, _) = plan.visit::<N, TRIM>(bvh, costs, 0, n);
         plan.root_cost = root[1];
         plan
     }
@@ -358,14 +398,16 @@ impl Plan {
         self.choice(n).leaf().then(|| self.range(n)).flatten()
     }
 
-    /// Plan `n`'s subtree; `n`'s costs, slots, and the most roots a cover of its subtree
-    /// can use (its leaves, at most N: `C(n, i)` is the same for every `i` from there on).
+    /// Plan `n`'s subtree, whose descendants end at `end` (0 once too few to plan in
+    /// parallel: [`descendants`]); `n`'s costs, slots, and the most roots a cover of its
+    /// subtree can use (its leaves, at most N: `C(n, i)` is the same for every `i` from there
+    /// on).
     fn visit<const N: usize, const TRIM: bool>(
         &self,
         bvh: &Bvh,
         costs: &CollapseCosts,
         n: usize,
-        depth: u32,
+        end: usize,
     ) -> (Costs, Option<(u32, u32)>, usize) {
         let node = &bvh.nodes[n];
         let area = node.bounds().area() as f64;
@@ -379,15 +421,16 @@ impl Plan {
             return (cost, Some(range), 1);
         }
         let (first, second) = (node.first as usize, node.first as usize + 1);
-        let ((a, ra, roots_a), (b, rb, roots_b)) = if depth < PARALLEL_DEPTH {
+        let ((a, ra, roots_a), (b, rb, roots_b)) = if descendants(bvh, n, end) >= PARALLEL_NODES {
+            let [end_a, end_b] = child_ends(bvh, n, end);
             rayon::join(
-                || self.visit::<N, TRIM>(bvh, costs, first, depth + 1),
-                || self.visit::<N, TRIM>(bvh, costs, second, depth + 1),
+                || self.visit::<N, TRIM>(bvh, costs, first, end_a),
+                || self.visit::<N, TRIM>(bvh, costs, second, end_b),
             )
         } else {
             (
-                self.visit::<N, TRIM>(bvh, costs, first, depth + 1),
-                self.visit::<N, TRIM>(bvh, costs, second, depth + 1),
+                self.visit::<N, TRIM>(bvh, costs, first, 0),
+                self.visit::<N, TRIM>(bvh, costs, second, 0),
             )
         };
         let range = joined(ra, rb);
@@ -438,14 +481,16 @@ impl Plan {
         (cost, range, (roots_a + roots_b).min(N))
     }
 
-    /// The binary nodes that cover `n`'s subtree as at most `i` roots, as the plan chose them.
-    fn roots(&self, n: usize, i: usize, out: &mut Vec<usize>) {
+    /// The binary nodes that cover `n`'s subtree as at most `i` roots, as the plan chose them,
+    /// each with where its descendants end (given `n`'s: `end`, 0 when unknown).
+    fn roots(&self, bvh: &Bvh, (n, end): (usize, usize), i: usize, out: &mut Vec<(usize, usize)>) {
         match self.choice(n).split(i) {
-            0 => out.push(n),
+            0 => out.push((n, end)),
             k => {
                 let first = self.first(n);
-                self.roots(first, k, out);
-                self.roots(first + 1, i - k, out);
+                let [a, z] = child_ends(bvh, n, end);
+                self.roots(bvh, (first, a), k, out);
+                self.roots(bvh, (first + 1, z), i - k, out);
             }
         }
     }
@@ -612,12 +657,13 @@ mod tests {
 
     #[test]
     fn the_collapse_is_the_same_whatever_the_thread_count() {
-        // Deep enough that the plan's upper levels run as parallel tasks.
+        // Large enough that the plan's upper levels run as parallel tasks, and the lay-out in
+        // parts.
         let mesh = soup(9, 40_000);
         for &b in BuilderKind::ALL {
             let bvh = Bvh::build_primitives(&mesh, &BuildOptions::new(b)).unwrap();
-            let depth = bvh.stats(crate::SahCosts::default()).depth;
-            assert!(depth > PARALLEL_DEPTH as usize + 2, "{b}: depth {depth}");
+            let nodes = bvh.nodes.len();
+            assert!(nodes > 8 * PARALLEL_NODES, "{b}: {nodes} nodes");
             let on = |threads: usize| {
                 rayon::ThreadPoolBuilder::new()
                     .num_threads(threads)
