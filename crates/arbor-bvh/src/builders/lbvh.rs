@@ -34,18 +34,46 @@ struct Radix<'a> {
 }
 
 pub(crate) fn build(input: &BuildInput, o: &BuildOptions, whole: usize) -> Bvh {
+    build_from(
+        input.len(),
+        |i| input.boxes[i],
+        |i| input.centroids[i],
+        o,
+        whole,
+    )
+    .expect("checked input")
+}
+
+/// The tree over primitives `0..n`, read through `bounds` and `centroid` (twice each: for
+/// the codes, and for the boxes in Morton order), or `None` where a box is not finite or
+/// empty, or a centroid not finite, as [`BuildInput::new`] checks. Reading the primitives
+/// themselves saves writing the input's arrays of boxes and centroids (36 bytes a primitive)
+/// and reading them back three times (to check them, for the codes, for the boxes in order).
+pub(crate) fn build_from(
+    n: usize,
+    bounds: impl Fn(usize) -> Aabb + Sync,
+    centroid: impl Fn(usize) -> glam::Vec3 + Sync,
+    o: &BuildOptions,
+    whole: usize,
+) -> Option<Bvh> {
     use rayon::prelude::*;
-    let n = input.len();
     if n == 0 {
-        return Bvh::default();
+        return Some(Bvh::default());
     }
-    let (order, codes) = sorted_codes(input);
+    let (order, codes) = sorted_codes(n, centroid)?;
     // The boxes in Morton order, so each subtree reads a contiguous run.
     let boxes: Vec<Aabb> = order
         .par_iter()
         .with_min_len(1 << 14)
-        .map(|&p| input.boxes[p as usize])
+        .map(|&p| bounds(p as usize))
         .collect();
+    if !boxes
+        .par_iter()
+        .with_min_len(1 << 14)
+        .all(|b| b.is_finite() && !b.is_empty())
+    {
+        return None;
+    }
     let radix = Radix {
         codes: &codes,
         boxes: &boxes,
@@ -54,10 +82,10 @@ pub(crate) fn build(input: &BuildInput, o: &BuildOptions, whole: usize) -> Bvh {
         whole,
     };
     let (root, _, _, below) = radix.tree(0, n, 0);
-    Bvh {
+    Some(Bvh {
         nodes: assemble(root, &below),
         order,
-    }
+    })
 }
 
 impl Radix<'_> {

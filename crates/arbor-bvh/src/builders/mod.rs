@@ -391,6 +391,21 @@ impl Bvh {
                 }
             }
         }
+        // So does `lbvh`, which reads them twice (for the codes, and for the boxes in their
+        // order).
+        if options.builder == Builder::Lbvh && prims.len() < u32::MAX as usize {
+            let whole = target.whole(options);
+            let bvh = lbvh::build_from(
+                prims.len(),
+                |i| prims.bounds(i),
+                |i| prims.centroid(i),
+                options,
+                whole,
+            );
+            if let Some(bvh) = bvh {
+                return Ok(Self::finished(bvh, options));
+            }
+        }
         let input = BuildInput::from_primitives(prims)?;
         Ok(Self::build_split(
             &input,

@@ -3,10 +3,10 @@
 
 use rayon::prelude::*;
 
-use glam::Vec3A;
+use glam::{Vec3, Vec3A};
 
 use super::sah::truncate;
-use crate::{Aabb, BuildInput};
+use crate::Aabb;
 
 /// Bits per axis of a code: 3 x 21 = 63 bits.
 const BITS: u32 = 21;
@@ -74,22 +74,38 @@ impl Quantiser {
     }
 }
 
-/// Primitive indices sorted by the Morton codes of their centroids (ties by index), and the
-/// codes in that order. Codes are computed in parallel.
-pub(crate) fn sorted_codes(input: &BuildInput) -> (Vec<u32>, Vec<u64>) {
-    let cb = input
-        .centroids
-        .par_chunks(PARALLEL_CHUNK)
-        .map(|c| c.iter().fold(Aabb::EMPTY, |b, &p| b.union_point(p)))
-        .reduce(|| Aabb::EMPTY, Aabb::union);
-    let quantiser = Quantiser::new(&cb);
-    let codes: Vec<u64> = input
-        .centroids
-        .par_iter()
+/// Primitive indices `0..n` sorted by the Morton codes of their centroids (`centroid(i)`),
+/// and the codes in that order, as [`sort_by_top_bits`] sorts and truncates them; `None`
+/// when a centroid is not finite. Codes are computed in parallel, from the primitives
+/// themselves (the builder reads no array of centroids).
+pub(crate) fn sorted_codes(
+    n: usize,
+    centroid: impl Fn(usize) -> Vec3 + Sync,
+) -> Option<(Vec<u32>, Vec<u64>)> {
+    let (cb, finite) = (0..n)
+        .into_par_iter()
         .with_min_len(PARALLEL_CHUNK)
-        .map(|&c| quantiser.code(c))
+        .fold(
+            || (Aabb::EMPTY, true),
+            |(b, ok), i| {
+                let c = centroid(i);
+                (b.union_point(c), ok && c.is_finite())
+            },
+        )
+        .reduce(
+            || (Aabb::EMPTY, true),
+            |(a, x), (b, y)| (a.union(b), x && y),
+        );
+    if !finite {
+        return None;
+    }
+    let quantiser = Quantiser::new(&cb);
+    let codes: Vec<u64> = (0..n)
+        .into_par_iter()
+        .with_min_len(PARALLEL_CHUNK)
+        .map(|i| quantiser.code(centroid(i)))
         .collect();
-    sort_pairs(&codes)
+    Some(sort_by_top_bits(&codes))
 }
 
 /// Digit width of the radix sort: 11 bits, so 44 bits take 4 passes (64 take 6).
@@ -101,40 +117,31 @@ const BUCKETS: usize = 1 << DIGIT;
 /// The least elements a task of the sort's passes takes.
 const PARALLEL_CHUNK: usize = 1 << 14;
 
-/// Least-significant-digit radix sort of `keys`, returning the permutation that sorts them.
-/// Stable, so equal keys keep index order.
-#[cfg(test)]
-pub(crate) fn radix_sort(keys: &[u64]) -> Vec<u32> {
-    sort_pairs(keys).0
+/// The bits of a packed key that hold the index, for `n` keys.
+fn index_bits(n: usize) -> u32 {
+    if n <= 1 << 20 {
+        20
+    } else {
+        32
+    }
 }
 
-/// The permutation that sorts `keys` stably, and the sorted keys.
+/// The permutation that sorts `keys` (codes of 63 bits) stably by their top `63 -
+/// index_bits(n) + 1` bits (44 up to 2^20 keys, 32 beyond), and those top bits in that order.
 ///
-/// The sort reads and writes every key once a pass, so its time is memory traffic: sorting
-/// (key, index) pairs (16 bytes) by 63 bits took six passes. Here each key's top bits and its
-/// index are packed in 8 bytes and sorted in four passes (44 bits of the key, for up to 2^20
-/// keys) or three (33 bits, up to 2^31): the index breaks ties, so this is stable. Then the
-/// runs that share those top bits are put in order by the whole key; the result is the plain
-/// stable sort's. With 33 bits for every size, 280,000 of conference's 331,000 codes were in
-/// such runs (7 to 10 ms to order); with 44, 200,000 still are. Keys of 64 bits, or more than
-/// 2^31 of them, sort as pairs by every bit.
-fn sort_pairs(keys: &[u64]) -> (Vec<u32>, Vec<u64>) {
+/// The sort reads and writes every key once a pass, so its time is memory traffic: each key's
+/// top bits and its index are packed in 8 bytes and sorted in four passes (three beyond 2^20
+/// keys); the index breaks ties, so the sort is stable. Sorting (key, index) pairs (16 bytes)
+/// by all 63 bits took six passes. Codes that share their top 44 bits lie in a cell of 1/16384
+/// of the box on every axis (Karras' codes have 30 bits, 1/1024): the radix tree tells them
+/// apart by position, as it does equal codes. Ordering those runs by the whole code after
+/// the passes, as this sort did, changed no tree's SAH cost on the shared scenes (their runs
+/// are of two or three, inside one leaf) and took a fifth of the LBVH's binary build
+/// (conference, 1 thread: 5 of 45 ms).
+fn sort_by_top_bits(keys: &[u64]) -> (Vec<u32>, Vec<u64>) {
     let n = keys.len();
-    if n > 1 << 31 || keys.par_iter().any(|&k| k >> 63 != 0) {
-        let pairs: Vec<(u64, u32)> = keys
-            .par_iter()
-            .enumerate()
-            .with_min_len(PARALLEL_CHUNK)
-            .map(|(i, &k)| (k, i as u32))
-            .collect();
-        return radix_passes(pairs, |&(k, _)| k, 0)
-            .into_par_iter()
-            .with_min_len(PARALLEL_CHUNK)
-            .map(|(k, i)| (i, k))
-            .unzip();
-    }
-    // The packed key: the top `64 - index_bits` bits of the 63-bit key, then the index.
-    let index_bits = if n <= 1 << 20 { 20 } else { 31 };
+    debug_assert!(keys.iter().all(|&k| k >> 63 == 0), "codes of 63 bits");
+    let index_bits = index_bits(n);
     let low_bits = index_bits - 1;
     let index_mask = (1u64 << index_bits) - 1;
     let packed: Vec<u64> = keys
@@ -143,64 +150,11 @@ fn sort_pairs(keys: &[u64]) -> (Vec<u32>, Vec<u64>) {
         .with_min_len(PARALLEL_CHUNK)
         .map(|(i, &k)| (k >> low_bits) << index_bits | i as u64)
         .collect();
-    let packed = radix_passes(packed, |&p| p, index_bits);
-    let mut order: Vec<u32> = packed
-        .par_iter()
+    radix_passes(packed, |&p| p, index_bits)
+        .into_par_iter()
         .with_min_len(PARALLEL_CHUNK)
-        .map(|&p| (p & index_mask) as u32)
-        .collect();
-    let mut sorted: Vec<u64> = order
-        .par_iter()
-        .with_min_len(PARALLEL_CHUNK)
-        .map(|&i| keys[i as usize])
-        .collect();
-    // Each run of equal top bits, in index order so far, by (key, index): in parallel, over
-    // pieces cut at the starts of runs.
-    let prefix = |j: usize| sorted[j] >> low_bits;
-    let parts = 4 * rayon::current_num_threads();
-    let mut cuts: Vec<usize> = (0..=parts)
-        .map(|p| {
-            let mut j = p * n / parts;
-            while j > 0 && j < n && prefix(j) == prefix(j - 1) {
-                j += 1;
-            }
-            j
-        })
-        .collect();
-    cuts.dedup();
-    let (mut keys_rest, mut order_rest) = (&mut sorted[..], &mut order[..]);
-    let mut pieces = Vec::with_capacity(cuts.len());
-    for w in cuts.windows(2) {
-        let (k, kt) = std::mem::take(&mut keys_rest).split_at_mut(w[1] - w[0]);
-        let (o, ot) = std::mem::take(&mut order_rest).split_at_mut(w[1] - w[0]);
-        pieces.push((k, o));
-        (keys_rest, order_rest) = (kt, ot);
-    }
-    pieces.into_par_iter().for_each(|(keys, order)| {
-        let mut run: Vec<(u64, u32)> = Vec::new();
-        let mut start = 0;
-        for j in 1..=keys.len() {
-            if j == keys.len() || keys[j] >> low_bits != keys[start] >> low_bits {
-                // (Runs of equal keys, common in some scenes, are in order already.)
-                if j - start > 1 && !keys[start..j].is_sorted() {
-                    run.clear();
-                    run.extend(
-                        keys[start..j]
-                            .iter()
-                            .copied()
-                            .zip(order[start..j].iter().copied()),
-                    );
-                    run.sort_unstable();
-                    for (k, &(key, i)) in run.iter().enumerate() {
-                        keys[start + k] = key;
-                        order[start + k] = i;
-                    }
-                }
-                start = j;
-            }
-        }
-    });
-    (order, sorted)
+        .map(|p| ((p & index_mask) as u32, p >> index_bits))
+        .unzip()
 }
 
 /// Least-significant-digit radix sort of `items` by bits `from..64` of `key`, every pass in
@@ -292,33 +246,11 @@ where
 mod tests {
     use super::*;
 
+    /// Keys that share their top bits in runs (as codes of nearby centroids do), at both
+    /// packings and for tiny inputs: the same permutation as a stable comparison sort by the
+    /// top bits, and those bits.
     #[test]
-    fn radix_sort_sorts_stably() {
-        let mut x = 0x1234_5678_9abc_def0u64;
-        let keys: Vec<u64> = (0..50_000)
-            .map(|i| {
-                x ^= x << 13;
-                x ^= x >> 7;
-                x ^= x << 17;
-                if i % 7 == 0 {
-                    42
-                } else {
-                    x >> 1
-                }
-            })
-            .collect();
-        let order = radix_sort(&keys);
-        for w in order.windows(2) {
-            let (a, b) = (w[0] as usize, w[1] as usize);
-            assert!(keys[a] < keys[b] || (keys[a] == keys[b] && a < b));
-        }
-        assert_eq!(radix_sort(&[]), Vec::<u32>::new());
-    }
-
-    /// Keys that share their top bits in runs (as codes of nearby centroids do), with 64-bit
-    /// keys too: the same permutation and keys as a stable comparison sort.
-    #[test]
-    fn sorting_by_top_bits_then_runs_is_the_stable_sort() {
+    fn the_sort_is_the_stable_sort_by_the_top_bits() {
         let mut x = 0x9e37_79b9_7f4a_7c15u64;
         let mut next = move || {
             x ^= x << 13;
@@ -326,32 +258,41 @@ mod tests {
             x ^= x << 17;
             x
         };
-        // Both packings (up to 2^20 keys, and more), 64-bit keys, and a tiny input.
-        for (wide, n) in [
-            (false, 70_000),
-            (false, (1 << 20) + 5000),
-            (true, 20_000),
-            (false, 3),
-        ] {
+        for n in [70_000, (1 << 20) + 5000, 3, 1, 0] {
             let keys: Vec<u64> = (0..n)
-                .map(|_| {
+                .map(|i| {
                     let r = next();
-                    // Few distinct top bits, many distinct low bits, some repeated keys.
-                    let k = (r % 300) << 40 | (next() % 5) << 20 | (r >> 60);
-                    if wide && r % 11 == 0 {
-                        k | 1 << 63
+                    if i % 7 == 0 {
+                        42
+                    } else if i % 3 == 0 {
+                        // Few distinct top bits, many distinct low bits.
+                        (r % 300) << 50 | (next() % 5) << 20 | (r >> 60)
                     } else {
-                        k
+                        r >> 1
                     }
                 })
                 .collect();
+            let top = |k: u64| k >> (index_bits(n) - 1);
             let mut want: Vec<u32> = (0..n as u32).collect();
-            want.sort_by_key(|&i| keys[i as usize]);
-            let (order, sorted) = sort_pairs(&keys);
-            assert_eq!(order, want, "wide keys: {wide}");
-            let want_keys: Vec<u64> = want.iter().map(|&i| keys[i as usize]).collect();
+            want.sort_by_key(|&i| top(keys[i as usize]));
+            let (order, sorted) = sort_by_top_bits(&keys);
+            assert_eq!(order, want, "{n} keys");
+            let want_keys: Vec<u64> = want.iter().map(|&i| top(keys[i as usize])).collect();
             assert_eq!(sorted, want_keys);
         }
+    }
+
+    #[test]
+    fn non_finite_centroids_have_no_codes() {
+        let c = [
+            glam::Vec3::ZERO,
+            glam::Vec3::ONE,
+            glam::Vec3::new(f32::NAN, 0.0, 0.0),
+        ];
+        assert!(sorted_codes(3, |i| c[i]).is_none());
+        let (order, codes) = sorted_codes(2, |i| c[1 - i]).unwrap();
+        assert_eq!(order, [1, 0]);
+        assert!(codes[0] < codes[1]);
     }
 
     #[test]

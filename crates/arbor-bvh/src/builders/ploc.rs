@@ -22,7 +22,7 @@ pub(crate) fn build(input: &BuildInput, o: &BuildOptions, radius: usize) -> Bvh 
     if n == 0 {
         return Bvh::default();
     }
-    let (order, _) = super::morton::sorted_codes(input);
+    let (order, _) = super::morton::sorted_codes(n, |i| input.centroids[i]).expect("checked input");
     let mut arena = Arena {
         nodes: order
             .iter()

@@ -249,8 +249,9 @@ fn a_tree_for_a_wide_one_leaves_ranges_of_three_whole_and_only_for_it() {
 
 #[test]
 fn every_builder_names_the_first_bad_primitive_as_the_input_check_does() {
-    // The top-down builders read primitives straight into their references; where one is
-    // bad they must refuse it as `BuildInput::from_primitives` does.
+    // The top-down builders read primitives straight into their references, and `lbvh`
+    // into its codes and boxes; where one is bad they must refuse it as
+    // `BuildInput::from_primitives` does.
     let t = |o: Vec3| crate::Triangle::new(o, o + Vec3::X, o + Vec3::Y);
     let mut triangles: Vec<crate::Triangle> = (0..50_000)
         .map(|i| t(Vec3::splat(i as f32 * 1e-3)))
