@@ -132,7 +132,12 @@ impl ObjectSplit {
     /// Whether `p` goes left: by its centroid's bin, as the binning counted it.
     #[inline(always)]
     pub fn goes_left(&self, p: &PrimRef) -> bool {
-        self.binner.bins(p.centroid)[self.axis] < self.plane
+        // `bins(c)[axis] < plane` without the clamps and the conversion: for `f >= 0` the
+        // integer part is below `plane` exactly when `f` is, a clamp to the last bin
+        // (`>= plane`) or to 0 (`< plane`) never moves `f` across the plane, and a NaN goes
+        // right both ways. All three lanes are compared; the axis's bit is the answer.
+        let f = (Vec3A::from(p.centroid) - self.binner.min) * self.binner.scale;
+        f.cmplt(Vec3A::splat(self.plane as f32)).bitmask() & (1 << self.axis) != 0
     }
 }
 
@@ -222,8 +227,10 @@ fn best_with<const B: usize>(prims: &[PrimRef], cb: &Aabb, bins: usize) -> Optio
                 .zip(&mut b.counts)
                 .zip(binner.bins(p.centroid))
             {
-                axis[i].grow(min, max);
-                counts[i] += 1;
+                // `i < bins <= B`, a power of two: the mask tells the compiler so, and
+                // drops the three bounds checks a primitive.
+                axis[i & (B - 1)].grow(min, max);
+                counts[i & (B - 1)] += 1;
             }
         }
     };
@@ -254,40 +261,7 @@ fn best_with<const B: usize>(prims: &[PrimRef], cb: &Aabb, bins: usize) -> Optio
         // Binned in place: returning the bins from a closure had copied them.
         bin_into(&mut binned, prims);
     }
-    // Score planes by `A_L N_L + A_R N_R` (half areas); normalise only the winner. The
-    // sweep from the right keeps only each plane's area and count; the winner's two boxes
-    // are taken again at the end (unions, so the same boxes).
-    let mut best: Option<(f32, usize, usize)> = None;
-    let mut right_area = [0.0f32; B];
-    let mut right_count = [0u32; B];
-    for (a, (boxes, counts)) in binned.boxes.iter().zip(&binned.counts).enumerate() {
-        if ext[a] <= 0.0 {
-            continue;
-        }
-        let mut acc = EMPTY_BIN;
-        let mut count = 0;
-        for i in (1..bins).rev() {
-            acc.grow(boxes[i].min, boxes[i].max);
-            count += counts[i];
-            right_area[i] = half_area(acc.min, acc.max);
-            right_count[i] = count;
-        }
-        let mut left = EMPTY_BIN;
-        let mut count = 0;
-        for i in 1..bins {
-            left.grow(boxes[i - 1].min, boxes[i - 1].max);
-            count += counts[i - 1];
-            if count == 0 || count as usize == n {
-                continue;
-            }
-            let score = half_area(left.min, left.max) * count as f32
-                + right_area[i] * right_count[i] as f32;
-            if score < best.map_or(f32::INFINITY, |b| b.0) {
-                best = Some((score, a, i));
-            }
-        }
-    }
-    let (score, axis, plane) = best?;
+    let (score, axis, plane) = sweep(&binned, bins, n, ext)?;
     let union = |bins: &[Bin]| {
         let mut u = EMPTY_BIN;
         for b in bins {
@@ -304,6 +278,86 @@ fn best_with<const B: usize>(prims: &[PrimRef], cb: &Aabb, bins: usize) -> Optio
         left: union(&boxes[..plane]),
         right: union(&boxes[plane..]),
     })
+}
+
+/// The best plane of the three axes: `(score, axis, plane)`, scoring each plane by
+/// `A_L N_L + A_R N_R` (half areas; normalised only for the winner), or `None` when no plane
+/// of an axis the centroids span has a finite score.
+///
+/// The three axes are swept at once, one per SIMD lane (as Embree's binning does): each
+/// lane computes exactly what a sweep of its axis alone would (the same operations in the
+/// same order), and the winner is the one that sweep would keep: the lowest score, the
+/// lowest axis among equal scores, the first plane within an axis. The sweep from the right
+/// keeps only each plane's areas and counts; the winner's two boxes are taken again after.
+fn sweep<const B: usize>(
+    binned: &Binned<B>,
+    bins: usize,
+    n: usize,
+    ext: Vec3,
+) -> Option<(f32, usize, usize)> {
+    let [bx, by, bz] = &binned.boxes;
+    let [cx, cy, cz] = &binned.counts;
+    // Half areas of the three axes' boxes at once: the extents transposed, so lane `a`
+    // holds `e.x * e.y + e.y * e.z + e.z * e.x` of axis `a`'s box.
+    let half_areas = |x: &Bin, y: &Bin, z: &Bin| {
+        let (ex, ey, ez) = (x.max - x.min, y.max - y.min, z.max - z.min);
+        let (a, b, c) = (
+            Vec3A::new(ex.x, ey.x, ez.x),
+            Vec3A::new(ex.y, ey.y, ez.y),
+            Vec3A::new(ex.z, ey.z, ez.z),
+        );
+        a * b + b * c + c * a
+    };
+    let counts = |c: [u32; 3]| Vec3A::new(c[0] as f32, c[1] as f32, c[2] as f32);
+    let mut right_area = [Vec3A::ZERO; B];
+    let mut right_count = [[0u32; 3]; B];
+    let (mut ax, mut ay, mut az) = (EMPTY_BIN, EMPTY_BIN, EMPTY_BIN);
+    let mut count = [0u32; 3];
+    for i in (1..bins).rev() {
+        ax.grow(bx[i].min, bx[i].max);
+        ay.grow(by[i].min, by[i].max);
+        az.grow(bz[i].min, bz[i].max);
+        count = [count[0] + cx[i], count[1] + cy[i], count[2] + cz[i]];
+        right_area[i] = half_areas(&ax, &ay, &az);
+        right_count[i] = count;
+    }
+    // Lanes of axes the centroids do not span never score.
+    let spans = ext.cmpgt(Vec3::ZERO);
+    let spans = glam::BVec3A::new(spans.x, spans.y, spans.z);
+    let mut best_score = Vec3A::INFINITY;
+    let mut best_plane = [0usize; 3];
+    let (mut lx, mut ly, mut lz) = (EMPTY_BIN, EMPTY_BIN, EMPTY_BIN);
+    let mut count = [0u32; 3];
+    for i in 1..bins {
+        lx.grow(bx[i - 1].min, bx[i - 1].max);
+        ly.grow(by[i - 1].min, by[i - 1].max);
+        lz.grow(bz[i - 1].min, bz[i - 1].max);
+        count = [
+            count[0] + cx[i - 1],
+            count[1] + cy[i - 1],
+            count[2] + cz[i - 1],
+        ];
+        let splits = |c: u32| c != 0 && c as usize != n;
+        let valid = glam::BVec3A::new(splits(count[0]), splits(count[1]), splits(count[2]));
+        let score =
+            half_areas(&lx, &ly, &lz) * counts(count) + right_area[i] * counts(right_count[i]);
+        let better = score.cmplt(best_score) & valid & spans;
+        best_score = Vec3A::select(better, score, best_score);
+        let better = better.bitmask();
+        for (a, plane) in best_plane.iter_mut().enumerate() {
+            if better & (1 << a) != 0 {
+                *plane = i;
+            }
+        }
+    }
+    // The lowest score; the lowest axis among equal ones (a strict comparison).
+    let mut best: Option<(f32, usize, usize)> = None;
+    for a in 0..3 {
+        if best_score[a] < best.map_or(f32::INFINITY, |b| b.0) {
+            best = Some((best_score[a], a, best_plane[a]));
+        }
+    }
+    best
 }
 
 /// The bins of all three axes: each bin's box, and apart from the boxes its count (a box is
@@ -334,6 +388,138 @@ mod tests {
             2 => (rng.next_f32() - 0.5) * 1e-30,
             _ => (rng.next_f32() - 0.5) * 10.0,
         }
+    }
+
+    /// The sweep of one axis after another that [`sweep`] does three at a time: the plain
+    /// form of the same decision, to compare with.
+    fn sweep_axis_by_axis<const B: usize>(
+        binned: &Binned<B>,
+        bins: usize,
+        n: usize,
+        ext: Vec3,
+    ) -> Option<(f32, usize, usize)> {
+        let mut best: Option<(f32, usize, usize)> = None;
+        for (a, (boxes, counts)) in binned.boxes.iter().zip(&binned.counts).enumerate() {
+            if ext[a] <= 0.0 {
+                continue;
+            }
+            for plane in 1..bins {
+                let (mut left, mut right) = (EMPTY_BIN, EMPTY_BIN);
+                let (mut nl, mut nr) = (0u32, 0u32);
+                for i in 0..bins {
+                    if i < plane {
+                        left.grow(boxes[i].min, boxes[i].max);
+                        nl += counts[i];
+                    } else {
+                        right.grow(boxes[i].min, boxes[i].max);
+                        nr += counts[i];
+                    }
+                }
+                if nl == 0 || nl as usize == n {
+                    continue;
+                }
+                let score = half_area(left.min, left.max) * nl as f32
+                    + half_area(right.min, right.max) * nr as f32;
+                if score < best.map_or(f32::INFINITY, |b| b.0) {
+                    best = Some((score, a, plane));
+                }
+            }
+        }
+        best
+    }
+
+    #[test]
+    fn the_three_axes_swept_at_once_choose_as_one_axis_at_a_time() {
+        let mut rng = SplitMix64::new(11);
+        let mut chosen = 0;
+        for round in 0..20_000 {
+            let bins = 2 + (rng.next_u64() % 15) as usize;
+            let n = 1 + (rng.next_u64() % 40) as usize;
+            let mut binned = Binned::<16>::EMPTY;
+            let corner = |rng: &mut SplitMix64| {
+                Vec3A::new(coordinate(rng), coordinate(rng), coordinate(rng))
+            };
+            for _ in 0..n {
+                let (a, b) = (corner(&mut rng), corner(&mut rng));
+                for axis in 0..3 {
+                    let i = (rng.next_u64() % bins as u64) as usize;
+                    binned.boxes[axis][i].grow(a.min(b), a.max(b));
+                    binned.counts[axis][i] += 1;
+                }
+            }
+            // Some axes the centroids do not span; equal scores are common with flat boxes.
+            let ext = Vec3::new(
+                [0.0, 1.0, 2.0][round % 3],
+                [1.0, 0.0, 1.0][round % 3],
+                [1.0, 1.0, 0.0][(round / 3) % 3],
+            );
+            let simd = sweep(&binned, bins, n, ext);
+            let plain = sweep_axis_by_axis(&binned, bins, n, ext);
+            assert_eq!(
+                simd.map(|(s, a, p)| (s.to_bits(), a, p)),
+                plain.map(|(s, a, p)| (s.to_bits(), a, p)),
+                "round {round}: {bins} bins, {n} primitives"
+            );
+            chosen += usize::from(plain.is_some());
+        }
+        assert!(chosen > 10_000, "most rounds should find a plane: {chosen}");
+    }
+
+    #[test]
+    fn a_primitive_goes_left_exactly_when_its_bin_is_left_of_the_plane() {
+        let mut rng = SplitMix64::new(5);
+        let mut left = 0;
+        for _ in 0..20_000 {
+            let (a, b) = (
+                Vec3::new(
+                    coordinate(&mut rng),
+                    coordinate(&mut rng),
+                    coordinate(&mut rng),
+                ),
+                Vec3::new(
+                    coordinate(&mut rng),
+                    coordinate(&mut rng),
+                    coordinate(&mut rng),
+                ),
+            );
+            let mut cb = Aabb::new(a.min(b), a.max(b));
+            let bins = 2 + (rng.next_u64() % 63) as usize;
+            let axis = (rng.next_u64() % 3) as usize;
+            let on_planes = rng.next_u64().is_multiple_of(4);
+            if on_planes {
+                // Bins one unit wide, so centroids fall exactly on the planes between them.
+                (cb.min[axis], cb.max[axis]) = (0.0, bins as f32);
+            }
+            let binner = Binner::new(&cb, bins);
+            let split = ObjectSplit {
+                score: 0.0,
+                axis,
+                plane: 1 + (rng.next_u64() % (bins as u64 - 1)) as usize,
+                binner,
+                left: cb,
+                right: cb,
+            };
+            // Centroids inside the bounds, on their faces, and outside them.
+            let t = Vec3::new(rng.next_f32(), rng.next_f32(), rng.next_f32()) * 1.4 - 0.2;
+            let mut c = cb.min + (cb.max - cb.min) * t;
+            if on_planes {
+                c[axis] = (rng.next_u64() % (bins as u64 + 1)) as f32;
+            } else if rng.next_u64().is_multiple_of(4) {
+                c[axis] = [cb.min[axis], cb.max[axis]][(rng.next_u64() % 2) as usize];
+            }
+            let p = PrimRef {
+                bounds: Aabb::new(c, c),
+                centroid: c,
+                index: 0,
+            };
+            let by_bin = binner.bins(c)[axis] < split.plane;
+            assert_eq!(split.goes_left(&p), by_bin, "{c:?} in {cb:?}, {bins} bins");
+            left += usize::from(by_bin);
+        }
+        assert!(
+            left > 5_000 && left < 15_000,
+            "both sides should occur: {left}"
+        );
     }
 
     #[test]
