@@ -74,6 +74,10 @@ impl<P: Primitives> Primitives for LeafOrdered<P> {
         self.prims.centroid(i)
     }
 
+    fn bounds_and_centroid(&self, i: usize) -> (Aabb, Vec3) {
+        self.prims.bounds_and_centroid(i)
+    }
+
     #[inline(always)]
     fn intersect_as(&self, i: u32, _id: u32, ray: &PreparedRay, hit: &mut Hit) -> bool {
         self.prims.intersect_as_listed(i, &self.ids, ray, hit)

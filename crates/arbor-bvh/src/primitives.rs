@@ -44,6 +44,15 @@ pub trait Primitives: Sync {
         self.bounds(i).center()
     }
 
+    /// [`Primitives::bounds`] and [`Primitives::centroid`] of primitive `i` together, as the
+    /// builders read them. Must equal the two: a set whose centroid is its box's centre
+    /// overrides it to take the box once (the renderer's scenes: the box was computed twice
+    /// a triangle, a call each, in the build's first pass).
+    #[inline]
+    fn bounds_and_centroid(&self, i: usize) -> (Aabb, Vec3) {
+        (self.bounds(i), self.centroid(i))
+    }
+
     /// Intersect primitive `i` with the ray up to `hit.t`, as primitive `id`: when the hit
     /// is accepted by [`Hit::accepts`] (with the ray's instance and `id`), write it with
     /// `prim = id` and return `true`. `id` is `i` except where a layout has copied the
@@ -147,6 +156,12 @@ impl Primitives for TriangleMesh {
 
     fn bounds(&self, i: usize) -> Aabb {
         triangle_bounds(&self.triangles[i])
+    }
+
+    #[inline]
+    fn bounds_and_centroid(&self, i: usize) -> (Aabb, Vec3) {
+        let b = self.bounds(i);
+        (b, b.center())
     }
 
     fn split_bounds(&self, i: usize, axis: usize, pos: f32, within: &Aabb) -> Option<(Aabb, Aabb)> {

@@ -101,7 +101,7 @@ impl BuildInput {
         let (boxes, centroids) = (0..n)
             .into_par_iter()
             .with_min_len(PARALLEL_INPUT)
-            .map(|i| (prims.bounds(i), prims.centroid(i)))
+            .map(|i| prims.bounds_and_centroid(i))
             .unzip();
         Self::new(boxes, centroids)
     }
@@ -382,7 +382,7 @@ impl Bvh {
         if let Some(rule) = split_rule(options, target) {
             if prims.len() < u32::MAX as usize {
                 let (refs, bounds, valid) =
-                    topdown::references(prims.len(), |i| (prims.bounds(i), prims.centroid(i)));
+                    topdown::references(prims.len(), |i| prims.bounds_and_centroid(i));
                 if valid {
                     return Ok(Self::finished(
                         topdown::build_from(refs, bounds, &*rule),

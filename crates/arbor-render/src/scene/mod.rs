@@ -199,6 +199,17 @@ impl Primitives for SceneGeometry {
         }
     }
 
+    #[inline]
+    fn bounds_and_centroid(&self, i: usize) -> (Aabb, Vec3) {
+        match self.triangles.get(i) {
+            Some(t) => {
+                let b = arbor_bvh::triangle_bounds(t);
+                (b, b.center())
+            }
+            _ => (self.bounds(i), self.centroid(i)),
+        }
+    }
+
     #[inline(always)]
     fn intersect_as(&self, i: u32, id: u32, ray: &PreparedRay, hit: &mut Hit) -> bool {
         let i = i as usize;

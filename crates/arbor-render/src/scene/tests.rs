@@ -536,3 +536,28 @@ fn bad_instances_in_a_scene_file_name_the_line() {
         assert!(e.contains(what), "{e}");
     }
 }
+
+/// The builders read a primitive's box and centroid through `bounds_and_centroid`, which the
+/// scene overrides to take a triangle's box once: it must give exactly the two on their own,
+/// for triangles (degenerate and non-finite ones too) and spheres alike.
+#[test]
+fn a_primitives_box_and_centroid_together_are_the_two_apart() {
+    let t = |a: [f32; 3], b: [f32; 3], c: [f32; 3]| Triangle::new(a.into(), b.into(), c.into());
+    let geometry = SceneGeometry::new(
+        vec![
+            t([0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 2.0, 3.0]),
+            t([-1e38, 3e38, 0.5], [3e38, -3e38, 1.0], [0.0, 0.0, 0.0]),
+            t([1.0, 1.0, 1.0], [1.0, 1.0, 1.0], [1.0, 1.0, 1.0]),
+            t([f32::NAN, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]),
+        ],
+        vec![Sphere::new(Vec3::new(5.0, -2.0, 1.0), 0.5)],
+    );
+    let bits = |(b, c): (Aabb, Vec3)| [b.min, b.max, c].map(|v| v.to_array().map(f32::to_bits));
+    for i in 0..geometry.len() {
+        assert_eq!(
+            bits(geometry.bounds_and_centroid(i)),
+            bits((geometry.bounds(i), geometry.centroid(i))),
+            "primitive {i}"
+        );
+    }
+}
