@@ -62,10 +62,10 @@ struct Binner {
 
 impl Binner {
     #[inline(always)]
-    fn bins(&self, c: Vec3) -> [usize; 3] {
+    fn bins(&self, c: impl Into<Vec3A>) -> [usize; 3] {
         // Clamped as floats (`max` makes a NaN 0), the conversion needs none of the
         // saturating `as`'s fix-ups, which had been an eighth of the build's instructions.
-        let f = ((Vec3A::from(c) - self.min) * self.scale)
+        let f = ((c.into() - self.min) * self.scale)
             .min(self.last)
             .max(Vec3A::ZERO);
         truncate(f)
@@ -136,7 +136,7 @@ impl ObjectSplit {
         // integer part is below `plane` exactly when `f` is, a clamp to the last bin
         // (`>= plane`) or to 0 (`< plane`) never moves `f` across the plane, and a NaN goes
         // right both ways. All three lanes are compared; the axis's bit is the answer.
-        let f = (Vec3A::from(p.centroid) - self.binner.min) * self.binner.scale;
+        let f = (p.lanes().2 - self.binner.min) * self.binner.scale;
         f.cmplt(Vec3A::splat(self.plane as f32)).bitmask() & (1 << self.axis) != 0
     }
 }
@@ -220,12 +220,12 @@ fn best_with<const B: usize>(prims: &[PrimRef], cb: &Aabb, bins: usize) -> Optio
     let binner = Binner::new(cb, bins);
     let bin_into = |b: &mut Binned<B>, chunk: &[PrimRef]| {
         for p in chunk {
-            let (min, max) = (Vec3A::from(p.bounds.min), Vec3A::from(p.bounds.max));
+            let (min, max, centroid) = p.lanes();
             for ((axis, counts), i) in b
                 .boxes
                 .iter_mut()
                 .zip(&mut b.counts)
-                .zip(binner.bins(p.centroid))
+                .zip(binner.bins(centroid))
             {
                 // `i < bins <= B`, a power of two: the mask tells the compiler so, and
                 // drops the three bounds checks a primitive.

@@ -22,10 +22,56 @@ use crate::{Aabb, BuildInput, Bvh};
 /// its index, so every pass over a range reads memory in order instead of jumping through
 /// the index into the input arrays.
 #[derive(Clone, Copy, Debug)]
+#[repr(C)]
 pub(crate) struct PrimRef {
     pub bounds: Aabb,
     pub centroid: Vec3,
     pub index: u32,
+}
+
+/// Where [`PrimRef::lanes`] loads its three vectors, 16 bytes each, inside the reference.
+const MIN_AT: usize = std::mem::offset_of!(PrimRef, bounds) + std::mem::offset_of!(Aabb, min);
+const MAX_AT: usize = std::mem::offset_of!(PrimRef, bounds) + std::mem::offset_of!(Aabb, max);
+const CENTROID_AT: usize = std::mem::offset_of!(PrimRef, centroid);
+const _: () = assert!(
+    MIN_AT + 16 <= std::mem::size_of::<PrimRef>()
+        && MAX_AT + 16 <= std::mem::size_of::<PrimRef>()
+        && CENTROID_AT + 16 <= std::mem::size_of::<PrimRef>()
+);
+
+impl PrimRef {
+    /// The box's corners and the centroid in SIMD registers, as the binning and the
+    /// partition read them for every primitive at every level. Each is one unaligned
+    /// 16-byte load of the reference (the fourth lane holds the next field: unspecified for
+    /// the corners, whose fourth lanes nothing reads, and cleared for the centroid, which
+    /// goes into arithmetic), where building a vector from three floats took four
+    /// instructions (a quarter of the binning loop's).
+    #[inline(always)]
+    pub fn lanes(&self) -> (Vec3A, Vec3A, Vec3A) {
+        #[cfg(target_arch = "x86_64")]
+        {
+            use std::arch::x86_64::{_mm_and_ps, _mm_castsi128_ps, _mm_loadu_ps, _mm_set_epi32};
+            let at = (self as *const PrimRef).cast::<u8>();
+            // SAFETY: SSE2 is part of x86-64; each load reads 16 bytes inside `*self`
+            // (asserted above), all of them plain `f32`/`u32` fields, so initialised.
+            unsafe {
+                let xyz = _mm_castsi128_ps(_mm_set_epi32(0, -1, -1, -1));
+                (
+                    _mm_loadu_ps(at.add(MIN_AT).cast()).into(),
+                    _mm_loadu_ps(at.add(MAX_AT).cast()).into(),
+                    _mm_and_ps(_mm_loadu_ps(at.add(CENTROID_AT).cast()), xyz).into(),
+                )
+            }
+        }
+        #[cfg(not(target_arch = "x86_64"))]
+        {
+            (
+                self.bounds.min.into(),
+                self.bounds.max.into(),
+                self.centroid.into(),
+            )
+        }
+    }
 }
 
 /// Past this depth every split is an object median, so no tree exceeds
@@ -77,9 +123,9 @@ impl RangeBounds {
 
     #[inline(always)]
     fn grow(&mut self, p: &PrimRef) {
-        let c = Vec3A::from(p.centroid);
-        self.min = self.min.min(p.bounds.min.into());
-        self.max = self.max.max(p.bounds.max.into());
+        let (min, max, c) = p.lanes();
+        self.min = self.min.min(min);
+        self.max = self.max.max(max);
         self.centroid_min = self.centroid_min.min(c);
         self.centroid_max = self.centroid_max.max(c);
     }
@@ -380,5 +426,38 @@ pub(crate) fn without_sah(n: usize, max_leaf: usize) -> Decision {
         Decision::Leaf
     } else {
         Decision::Split(0)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::SplitMix64;
+
+    #[test]
+    fn a_references_lanes_hold_its_corners_and_centroid() {
+        let mut rng = SplitMix64::new(3);
+        let mut f = || f32::from_bits(rng.next_u64() as u32);
+        for index in 0..10_000u32 {
+            let p = PrimRef {
+                bounds: Aabb {
+                    min: Vec3::new(f(), f(), f()),
+                    max: Vec3::new(f(), f(), f()),
+                },
+                centroid: Vec3::new(f(), f(), f()),
+                index: index.wrapping_mul(2_654_435_761),
+            };
+            let (min, max, c) = p.lanes();
+            let bits = |v: Vec3| v.to_array().map(f32::to_bits);
+            assert_eq!(bits(min.into()), bits(p.bounds.min));
+            assert_eq!(bits(max.into()), bits(p.bounds.max));
+            assert_eq!(bits(c.into()), bits(p.centroid));
+            // The centroid's fourth lane goes into arithmetic: it must be 0, not the index.
+            #[cfg(target_arch = "x86_64")]
+            {
+                let lanes = glam::Vec4::from(std::arch::x86_64::__m128::from(c)).to_array();
+                assert_eq!(lanes[3].to_bits(), 0, "index {}", p.index);
+            }
+        }
     }
 }

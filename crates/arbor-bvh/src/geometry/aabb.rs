@@ -8,6 +8,7 @@ use super::PreparedRay;
 /// exactly that point or box, wherever it lies (a box started at the smallest positive float
 /// would stretch to the origin).
 #[derive(Clone, Copy, Debug, PartialEq)]
+#[repr(C)]
 pub struct Aabb {
     pub min: Vec3,
     pub max: Vec3,
