@@ -61,14 +61,18 @@ struct Binner {
 }
 
 impl Binner {
+    /// Where a centroid falls on each axis, in bins from the first bin's lower side (not
+    /// yet clamped to the bins).
+    #[inline(always)]
+    fn position(&self, c: impl Into<Vec3A>) -> Vec3A {
+        (c.into() - self.min) * self.scale
+    }
+
     #[inline(always)]
     fn bins(&self, c: impl Into<Vec3A>) -> [usize; 3] {
         // Clamped as floats (`max` makes a NaN 0), the conversion needs none of the
         // saturating `as`'s fix-ups, which had been an eighth of the build's instructions.
-        let f = ((c.into() - self.min) * self.scale)
-            .min(self.last)
-            .max(Vec3A::ZERO);
-        truncate(f)
+        truncate(self.position(c).min(self.last).max(Vec3A::ZERO))
     }
 }
 
@@ -136,7 +140,7 @@ impl ObjectSplit {
         // integer part is below `plane` exactly when `f` is, a clamp to the last bin
         // (`>= plane`) or to 0 (`< plane`) never moves `f` across the plane, and a NaN goes
         // right both ways. All three lanes are compared; the axis's bit is the answer.
-        let f = (p.lanes().2 - self.binner.min) * self.binner.scale;
+        let f = self.binner.position(p.lanes().2);
         f.cmplt(Vec3A::splat(self.plane as f32)).bitmask() & (1 << self.axis) != 0
     }
 }
@@ -322,8 +326,7 @@ fn sweep<const B: usize>(
         right_count[i] = count;
     }
     // Lanes of axes the centroids do not span never score.
-    let spans = ext.cmpgt(Vec3::ZERO);
-    let spans = glam::BVec3A::new(spans.x, spans.y, spans.z);
+    let spans = Vec3A::from(ext).cmpgt(Vec3A::ZERO);
     let mut best_score = Vec3A::INFINITY;
     let mut best_plane = [0usize; 3];
     let (mut lx, mut ly, mut lz) = (EMPTY_BIN, EMPTY_BIN, EMPTY_BIN);
@@ -390,8 +393,8 @@ mod tests {
         }
     }
 
-    /// The sweep of one axis after another that [`sweep`] does three at a time: the plain
-    /// form of the same decision, to compare with.
+    /// The decision [`sweep`] makes, in its plainest form: one axis after another, every
+    /// plane scored from the bins on its two sides, to compare with.
     fn sweep_axis_by_axis<const B: usize>(
         binned: &Binned<B>,
         bins: usize,
