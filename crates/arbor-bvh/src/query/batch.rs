@@ -154,46 +154,46 @@ fn run_packets<T: Copy + Send + Sync>(
     // finds nothing and is not returned.
     let none = Ray::new(Vec3::ZERO, Vec3::ZERO);
     in_pool(options, || {
-        let mut answers = vec![fill; rays.len()];
         let columns = width.div_ceil(tile_w);
-        rays.par_chunks(band)
-            .zip(answers.par_chunks_mut(band))
-            .for_each_init(
-                || (Vec::new(), Vec::new()),
-                |(tiled, got), (rays, out)| {
-                    // The band's pixels tile by tile, each tile row by row; a lane past the
-                    // image's edge gets no ray.
-                    tiled.clear();
-                    for c in 0..columns {
-                        let x0 = c * tile_w;
-                        for y in 0..tile_h {
-                            let row = y * width;
-                            for x in x0..x0 + tile_w {
-                                tiled.push(match rays.get(row + x) {
-                                    Some(r) if x < width => *r,
-                                    _ => none,
-                                });
+        let answers = made_in_parallel(
+            rays,
+            band,
+            fill,
+            || (Vec::new(), Vec::new()),
+            |(tiled, got): &mut (Vec<Ray>, Vec<T>), rays, out| {
+                // The band's pixels tile by tile, each tile row by row; a lane past the
+                // image's edge gets no ray.
+                tiled.clear();
+                for c in 0..columns {
+                    let x0 = c * tile_w;
+                    for y in 0..tile_h {
+                        let row = y * width;
+                        for x in x0..x0 + tile_w {
+                            tiled.push(match rays.get(row + x) {
+                                Some(r) if x < width => *r,
+                                _ => none,
+                            });
+                        }
+                    }
+                }
+                got.clear();
+                got.resize(tiled.len(), fill);
+                each(tiled, got);
+                let mut lanes = got.iter();
+                for c in 0..columns {
+                    let x0 = c * tile_w;
+                    for y in 0..tile_h {
+                        let row = y * width;
+                        for x in x0..x0 + tile_w {
+                            let g = lanes.next().expect("a lane a pixel");
+                            if let Some(o) = out.get_mut(row + x).filter(|_| x < width) {
+                                *o = *g;
                             }
                         }
                     }
-                    got.clear();
-                    got.resize(tiled.len(), fill);
-                    each(tiled, got);
-                    let mut lanes = got.iter();
-                    for c in 0..columns {
-                        let x0 = c * tile_w;
-                        for y in 0..tile_h {
-                            let row = y * width;
-                            for x in x0..x0 + tile_w {
-                                let g = lanes.next().expect("a lane a pixel");
-                                if let Some(o) = out.get_mut(row + x).filter(|_| x < width) {
-                                    *o = *g;
-                                }
-                            }
-                        }
-                    }
-                },
-            );
+                }
+            },
+        );
         Batched {
             answers,
             stats: TraversalStats::default(),
@@ -203,7 +203,7 @@ fn run_packets<T: Copy + Send + Sync>(
 
 /// The uncounted ray batches: the answers made in place, each task's run of rays handed to
 /// the structure at once ([`Query::closest_hits_into`]).
-fn run_runs<T: Clone + Send>(
+fn run_runs<T: Clone + Send + Sync>(
     rays: &[Ray],
     options: &BatchOptions,
     fill: T,
@@ -215,15 +215,36 @@ fn run_runs<T: Clone + Send>(
         let chunk = (rays.len() / (8 * rayon::current_num_threads()))
             .clamp(1, MAX_CHUNK)
             .next_multiple_of(packet);
-        let mut answers = vec![fill; rays.len()];
-        rays.par_chunks(chunk)
-            .zip(answers.par_chunks_mut(chunk))
-            .for_each(|(r, out)| each(r, out));
+        let answers = made_in_parallel(rays, chunk, fill, || (), |_, r, out| each(r, out));
         Batched {
             answers,
             stats: TraversalStats::default(),
         }
     })
+}
+
+/// One answer a ray, `chunk` rays a task: the output set to `fill` in parallel, then each
+/// task's part handed to `each` (with a scratch value `init` made once a thread) to overwrite.
+///
+/// `vec![fill; n]` would write the whole output on one thread before the batch: for a
+/// million closest hits, 24 MB, first touched page by page, which took 3 to 25 ms here
+/// (more than a tenth of a batch of camera rays on two threads) while the other threads
+/// waited.
+fn made_in_parallel<T: Clone + Send + Sync, S>(
+    rays: &[Ray],
+    chunk: usize,
+    fill: T,
+    init: impl Fn() -> S + Send + Sync,
+    each: impl Fn(&mut S, &[Ray], &mut [T]) + Sync,
+) -> Vec<T> {
+    let mut answers = Vec::new();
+    rayon::iter::repeat_n(fill, rays.len())
+        .with_min_len(chunk)
+        .collect_into_vec(&mut answers);
+    rays.par_chunks(chunk)
+        .zip(answers.par_chunks_mut(chunk))
+        .for_each_init(init, |scratch, (r, out)| each(scratch, r, out));
+    answers
 }
 
 /// Whether each of `rays` hits anything (shadow rays).
@@ -301,7 +322,7 @@ where
 /// grid, the cells along the Morton curve; see [`space_order`]), in chunks that each thread
 /// walks in turn, so that neighbouring queries find the tree's
 /// nodes in cache and each can start from what the one before it found (`state`, fresh for
-/// every chunk); answers come back in input order. On the bunny, from 1.2 times its box,
+/// every task rayon splits off); answers come back in input order. On the bunny, from 1.2 times its box,
 /// visiting points in this order made closest points 1.45 times and winding numbers 1.7
 /// times as fast as in random order (1 thread).
 pub(crate) fn run_in_space_order<I, T, S, F>(
@@ -322,14 +343,13 @@ where
         // overlaps the cache misses, where reading each just before its query stalls on each.
         let sorted: Vec<I> = order.par_iter().map(|&i| points[i as usize]).collect();
         let chunk = (points.len() / (8 * rayon::current_num_threads())).clamp(1, MAX_CHUNK);
-        let parts: Vec<Vec<T>> = sorted
-            .par_chunks(chunk)
-            .map(|items| {
-                let mut state = S::default();
-                items.iter().map(|item| one(item, &mut state)).collect()
-            })
-            .collect();
-        let in_order = parts.concat();
+        // Straight into one output (a list of parts joined after was a serial copy).
+        let mut in_order = Vec::with_capacity(points.len());
+        sorted
+            .par_iter()
+            .with_min_len(chunk)
+            .map_init(S::default, |state, item| one(item, state))
+            .collect_into_vec(&mut in_order);
         // Back to input order by gathering through each input's rank, in parallel (a
         // scatter through `order` was a serial pass of random writes).
         let answers = rank
