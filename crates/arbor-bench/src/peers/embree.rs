@@ -737,9 +737,14 @@ impl Peer for EmbreeScene {
             }
             return answers;
         }
-        rays.par_chunks(1024)
-            .flat_map_iter(|c| c.iter().map(|r| self.single(r, shadow)).collect::<Vec<_>>())
-            .collect()
+        // Straight into the output, as arbor's batches write theirs (a collect of per-chunk
+        // lists was a serial copy of all the answers after the parallel part).
+        let mut answers = Vec::with_capacity(rays.len());
+        rays.par_iter()
+            .with_min_len(1024)
+            .map(|r| self.single(r, shadow))
+            .collect_into_vec(&mut answers);
+        answers
     }
 }
 
