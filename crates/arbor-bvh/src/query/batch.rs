@@ -322,7 +322,7 @@ where
 /// grid, the cells along the Morton curve; see [`space_order`]), in chunks that each thread
 /// walks in turn, so that neighbouring queries find the tree's
 /// nodes in cache and each can start from what the one before it found (`state`, fresh for
-/// every task rayon splits off); answers come back in input order. On the bunny, from 1.2 times its box,
+/// every chunk); answers come back in input order. On the bunny, from 1.2 times its box,
 /// visiting points in this order made closest points 1.45 times and winding numbers 1.7
 /// times as fast as in random order (1 thread).
 pub(crate) fn run_in_space_order<I, T, S, F>(
@@ -343,13 +343,14 @@ where
         // overlaps the cache misses, where reading each just before its query stalls on each.
         let sorted: Vec<I> = order.par_iter().map(|&i| points[i as usize]).collect();
         let chunk = (points.len() / (8 * rayon::current_num_threads())).clamp(1, MAX_CHUNK);
-        // Straight into one output (a list of parts joined after was a serial copy).
-        let mut in_order = Vec::with_capacity(points.len());
-        sorted
-            .par_iter()
-            .with_min_len(chunk)
-            .map_init(S::default, |state, item| one(item, state))
-            .collect_into_vec(&mut in_order);
+        let parts: Vec<Vec<T>> = sorted
+            .par_chunks(chunk)
+            .map(|items| {
+                let mut state = S::default();
+                items.iter().map(|item| one(item, &mut state)).collect()
+            })
+            .collect();
+        let in_order = parts.concat();
         // Back to input order by gathering through each input's rank, in parallel (a
         // scatter through `order` was a serial pass of random writes).
         let answers = rank
