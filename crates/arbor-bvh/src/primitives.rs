@@ -140,9 +140,12 @@ impl TriangleMesh {
 
 /// The box of a triangle, or a NaN box when a corner is not finite (so that builders refuse
 /// it rather than silently dropping the bad corner, as `min`/`max` would).
-#[inline]
+#[inline(always)]
 pub fn triangle_bounds(t: &Triangle) -> Aabb {
-    if t.v.iter().all(|p| p.is_finite()) {
+    // `x - x` is 0 for a number and NaN for an infinity or a NaN: the nine corners'
+    // coordinates checked with one comparison, not nine with a branch each.
+    let [a, b, c] = t.v.map(glam::Vec3A::from);
+    if ((a - a) + (b - b) + (c - c)).cmpeq(glam::Vec3A::ZERO).all() {
         t.bounds()
     } else {
         Aabb::new(Vec3::NAN, Vec3::NAN)
@@ -154,6 +157,7 @@ impl Primitives for TriangleMesh {
         self.triangles.len()
     }
 
+    #[inline]
     fn bounds(&self, i: usize) -> Aabb {
         triangle_bounds(&self.triangles[i])
     }

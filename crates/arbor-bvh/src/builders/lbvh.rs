@@ -129,8 +129,8 @@ impl Radix<'_> {
         if k < PARALLEL_THRESHOLD {
             // A subtree of `k` keys has at most `2 (k - 1)` descendants.
             let mut below = Vec::with_capacity(2 * (k - 1));
-            let (root, bounds, cost) = self.run(lo, hi, depth, &mut below);
-            return (root, bounds, cost, Below::Run(below));
+            let (root, cost) = self.run(lo, hi, depth, &mut below);
+            return (root, root.bounds(), cost, Below::Run(below));
         }
         let mid = self.split(lo, hi, depth);
         let ((l, lb, lc, left), (r, rb, rc, right)) = rayon::join(
@@ -157,13 +157,14 @@ impl Radix<'_> {
     /// The subtree over keys `lo..hi` by one task, its descendants appended to `out` in the
     /// builders' order: its two children, then the left one's descendants, then the right
     /// one's (so a subtree merged into a leaf is cut off the end). Returns its root (an inner
-    /// root's children numbered as their place in `out`), box and SAH cost.
-    fn run(&self, lo: usize, hi: usize, depth: usize, out: &mut Vec<Node>) -> (Node, Aabb, f32) {
+    /// root's children numbered as their place in `out`, its box the subtree's) and SAH cost.
+    #[inline(always)]
+    fn run(&self, lo: usize, hi: usize, depth: usize, out: &mut Vec<Node>) -> (Node, f32) {
         let c = self.costs;
         let k = hi - lo;
         if k == 1 {
             let b = self.boxes[lo];
-            return (Node::leaf(b, lo as u32, 1), b, c.intersection * b.area());
+            return (Node::leaf(b, lo as u32, 1), c.intersection * b.area());
         }
         if k <= self.whole {
             // One leaf whatever its subtree would cost (as `merged` decides), so its subtree
@@ -172,22 +173,30 @@ impl Radix<'_> {
                 .iter()
                 .fold(Aabb::EMPTY, |b, &p| b.union(p));
             let cost = c.intersection * k as f32 * bounds.area();
-            return (Node::leaf(bounds, lo as u32, k as u32), bounds, cost);
+            return (Node::leaf(bounds, lo as u32, k as u32), cost);
         }
         let mid = self.split(lo, hi, depth);
         let at = out.len();
         out.extend([UNUSED; 2]);
-        let (l, lb, lc) = self.run(lo, mid, depth + 1, out);
-        let (r, rb, rc) = self.run(mid, hi, depth + 1, out);
-        let bounds = lb.union(rb);
+        let lc = self.child(lo, mid, depth + 1, out, at);
+        let rc = self.child(mid, hi, depth + 1, out, at + 1);
+        let bounds = out[at].bounds().union(out[at + 1].bounds());
         let (leaf, cost) = self.merged(k, bounds.area(), lc + rc);
         if leaf {
             out.truncate(at);
-            return (Node::leaf(bounds, lo as u32, k as u32), bounds, cost);
+            return (Node::leaf(bounds, lo as u32, k as u32), cost);
         }
-        out[at] = l;
-        out[at + 1] = r;
-        (Node::inner(bounds, at as u32), bounds, cost)
+        (Node::inner(bounds, at as u32), cost)
+    }
+
+    /// [`Radix::run`] for a child, its root written to `out[slot]`; returns its cost. The
+    /// parent reads the two children's boxes from `out`: returned by value, a child's node
+    /// and box went through the stack in narrow stores read back at once by wide loads, a
+    /// stall on every node (a third of the radix tree's time, conference, 1 thread).
+    fn child(&self, lo: usize, hi: usize, depth: usize, out: &mut Vec<Node>, slot: usize) -> f32 {
+        let (node, cost) = self.run(lo, hi, depth, out);
+        out[slot] = node;
+        cost
     }
 
     /// Whether a subtree of `k` keys, whose box has area `area` and whose two children cost

@@ -363,7 +363,8 @@ impl Plan {
             entries: (0..n).into_par_iter().map(|_| Entry::default()).collect(),
             root_cost: 0.0,
         };
-        let (root, _, _) = plan.visit::<N, TRIM>(bvh, costs, 0, n);
+        let mut root = [0f64; MAX_WIDTH + 1];
+        plan.visit::<N, TRIM>(bvh, costs, 0, n, &mut root);
         plan.root_cost = root[1];
         plan
     }
@@ -399,38 +400,42 @@ impl Plan {
     }
 
     /// Plan `n`'s subtree, whose descendants end at `end` (0 once too few to plan in
-    /// parallel: [`descendants`]); `n`'s costs, slots, and the most roots a cover of its
-    /// subtree can use (its leaves, at most N: `C(n, i)` is the same for every `i` from there
-    /// on).
+    /// parallel: [`descendants`]): `n`'s costs into `cost`; returns its slots and the most
+    /// roots a cover of its subtree can use (its leaves, at most N: `C(n, i)` is the same
+    /// for every `i` from there on). The costs go to the caller's table, not back by value:
+    /// returned, each table was copied through the stack twice, and read back by wide loads
+    /// that straddled the narrow stores just made (a stall each: the plan was half again as
+    /// slow, conference's LBVH tree, 1 thread).
     fn visit<const N: usize, const TRIM: bool>(
         &self,
         bvh: &Bvh,
         costs: &CollapseCosts,
         n: usize,
         end: usize,
-    ) -> (Costs, Option<(u32, u32)>, usize) {
+        cost: &mut Costs,
+    ) -> (Option<(u32, u32)>, usize) {
         let node = &bvh.nodes[n];
         let area = node.bounds().area() as f64;
-        let mut cost = [f64::INFINITY; MAX_WIDTH + 1];
         if node.is_leaf() {
             // A builder's leaf stays whole whatever its size.
             let range = (node.first, node.count);
             self.set_range(n, range);
             self.entries[n].choice.store(Choice::LEAF, Relaxed);
-            cost[1..=N].fill(area * (costs.leaf)(node.count));
-            return (cost, Some(range), 1);
+            *cost = [area * (costs.leaf)(node.count); MAX_WIDTH + 1];
+            return (Some(range), 1);
         }
         let (first, second) = (node.first as usize, node.first as usize + 1);
-        let ((a, ra, roots_a), (b, rb, roots_b)) = if descendants(bvh, n, end) >= PARALLEL_NODES {
+        let (mut a, mut b) = ([0f64; MAX_WIDTH + 1], [0f64; MAX_WIDTH + 1]);
+        let ((ra, roots_a), (rb, roots_b)) = if descendants(bvh, n, end) >= PARALLEL_NODES {
             let [end_a, end_b] = child_ends(bvh, n, end);
             rayon::join(
-                || self.visit::<N, TRIM>(bvh, costs, first, end_a),
-                || self.visit::<N, TRIM>(bvh, costs, second, end_b),
+                || self.visit::<N, TRIM>(bvh, costs, first, end_a, &mut a),
+                || self.visit::<N, TRIM>(bvh, costs, second, end_b, &mut b),
             )
         } else {
             (
-                self.visit::<N, TRIM>(bvh, costs, first, 0),
-                self.visit::<N, TRIM>(bvh, costs, second, 0),
+                self.visit::<N, TRIM>(bvh, costs, first, 0, &mut a),
+                self.visit::<N, TRIM>(bvh, costs, second, 0, &mut b),
             )
         };
         let range = joined(ra, rb);
@@ -478,7 +483,7 @@ impl Plan {
         }
         self.entries[n].choice.store(packed, Relaxed);
         self.entries[n].first.store(node.first, Relaxed);
-        (cost, range, (roots_a + roots_b).min(N))
+        (range, (roots_a + roots_b).min(N))
     }
 
     /// The binary nodes that cover `n`'s subtree as at most `i` roots, as the plan chose them,
