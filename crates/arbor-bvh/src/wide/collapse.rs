@@ -404,8 +404,8 @@ impl Plan {
     /// roots a cover of its subtree can use (its leaves, at most N: `C(n, i)` is the same
     /// for every `i` from there on). The costs go to the caller's table, not back by value:
     /// returned, each table was copied through the stack twice, and read back by wide loads
-    /// that straddled the narrow stores just made (a stall each: the plan was half again as
-    /// slow, conference's LBVH tree, 1 thread).
+    /// that straddled the narrow stores just made (a stall each: the plan took 13.6 ms
+    /// instead of 11.0, conference's LBVH tree, 1 thread, the fastest of 7 builds).
     fn visit<const N: usize, const TRIM: bool>(
         &self,
         bvh: &Bvh,
