@@ -12,7 +12,7 @@ use crate::Aabb;
 const BITS: u32 = 21;
 
 /// Spread the low 21 bits of `v` so that two zero bits follow each.
-fn spread(v: u64) -> u64 {
+const fn spread(v: u64) -> u64 {
     let mut x = v & 0x1f_ffff;
     x = (x | x << 32) & 0x001f_0000_0000_ffff;
     x = (x | x << 16) & 0x001f_0000_ff00_00ff;
@@ -20,6 +20,26 @@ fn spread(v: u64) -> u64 {
     x = (x | x << 4) & 0x10c3_0c30_c30c_30c3;
     x = (x | x << 2) & 0x1249_2492_4924_9249;
     x
+}
+
+/// [`spread`] of every 11-bit value: a coordinate's code is two lookups, its low 11 bits'
+/// and its high 10 bits', where the shifts and masks took five steps of two or three
+/// operations each (the codes of conference's 331,179 centroids: 2.1 ms instead of 3.8,
+/// 1 thread). 16 kB, which stays in the L1 cache through the pass.
+static SPREAD_11: [u64; 1 << 11] = {
+    let mut t = [0u64; 1 << 11];
+    let mut i = 0;
+    while i < t.len() {
+        t[i] = spread(i as u64);
+        i += 1;
+    }
+    t
+};
+
+/// [`spread`] by [`SPREAD_11`], of a value below `2^21`.
+#[inline(always)]
+fn spread_by_table(v: usize) -> u64 {
+    SPREAD_11[v & 0x7ff] | SPREAD_11[v >> 11 & 0x3ff] << 33
 }
 
 /// The 63-bit Morton code of `p` quantised in `bounds`, one axis at a time: the reference
@@ -69,8 +89,8 @@ impl Quantiser {
         let q = ((Vec3A::from(p) - self.min) / self.extent * scale)
             .min(Vec3A::splat(scale))
             .max(Vec3A::ZERO);
-        let [x, y, z] = truncate(Vec3A::select(self.spans, q, Vec3A::ZERO)).map(|v| v as u64);
-        spread(x) << 2 | spread(y) << 1 | spread(z)
+        let [x, y, z] = truncate(Vec3A::select(self.spans, q, Vec3A::ZERO));
+        spread_by_table(x) << 2 | spread_by_table(y) << 1 | spread_by_table(z)
     }
 }
 
@@ -114,6 +134,9 @@ const DIGIT: u32 = 11;
 /// Digits of the radix sort.
 const BUCKETS: usize = 1 << DIGIT;
 
+/// Up to this many keys are sorted by comparison, not by radix passes.
+const SMALL_SORT: usize = 1 << 14;
+
 /// The least elements a task of the sort's passes takes.
 const PARALLEL_CHUNK: usize = 1 << 14;
 
@@ -150,36 +173,42 @@ fn sort_by_top_bits(keys: &[u64]) -> (Vec<u32>, Vec<u64>) {
         .with_min_len(PARALLEL_CHUNK)
         .map(|(i, &k)| (k >> low_bits) << index_bits | i as u64)
         .collect();
-    radix_passes(packed, |&p| p, index_bits)
+    let sorted = if n <= SMALL_SORT {
+        // The packed keys are distinct (each holds its index), so any sort gives the stable
+        // sort's order: for a few thousand keys a comparison sort, where the radix passes'
+        // tables (of 2^11 digits, four times over) cost more than the keys (suzanne's 968:
+        // the codes and the sort took 120 us, 56 us sorted so, 1 thread).
+        let mut packed = packed;
+        packed.sort_unstable();
+        packed
+    } else {
+        radix_passes(packed, index_bits)
+    };
+    sorted
         .into_par_iter()
         .with_min_len(PARALLEL_CHUNK)
         .map(|p| ((p & index_mask) as u32, p >> index_bits))
         .unzip()
 }
 
-/// Least-significant-digit radix sort of `items` by bits `from..64` of `key`, every pass in
+/// Least-significant-digit radix sort of `items` by their bits `from..64`, every pass in
 /// parallel; stable. Each chunk of the input counts its digits; the output is cut into one
 /// piece per (digit, chunk), digits in order and chunks in order within a digit, so each
 /// chunk scatters into pieces of its own and the result is the sequential sort's. Passes
 /// whose digit is the same for every item are skipped.
-fn radix_passes<T>(mut cur: Vec<T>, key: impl Fn(&T) -> u64 + Sync, from: u32) -> Vec<T>
-where
-    T: Copy + Default + Send + Sync,
-{
+fn radix_passes(mut cur: Vec<u64>, from: u32) -> Vec<u64> {
     let n = cur.len();
     let chunk = (n / (4 * rayon::current_num_threads())).max(PARALLEL_CHUNK);
-    let mut next = vec![T::default(); n];
+    let mut next = vec![0u64; n];
     let mut shift = from;
     while shift < 64 {
-        let key = &key;
-        // Copied into each closure that uses it (`move`), the shift by value; below
-        // `BUCKETS`, a constant, so indexing a table of `BUCKETS` needs no bounds check.
-        let digit = move |x: &T| (key(x) >> shift) as usize & (BUCKETS - 1);
+        // Below `BUCKETS`, a constant, so indexing a table of `BUCKETS` needs no bounds check.
+        let digit = move |x: u64| (x >> shift) as usize & (BUCKETS - 1);
         let counts: Vec<Box<[u32; BUCKETS]>> = cur
             .par_chunks(chunk)
             .map(|c| {
                 let mut h = Box::new([0u32; BUCKETS]);
-                for x in c {
+                for &x in c {
                     h[digit(x)] += 1;
                 }
                 h
@@ -191,10 +220,10 @@ where
             shift += DIGIT;
             continue;
         }
-        let mut pieces: Vec<Vec<&mut [T]>> = (0..counts.len())
+        let mut pieces: Vec<Vec<&mut [u64]>> = (0..counts.len())
             .map(|_| Vec::with_capacity(BUCKETS))
             .collect();
-        let mut rest: &mut [T] = &mut next;
+        let mut rest: &mut [u64] = &mut next;
         for d in 0..BUCKETS {
             for (c, h) in counts.iter().enumerate() {
                 let (piece, tail) = std::mem::take(&mut rest).split_at_mut(h[d] as usize);
@@ -205,33 +234,29 @@ where
         cur.par_chunks(chunk)
             .zip(pieces.into_par_iter())
             .for_each(|(c, out)| {
-                // Where the next item of each digit goes, and the end of its piece, as raw
-                // pointers into the pieces: indexing the pieces (a slice of slices, and a
-                // position in each) was three bounds checks and two loads more an item, two
-                // thirds of the pass's instructions.
-                let mut write_at: Box<[*mut T; BUCKETS]> =
+                // Where the next item of each digit goes, as raw pointers into the pieces:
+                // indexing the pieces (a slice of slices, and a position in each) was three
+                // bounds checks and two loads more an item, two thirds of the pass's
+                // instructions. No end a piece: the digits are a function of the items
+                // (plain integers, not a caller's key), so this chunk has exactly the count
+                // of each that was cut for it. (A table of ends, 16 kB beside the 16 kB of
+                // write positions, filled the L1 cache.)
+                let mut write_at: Box<[*mut u64; BUCKETS]> =
                     Box::new([std::ptr::null_mut(); BUCKETS]);
-                let mut end: Box<[*mut T; BUCKETS]> = Box::new([std::ptr::null_mut(); BUCKETS]);
                 for (d, piece) in out.into_iter().enumerate() {
-                    let range = piece.as_mut_ptr_range();
-                    (write_at[d], end[d]) = (range.start, range.end);
+                    write_at[d] = piece.as_mut_ptr();
                 }
                 // A copy of the closure, so its shift sits in a register.
                 let digit_of = digit;
-                for x in c {
+                for &x in c {
                     let d = digit_of(x);
-                    // The piece has room for exactly this chunk's items of digit `d` (it was
-                    // cut from their count); the check keeps a key that changed its mind
-                    // from writing past it.
-                    assert!(
-                        write_at[d] < end[d],
-                        "radix sort: a key changed between its count and its scatter"
-                    );
-                    // SAFETY: `write_at[d]` is inside the piece for digit `d` (checked just
-                    // above), a part of the output disjoint from every other piece and
-                    // borrowed mutably by `out` for this whole closure.
+                    // SAFETY: the piece for digit `d` was cut to the number of this chunk's
+                    // items of digit `d`, counted above by the same function of the same
+                    // items, so the writes fill it exactly and stay inside it: a part of
+                    // the output disjoint from every other piece and borrowed mutably by
+                    // `out` for this whole closure.
                     unsafe {
-                        write_at[d].write(*x);
+                        write_at[d].write(x);
                         write_at[d] = write_at[d].add(1);
                     }
                 }
@@ -258,7 +283,7 @@ mod tests {
             x ^= x << 17;
             x
         };
-        for n in [70_000, (1 << 20) + 5000, 3, 1, 0] {
+        for n in [70_000, (1 << 20) + 5000, SMALL_SORT, 5000, 3, 1, 0] {
             let keys: Vec<u64> = (0..n)
                 .map(|i| {
                     let r = next();
@@ -279,6 +304,13 @@ mod tests {
             assert_eq!(order, want, "{n} keys");
             let want_keys: Vec<u64> = want.iter().map(|&i| top(keys[i as usize])).collect();
             assert_eq!(sorted, want_keys);
+        }
+    }
+
+    #[test]
+    fn the_table_spreads_as_the_shifts_do() {
+        for v in 0..1usize << BITS {
+            assert_eq!(spread_by_table(v), spread(v as u64), "{v:#x}");
         }
     }
 
