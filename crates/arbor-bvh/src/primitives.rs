@@ -142,10 +142,9 @@ impl TriangleMesh {
 /// it rather than silently dropping the bad corner, as `min`/`max` would).
 #[inline(always)]
 pub fn triangle_bounds(t: &Triangle) -> Aabb {
-    // `x - x` is 0 for a number and NaN for an infinity or a NaN: the nine corners'
-    // coordinates checked with one comparison, not nine with a branch each.
+    // The nine corners' coordinates checked in SIMD lanes, with one branch, not nine.
     let [a, b, c] = t.v.map(glam::Vec3A::from);
-    if ((a - a) + (b - b) + (c - c)).cmpeq(glam::Vec3A::ZERO).all() {
+    if (a.is_finite_mask() & b.is_finite_mask() & c.is_finite_mask()).all() {
         t.bounds()
     } else {
         Aabb::new(Vec3::NAN, Vec3::NAN)
