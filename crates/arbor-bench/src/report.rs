@@ -191,7 +191,8 @@ pub fn report_md(r: &Results, charts_note: &str) -> String {
         m,
         "- Each figure is the median of {} timed runs after one warm-up; in every run each contender \
          traces in turn (interleaved), so drift of the machine hits all alike. Mrays/s = rays / trace \
-         seconds / 1e6; the build is timed apart (median of up to 3 builds).",
+         seconds / 1e6; the build is timed apart: the median of 3 builds, or of more (up to 15) \
+         while they take under 300 ms together, or one build that takes over a second.",
         r.runs
     );
     let _ = writeln!(

@@ -97,6 +97,14 @@ struct BuiltContender {
 /// A build slower than this is timed once rather than three times.
 const SLOW_BUILD_MS: f64 = 1000.0;
 
+/// Builds faster than this are repeated past `runs`, until their time together reaches it
+/// (at most [`MOST_BUILDS`]): three builds of a few milliseconds on a shared machine gave
+/// medians a third apart from one bench run to the next.
+const BUILD_BUDGET_MS: f64 = 300.0;
+
+/// The most builds a contender is timed over.
+const MOST_BUILDS: usize = 15;
+
 fn pool(threads: usize) -> Result<rayon::ThreadPool> {
     rayon::ThreadPoolBuilder::new()
         .num_threads(threads)
@@ -104,18 +112,46 @@ fn pool(threads: usize) -> Result<rayon::ThreadPool> {
         .context("cannot start worker threads")
 }
 
-/// Build up to `runs` times (once when a build is slow); the last build and the median ms.
-fn build_timed<T>(runs: usize, mut build: impl FnMut() -> Result<T>) -> Result<(T, f64)> {
-    let mut times = Vec::new();
-    loop {
-        let start = Instant::now();
-        let built = build()?;
-        let ms = start.elapsed().as_secs_f64() * 1e3;
-        times.push(ms);
-        if times.len() >= runs || ms > SLOW_BUILD_MS {
-            return Ok((built, median(&times).expect("one build at least")));
+/// Whether a contender's builds so far (`times`, ms) are enough: `runs` of them and
+/// [`BUILD_BUDGET_MS`] together (or [`MOST_BUILDS`]), or one slower than [`SLOW_BUILD_MS`].
+fn builds_enough(times: &[f64], runs: usize) -> bool {
+    let spent: f64 = times.iter().sum();
+    let last = times.last().copied().unwrap_or(0.0);
+    (times.len() >= runs && (spent >= BUILD_BUDGET_MS || times.len() >= MOST_BUILDS))
+        || last > SLOW_BUILD_MS
+}
+
+/// Build each contender `runs` times or more ([`builds_enough`]), in rounds: every
+/// contender once a round, in turn, so that drift of the machine hits all alike (one
+/// contender's builds after another's, sah's and embree-medium's medians moved by a fifth
+/// against each other from one bench run to the next). Each contender's previous build is
+/// dropped before it builds again. Returns the last builds, each with its median ms.
+fn build_in_rounds<'a>(
+    runs: usize,
+    makers: Vec<Box<dyn Fn() -> Result<BuiltContender> + 'a>>,
+) -> Result<Vec<BuiltContender>> {
+    let mut times: Vec<Vec<f64>> = vec![Vec::new(); makers.len()];
+    let mut built: Vec<Option<BuiltContender>> = makers.iter().map(|_| None).collect();
+    while times.iter().any(|t| !builds_enough(t, runs)) {
+        for (i, make) in makers.iter().enumerate() {
+            if builds_enough(&times[i], runs) {
+                continue;
+            }
+            built[i] = None;
+            let start = Instant::now();
+            let b = make()?;
+            times[i].push(start.elapsed().as_secs_f64() * 1e3);
+            built[i] = Some(b);
         }
     }
+    Ok(built
+        .into_iter()
+        .zip(&times)
+        .map(|(b, t)| BuiltContender {
+            build_ms: median(t).expect("one build at least"),
+            ..b.expect("built at least once")
+        })
+        .collect())
 }
 
 /// The (width, ISA) of each arbor contender of a builder: the binary tree once, each wide
@@ -148,17 +184,7 @@ fn build_contenders(
 ) -> Result<Vec<BuiltContender>> {
     let pool = pool(threads)?;
     let build_runs = plan.runs.clamp(1, 3);
-    let mut out = vec![BuiltContender {
-        contender: Contender {
-            id: ContenderId::Brute,
-            engine: Engine::Brute,
-            primary_only: false,
-            max_rays: Some(brute_rays),
-        },
-        build_ms: 0.0,
-        bytes: Some(0),
-        sah_cost: None,
-    }];
+    let mut makers: Vec<Box<dyn Fn() -> Result<BuiltContender> + '_>> = Vec::new();
     for &(builder, optimize) in &plan.builders {
         let options = BuildOptions {
             optimize,
@@ -180,10 +206,11 @@ fn build_contenders(
                 4 => AccelKind::Bvh4,
                 _ => AccelKind::Bvh8,
             };
+            let (pool, options) = (&pool, options.clone());
             // The timed build includes the collapse and the leaf-order copy: they are part
             // of getting ready to trace.
-            let (accel, build_ms) = build_timed(build_runs, || {
-                Ok(pool.install(|| {
+            makers.push(Box::new(move || {
+                let accel = pool.install(|| {
                     Accel::build_on(
                         kind,
                         g,
@@ -191,51 +218,65 @@ fn build_contenders(
                         Layout::Ordered,
                         isa.unwrap_or_else(Isa::best),
                     )
-                })?)
-            })?;
-            out.push(BuiltContender {
-                bytes: Some(accel.bytes()),
-                sah_cost: accel.sah_cost(SahCosts::default()),
-                build_ms,
-                contender: Contender {
-                    id: ContenderId::Arbor {
-                        builder,
-                        optimize,
-                        width,
-                        isa,
-                        packet,
+                })?;
+                Ok(BuiltContender {
+                    bytes: Some(accel.bytes()),
+                    sah_cost: accel.sah_cost(SahCosts::default()),
+                    build_ms: 0.0,
+                    contender: Contender {
+                        id: ContenderId::Arbor {
+                            builder,
+                            optimize,
+                            width,
+                            isa,
+                            packet,
+                        },
+                        engine: Engine::Arbor(accel, packet),
+                        primary_only: packet > 1,
+                        max_rays: None,
                     },
-                    engine: Engine::Arbor(accel, packet),
-                    primary_only: packet > 1,
-                    max_rays: None,
-                },
-            });
+                })
+            }));
         }
     }
     #[cfg(feature = "peers")]
     if plan.peers {
         for kind in crate::peers::all() {
-            let (p, build_ms) = build_timed(build_runs, || {
-                pool.install(|| (kind.build)(&g.triangles, threads))
-                    .map_err(|e| anyhow::anyhow!("{}: {e}", kind.id.name()))
-            })?;
-            out.push(BuiltContender {
-                bytes: p.bytes(),
-                sah_cost: None,
-                build_ms,
-                contender: Contender {
-                    id: ContenderId::Peer(kind.id),
-                    engine: Engine::Peer(p),
-                    primary_only: kind.primary_only,
-                    max_rays: kind.max_rays,
-                },
-            });
+            let pool = &pool;
+            makers.push(Box::new(move || {
+                let p = pool
+                    .install(|| (kind.build)(&g.triangles, threads))
+                    .map_err(|e| anyhow::anyhow!("{}: {e}", kind.id.name()))?;
+                Ok(BuiltContender {
+                    bytes: p.bytes(),
+                    sah_cost: None,
+                    build_ms: 0.0,
+                    contender: Contender {
+                        id: ContenderId::Peer(kind.id),
+                        engine: Engine::Peer(p),
+                        primary_only: kind.primary_only,
+                        max_rays: kind.max_rays,
+                    },
+                })
+            }));
         }
     }
     #[cfg(not(feature = "peers"))]
     if plan.peers {
         bail!("this arbor was built without peers: build with `cargo build --release --features peers` (after scripts/install-peers)");
     }
+    let mut out = vec![BuiltContender {
+        contender: Contender {
+            id: ContenderId::Brute,
+            engine: Engine::Brute,
+            primary_only: false,
+            max_rays: Some(brute_rays),
+        },
+        build_ms: 0.0,
+        bytes: Some(0),
+        sah_cost: None,
+    }];
+    out.extend(build_in_rounds(build_runs, makers)?);
     Ok(out)
 }
 
