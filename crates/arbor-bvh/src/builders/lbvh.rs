@@ -9,7 +9,7 @@
 //! nodes to a vector of its own ([`super::assemble`]), and the same pass computes the boxes
 //! and merges leaves on the way back up: a subtree of at most `max_leaf_size` primitives
 //! becomes one leaf when testing them all costs less than its nodes (and, in a tree made for
-//! a wide one, a subtree of three or fewer always: one triangle block). No arena, no parent
+//! a wide one, a subtree of four or fewer always: one triangle block). No arena, no parent
 //! links, no sequential pass over the tree; the same tree as the bottom-up construction,
 //! laid out depth first.
 

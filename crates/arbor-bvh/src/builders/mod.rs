@@ -360,9 +360,10 @@ impl Bvh {
     /// The binary tree to collapse into a wide one ([`crate::WideBvh`], the `bvh4` and
     /// `bvh8` accelerators): as [`Bvh::build_primitives`], but `sah` leaves ranges of three
     /// primitives or fewer whole (one triangle block), without searching them for a split,
-    /// and `lbvh` makes every subtree of three or fewer one leaf. On the shared scenes the
-    /// 8-wide tree of `sah` costs the same within 0.5 % for 8 % less build time; `lbvh`'s
-    /// costs up to 2.4 % more (dabrovic-sponza) for 10 to 18 % less time with the collapse.
+    /// and `lbvh` makes every subtree of four or fewer one leaf (see `Target::whole`). On
+    /// the shared scenes the 8-wide tree of `sah` costs the same within 0.5 % for 8 % less
+    /// build time; `lbvh`'s (of three or fewer then) cost up to 2.4 % more (dabrovic-sponza)
+    /// for 10 to 18 % less time with the collapse.
     pub fn build_primitives_for_wide<P: Primitives + ?Sized>(
         prims: &P,
         options: &BuildOptions,
@@ -447,12 +448,17 @@ impl Target {
     /// once, so splitting them lets the collapse give them two or three slots of a node
     /// instead of one block, which seldom pays. Not searching them saved `sah` 8 % of its
     /// build (conference, igea; 1 thread) for 8-wide SAH costs within 0.5 % of before on
-    /// every shared scene; four saved 12 to 17 %, but cost up to 1.2 % (sibenik). Never more
-    /// than the options' largest leaf.
+    /// every shared scene; four saved 12 to 17 %, but cost up to 1.2 % (sibenik). `lbvh`,
+    /// the builder for scenes that change every frame, takes four, a full block: its
+    /// builds took 10 to 35 % less time at 1 thread on the larger scenes (conference 93 ->
+    /// 60 ms, igea 76 -> 54; medians of 3 interleaved bench runs) for 8-wide SAH costs 0.2
+    /// to 2.6 % higher (conference 26.37 -> 27.06). Never more than the options' largest
+    /// leaf.
     fn whole(self, options: &BuildOptions) -> usize {
-        let whole = match self {
-            Target::Binary => 1,
-            Target::Wide => 3,
+        let whole = match (self, options.builder) {
+            (Target::Binary, _) => 1,
+            (Target::Wide, Builder::Lbvh) => 4,
+            (Target::Wide, _) => 3,
         };
         whole.min(options.max_leaf_size)
     }
