@@ -142,10 +142,30 @@ impl TriangleMesh {
 /// it rather than silently dropping the bad corner, as `min`/`max` would).
 #[inline(always)]
 pub fn triangle_bounds(t: &Triangle) -> Aabb {
-    // The nine corners' coordinates checked in SIMD lanes, with one branch, not nine.
-    let [a, b, c] = t.v.map(glam::Vec3A::from);
+    // The corners in SIMD registers: their nine coordinates checked with one branch, not
+    // nine, and combined by the plain comparisons of `Aabb::union_point` (the same box, bit
+    // for bit, as `Triangle::bounds`). The fold over scalar components, with the 36-byte
+    // triangle read a float at a time, made the builders' first pass over the triangles
+    // four times as slow (conference's centroids, 1 thread: 5.9 ms, now 1.3). Not in
+    // `Triangle::bounds`: the traversal's hit test builds its triangle from a block's lanes,
+    // a float at a time, and there the conversions cost 2 to 3 % more instructions a ray
+    // (callgrind, sibenik, incoherent rays).
+    use glam::Vec3A;
+    let [a, b, c] = t.v.map(Vec3A::from);
     if (a.is_finite_mask() & b.is_finite_mask() & c.is_finite_mask()).all() {
-        t.bounds()
+        // On x86-64 glam's `min` and `max` are `minps` and `maxps`: exactly `x < y ? x : y`
+        // and `x > y ? x : y`.
+        #[cfg(target_arch = "x86_64")]
+        let (lesser, greater) = (Vec3A::min, Vec3A::max);
+        #[cfg(not(target_arch = "x86_64"))]
+        let (lesser, greater) = (
+            |x: Vec3A, y: Vec3A| Vec3A::select(x.cmplt(y), x, y),
+            |x: Vec3A, y: Vec3A| Vec3A::select(x.cmpgt(y), x, y),
+        );
+        Aabb::new(
+            lesser(lesser(a, b), c).into(),
+            greater(greater(a, b), c).into(),
+        )
     } else {
         Aabb::new(Vec3::NAN, Vec3::NAN)
     }
@@ -194,5 +214,34 @@ impl Permute for TriangleMesh {
 
     fn as_triangles(&self) -> Option<&[Triangle]> {
         Some(&self.triangles)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The builders' box of a triangle is `Triangle::bounds`' bit for bit (zeros of both
+    /// signs and repeated coordinates among the corners), and NaN where a corner is not
+    /// finite.
+    #[test]
+    fn triangle_bounds_are_the_folds_box() {
+        let mut rng = crate::SplitMix64::new(5);
+        let mut coordinate = || match rng.next_u64() % 6 {
+            0 => 0.0,
+            1 => -0.0,
+            2 => 1.0,
+            _ => (rng.next_f32() - 0.5) * 1e3,
+        };
+        let bits = |b: Aabb| [b.min.to_array(), b.max.to_array()].map(|v| v.map(f32::to_bits));
+        for _ in 0..20_000 {
+            let mut corner = || Vec3::new(coordinate(), coordinate(), coordinate());
+            let t = Triangle::new(corner(), corner(), corner());
+            assert_eq!(bits(triangle_bounds(&t)), bits(t.bounds()), "{t:?}");
+        }
+        for bad in [f32::NAN, f32::INFINITY, f32::NEG_INFINITY] {
+            let t = Triangle::new(Vec3::ZERO, Vec3::new(1.0, bad, 0.0), Vec3::ONE);
+            assert!(triangle_bounds(&t).min.is_nan(), "{bad}");
+        }
     }
 }

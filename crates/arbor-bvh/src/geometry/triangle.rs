@@ -19,17 +19,7 @@ impl Triangle {
     // AVX-512, 1 thread, interleaved runs: 3 to 4 % faster inlined).
     #[inline(always)]
     pub fn bounds(&self) -> Aabb {
-        // The three corners in SIMD registers, combined by the plain comparisons of
-        // `Aabb::union_point` (so the same box, bit for bit, as its fold from the empty box):
-        // the fold over scalar components, and the 36-byte triangle read a float at a time,
-        // made the builders' first pass over the triangles three times slower.
-        let lesser = |x: Vec3A, y: Vec3A| Vec3A::select(x.cmplt(y), x, y);
-        let greater = |x: Vec3A, y: Vec3A| Vec3A::select(x.cmpgt(y), x, y);
-        let [a, b, c] = self.v.map(Vec3A::from);
-        Aabb::new(
-            lesser(lesser(a, b), c).into(),
-            greater(greater(a, b), c).into(),
-        )
+        Aabb::from_points(self.v)
     }
 
     /// The boxes of the triangle's parts on either side of the plane `x[axis] = pos`, each
