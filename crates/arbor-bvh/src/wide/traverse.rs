@@ -26,6 +26,7 @@ use super::leaves::Leaves;
 use super::node::{WideNode, LEAF};
 use crate::bvh::traverse::cull_limit;
 use crate::bvh::MAX_DEPTH;
+use crate::geometry::FAR_SCALE;
 use crate::prefetch::prefetch_lines;
 use crate::query::stack::Stack;
 use crate::{Hit, PreparedRay, TraversalStats};
@@ -53,8 +54,6 @@ pub(crate) struct RayLanes<L> {
     /// (six loads a node fewer; the sign of a zero distance may differ, which no comparison
     /// sees).
     neg_inv: [L; 3],
-    /// `neg_inv` widened by [`FAR_INV_SCALE`], for the far planes.
-    neg_inv_far: [L; 3],
     /// Per axis, where in a node the row of [`WideNode::planes`] the ray enters a box by
     /// starts (its min for a positive direction, its max for a negative one) and where the
     /// row it leaves by does, in bytes: chosen once here, so a node test reads six rows with
@@ -85,7 +84,6 @@ impl<L> RayLanes<L> {
         RayLanes {
             org: [L::splat(o.x), L::splat(o.y), L::splat(o.z)],
             neg_inv: [-inv.x, -inv.y, -inv.z].map(L::splat),
-            neg_inv_far: [inv.x, inv.y, inv.z].map(|i| L::splat(-(i * FAR_INV_SCALE))),
             near: [nx, 1 + ny, 2 + nz].map(|r| r * row),
             far: [3 - nx, 4 - ny, 5 - nz].map(|r| r * row),
             tmin: L::splat(r.ray.tmin),
@@ -97,14 +95,15 @@ impl<L> RayLanes<L> {
 /// are computed with the reciprocal direction times this, so they come out no nearer than
 /// the exact ones times `1 + 2 gamma(3)` (Ize 2013, "Robust BVH Ray Traversal", the slack
 /// [`crate::Aabb::intersect`] multiplies its far distance by): the scaling's own rounding and
-/// the product's take two more `u`. Folded into the reciprocal, it costs a node nothing.
+/// the product's take two more `u`. Folded into the reciprocal, it costs a packet's node test
+/// nothing; the single ray's test scales after the `min` instead ([`test_children`]).
 pub(crate) const FAR_INV_SCALE: f32 =
     1.0 + 2.0 * (5.0 * f32::EPSILON * 0.5) / (1.0 - 5.0 * f32::EPSILON * 0.5);
 
 /// Where the segment `[tmin, limit]` meets boxes given their entry and exit distances on
 /// each axis (`(entry, exit)` for x, y and z): the entry distances and the mask of the lanes
-/// whose segment enters. Every node test combines its slabs here (the single ray's, and a
-/// packet's per ray and whole).
+/// whose segment enters. A packet's node tests combine their slabs here (per ray and whole);
+/// the single ray's [`test_children`] the same way, with its far slack applied between.
 ///
 /// The distances of the three axes are combined as two pairs, not a chain of three (the node
 /// test is the traversal's critical path: a chain of `max` is 4 cycles a step). A NaN
@@ -125,9 +124,19 @@ pub(crate) fn enters<const N: usize, L: Lanes<N>>(
     (near, near.le_mask(far))
 }
 
-/// The slab test of [`crate::Aabb::intersect`] on all N children, conservative as it is: the
-/// mask of children the segment `[tmin, limit]` enters, and their entry distances. The far
-/// slack rides on the reciprocal, not on a multiply after the `min`.
+/// The slab test of [`crate::Aabb::intersect`] on all N children: the mask of children the
+/// segment `[tmin, limit]` enters, and their entry distances. The same operations as the
+/// scalar test on every slab, and its far slack the same way, one multiply by
+/// [`FAR_SCALE`] after the `min` of the exit distances, so a child passes exactly when the
+/// scalar test lets its box through (the axes are combined in pairs, as in [`enters`]: a NaN
+/// distance can only let more through).
+///
+/// The slack once rode on a second reciprocal, `neg_inv` widened by [`FAR_INV_SCALE`] for the
+/// exit planes, which saved the multiply but held three more vectors for the whole
+/// traversal; with sixteen AVX2 registers the ray's lanes were then all spilled and reloaded
+/// at every node. One reciprocal for both planes: primary rays 7 to 8 % faster, incoherent 2
+/// to 3 %, shadow rays even (AMD EPYC Zen 1, AVX2, Sibenik and the bunny, 1 thread, the
+/// fastest of 5 runs, 3 rounds of the two binaries in turn).
 #[inline(always)]
 fn test_children<const N: usize, L: Lanes<N>>(
     node: &WideNode<N>,
@@ -147,12 +156,14 @@ fn test_children<const N: usize, L: Lanes<N>>(
         };
         (
             r.org[axis].sub(L::load(near)).mul(r.neg_inv[axis]),
-            r.org[axis].sub(L::load(far)).mul(r.neg_inv_far[axis]),
+            r.org[axis].sub(L::load(far)).mul(r.neg_inv[axis]),
         )
     };
-    let (near, mask) = enters(r.tmin, L::splat(limit), slab(0), slab(1), slab(2));
+    let ((nx, fx), (ny, fy), (nz, fz)) = (slab(0), slab(1), slab(2));
+    let near = r.tmin.max_nan(nx).max_nan(nz.max_nan(ny));
+    let far = L::splat(limit).min_nan(fx.min_nan(fz.min_nan(fy)).mul(L::splat(FAR_SCALE)));
     near.store(tnear);
-    mask
+    near.le_mask(far)
 }
 
 /// The traversal both queries share; returns whether `hit` was updated.
