@@ -119,9 +119,16 @@ pub(crate) fn enters<const N: usize, L: Lanes<N>>(
     (ny, fy): (L, L),
     (nz, fz): (L, L),
 ) -> (L, u32) {
-    let near = tmin.max_nan(nx).max_nan(nz.max_nan(ny));
+    let near = entry(tmin, nx, ny, nz);
     let far = limit.min_nan(fx).min_nan(fz.min_nan(fy));
     (near, near.le_mask(far))
+}
+
+/// The entry distance of [`enters`] (and of [`test_children`]): the latest of `tmin` and the
+/// three axes' entries, combined in pairs.
+#[inline(always)]
+fn entry<const N: usize, L: Lanes<N>>(tmin: L, nx: L, ny: L, nz: L) -> L {
+    tmin.max_nan(nx).max_nan(nz.max_nan(ny))
 }
 
 /// The slab test of [`crate::Aabb::intersect`] on all N children: the mask of children the
@@ -160,7 +167,7 @@ fn test_children<const N: usize, L: Lanes<N>>(
         )
     };
     let ((nx, fx), (ny, fy), (nz, fz)) = (slab(0), slab(1), slab(2));
-    let near = r.tmin.max_nan(nx).max_nan(nz.max_nan(ny));
+    let near = entry(r.tmin, nx, ny, nz);
     let far = L::splat(limit).min_nan(fx.min_nan(fz.min_nan(fy)).mul(L::splat(FAR_SCALE)));
     near.store(tnear);
     near.le_mask(far)
@@ -305,8 +312,8 @@ mod tests {
 
     #[test]
     fn the_node_test_lets_through_every_box_the_scalar_test_does() {
-        // The wide test combines the axes in pairs and widens the far distances through the
-        // reciprocal; it must stay at least as permissive as `Aabb::intersect`, or a tree
+        // The wide test combines the axes in pairs and widens the least exit distance after
+        // the `min`; it must stay at least as permissive as `Aabb::intersect`, or a tree
         // could cull a box whose primitive brute force finds.
         let mut rng = SplitMix64::new(8);
         let mut passed = 0;
