@@ -6,7 +6,7 @@
 
 use arbor_bench::trace::{packet_options, strided, trace_with};
 use arbor_bench::workloads::{generate, Frame, Workload};
-use arbor_bvh::{Accel, AccelKind, BuildOptions};
+use arbor_bvh::{AccelKind, BuildOptions, Layout};
 
 fn main() -> anyhow::Result<()> {
     let args: Vec<String> = std::env::args().collect();
@@ -20,7 +20,7 @@ fn main() -> anyhow::Result<()> {
     let n: usize = args[4].parse()?;
     let packet: usize = args.get(5).map_or(Ok(1), |p| p.parse())?;
     let g = &scene.geometry;
-    let accel = Accel::build(kind, g, &BuildOptions::default())?;
+    let accel = g.build_accel(kind, &BuildOptions::default(), Layout::default())?;
     let (rays, _) = strided(&generate(workload, &Frame::of(g)), n);
     let traced = rayon::ThreadPoolBuilder::new()
         .num_threads(1)

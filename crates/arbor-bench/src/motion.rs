@@ -13,7 +13,7 @@ use std::time::Instant;
 
 use anyhow::{Context, Result};
 use arbor_bvh::{
-    Accel, AccelKind, BuildOptions, BuilderKind, Isa, Ray, SahCosts, UpdateStrategy, UpdatedTree,
+    AccelKind, BuildOptions, BuilderKind, Isa, Layout, Ray, SahCosts, UpdateStrategy, UpdatedTree,
 };
 use arbor_render::{Scene, SceneGeometry, Wave};
 use indicatif::{ProgressBar, ProgressStyle};
@@ -104,10 +104,10 @@ pub fn run_motion(
     // One untimed pass first, so that the first strategy does not pay for cold caches.
     {
         let g = &poses[0].geometry;
-        let warm = Accel::build(
+        let warm = g.build_accel(
             AccelKind::Bvh,
-            g,
             &g.top_level_options(&BuildOptions::default()),
+            Layout::default(),
         )?;
         trace_indexed(&warm, g, &rays, false, false, &|h| h.prim);
     }
@@ -150,7 +150,7 @@ pub fn run_motion(
                     let mut g = g.clone();
                     g.rebuild_bottom_levels(AccelKind::Bvh, &BuildOptions::default())?;
                     let options = g.top_level_options(&BuildOptions::default());
-                    let accel = Accel::build(AccelKind::Bvh2, &g, &options)?;
+                    let accel = g.build_accel(AccelKind::Bvh2, &options, Layout::default())?;
                     let ms = start.elapsed().as_secs_f64() * 1e3;
                     let cost = accel.sah_cost(costs).unwrap_or(0.0);
                     let t = trace_indexed(&accel, &g, &rays, false, false, &index);

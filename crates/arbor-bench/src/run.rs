@@ -211,9 +211,8 @@ fn build_contenders(
             // of getting ready to trace.
             makers.push(Box::new(move || {
                 let accel = pool.install(|| {
-                    Accel::build_on(
+                    g.build_accel_on(
                         kind,
-                        g,
                         &options,
                         Layout::Ordered,
                         isa.unwrap_or_else(Isa::best),
@@ -572,10 +571,10 @@ fn render_times(plan: &Plan, bar: &ProgressBar) -> Result<Vec<crate::results::Re
         bar.set_message(format!("rendering {spec}"));
         let scene = Scene::load(spec).with_context(|| format!("cannot load {spec}"))?;
         let accel = pool.install(|| {
-            Accel::build(
+            scene.geometry.build_accel(
                 AccelKind::Bvh,
-                &scene.geometry,
                 &scene.geometry.top_level_options(&BuildOptions::default()),
+                Layout::default(),
             )
         })?;
         let options = |packet| arbor_render::RenderOptions {

@@ -136,6 +136,34 @@ impl TriangleMesh {
     pub fn new(triangles: Vec<Triangle>) -> Self {
         Self { triangles }
     }
+
+    /// [`crate::Accel::build_with_layout`] over this mesh. The same call, compiled once
+    /// here: a generic build compiles every tree's traversal, for every ISA, again in each
+    /// crate that calls it (a release build shares no generic code between crates), and
+    /// everything a built accelerator runs goes through its structure's table, which is
+    /// made where it is built.
+    #[inline(never)]
+    pub fn build_accel(
+        &self,
+        kind: crate::AccelKind,
+        options: &crate::BuildOptions,
+        layout: crate::Layout,
+    ) -> Result<crate::Accel<Self>, crate::BuildError> {
+        crate::Accel::build_with_layout(kind, self, options, layout)
+    }
+
+    /// [`crate::Accel::build_on`] over this mesh, compiled once here (as
+    /// [`TriangleMesh::build_accel`]).
+    #[inline(never)]
+    pub fn build_accel_on(
+        &self,
+        kind: crate::AccelKind,
+        options: &crate::BuildOptions,
+        layout: crate::Layout,
+        isa: crate::Isa,
+    ) -> Result<crate::Accel<Self>, crate::BuildError> {
+        crate::Accel::build_on(kind, self, options, layout, isa)
+    }
 }
 
 /// The box of a triangle, or a NaN box when a corner is not finite (so that builders refuse

@@ -109,7 +109,11 @@ pub fn scene_file(data: &[u8]) {
     if n > 20_000 {
         return;
     }
-    let accel = match Accel::build(AccelKind::Bvh, &scene.geometry, &BuildOptions::default()) {
+    let accel = match scene.geometry.build_accel(
+        AccelKind::Bvh,
+        &BuildOptions::default(),
+        Layout::default(),
+    ) {
         Ok(a) => a,
         Err(e) => panic!("a loaded scene does not build: {e}"),
     };
@@ -284,7 +288,7 @@ pub fn every_structure(
                 if kind == AccelKind::Bvh2 && isa != Isa::Scalar {
                     continue;
                 }
-                let a = Accel::build_on(kind, mesh, options, layout, isa)?;
+                let a = mesh.build_accel_on(kind, options, layout, isa)?;
                 out.push((format!("{} {kind} {layout} {isa}", options.kind()), a));
             }
         }

@@ -1,6 +1,6 @@
 //! The image loop: tiles over all cores, supersampled pixels, a progress bar.
 
-use arbor_bvh::{Accel, AccelKind, BatchOptions, Brute, BuildOptions, Query, SplitMix64, Vec3};
+use arbor_bvh::{AccelKind, BatchOptions, Brute, BuildOptions, Layout, Query, SplitMix64, Vec3};
 use indicatif::{ProgressBar, ProgressStyle};
 use rayon::prelude::*;
 
@@ -130,12 +130,13 @@ pub fn render(scene: &Scene, accel: &dyn Query<SceneGeometry>, opt: &RenderOptio
     let casters = scene.shadow_casters().map(|g| {
         // The casters are a subset of primitives a tree was already built over, so this
         // build cannot fail where that one did not; an empty set has no tree.
-        let tree = Accel::build(
-            AccelKind::Bvh,
-            &g,
-            &g.top_level_options(&BuildOptions::default()),
-        )
-        .ok();
+        let tree = g
+            .build_accel(
+                AccelKind::Bvh,
+                &g.top_level_options(&BuildOptions::default()),
+                Layout::default(),
+            )
+            .ok();
         (g, tree)
     });
     let brute = Brute;

@@ -6,7 +6,7 @@
 use crate::common;
 
 use arbor_bvh::{
-    Accel, AccelKind, BuildOptions, BuilderKind, Query, Ray, SplitMix64, Triangle, TriangleMesh,
+    AccelKind, BuildOptions, BuilderKind, Layout, Query, Ray, SplitMix64, Triangle, TriangleMesh,
     Vec3,
 };
 use arbor_render::Scene;
@@ -206,7 +206,9 @@ fn needles_and_slivers() {
 #[test]
 fn one_tree_from_many_threads_at_once() {
     let (mesh, rays) = scaled_soup(1.0, 3);
-    let accel = Accel::build(AccelKind::Bvh, &mesh, &BuildOptions::default()).unwrap();
+    let accel = mesh
+        .build_accel(AccelKind::Bvh, &BuildOptions::default(), Layout::default())
+        .unwrap();
     let alone: Vec<_> = rays.iter().map(|r| accel.closest_hit(&mesh, r)).collect();
     std::thread::scope(|s| {
         let workers: Vec<_> = (0..8)

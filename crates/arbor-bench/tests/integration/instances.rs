@@ -8,7 +8,7 @@ use crate::common;
 
 use arbor_bench::trace::{agreement, strided, trace, trace_indexed};
 use arbor_bench::workloads::{generate, Frame, Workload};
-use arbor_bvh::{Accel, AccelKind, Brute, BuildOptions, BuilderKind, Primitives};
+use arbor_bvh::{AccelKind, Brute, BuildOptions, BuilderKind, Layout, Primitives};
 use arbor_render::Scene;
 
 fn check(spec: &str, rays_per_workload: usize, brute_rays: usize) {
@@ -18,10 +18,14 @@ fn check(spec: &str, rays_per_workload: usize, brute_rays: usize) {
     let flat = g.flattened();
     let frame = Frame::of(g);
     let index = g.flat_index();
-    let flat_tree = Accel::build(AccelKind::Bvh, &flat, &BuildOptions::default()).unwrap();
+    let flat_tree = flat
+        .build_accel(AccelKind::Bvh, &BuildOptions::default(), Layout::default())
+        .unwrap();
     for top in [AccelKind::Bvh2, AccelKind::Bvh8] {
         for builder in [BuilderKind::Sah, BuilderKind::Ploc] {
-            let tlas = Accel::build(top, g, &BuildOptions::new(builder)).unwrap();
+            let tlas = g
+                .build_accel(top, &BuildOptions::new(builder), Layout::default())
+                .unwrap();
             for w in Workload::ALL {
                 let (rays, _) = strided(&generate(w, &frame), rays_per_workload);
                 let shadow = w.is_shadow();

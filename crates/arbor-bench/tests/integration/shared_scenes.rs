@@ -102,13 +102,9 @@ fn check_scene(dir: &std::path::Path, name: &str, reference: &[Expected; 3]) {
     let boxes: Vec<_> = (0..g.len()).map(|i| g.bounds(i)).collect();
     // The default builder over the scene's own triangles (the indexed layout); every other
     // tree below reads a leaf-ordered copy, so the comparisons cover both layouts.
-    let default = Accel::build_with_layout(
-        AccelKind::Bvh2,
-        g,
-        &BuildOptions::default(),
-        Layout::Indexed,
-    )
-    .unwrap();
+    let default = g
+        .build_accel(AccelKind::Bvh2, &BuildOptions::default(), Layout::Indexed)
+        .unwrap();
     default.bvh().unwrap().validate(&boxes).unwrap();
     let trees: Vec<(String, Accel<SceneGeometry>)> = BuilderKind::ALL
         .iter()
@@ -116,7 +112,7 @@ fn check_scene(dir: &std::path::Path, name: &str, reference: &[Expected; 3]) {
         .map(|(b, optimize)| {
             let mut o = BuildOptions::new(b);
             o.optimize = optimize;
-            let accel = Accel::build_with_layout(AccelKind::Bvh2, g, &o, Layout::Ordered).unwrap();
+            let accel = g.build_accel(AccelKind::Bvh2, &o, Layout::Ordered).unwrap();
             let label = format!("{b}{}", if optimize { " --optimize" } else { "" });
             // The leaf-ordered tree indexes the copy; validate it against the copy's boxes.
             let indexed = Bvh::build_primitives(g, &o).unwrap();
@@ -137,17 +133,21 @@ fn check_scene(dir: &std::path::Path, name: &str, reference: &[Expected; 3]) {
         })
         .map(|(k, isa)| {
             let o = BuildOptions::default();
-            let accel = Accel::build_on(k, g, &o, Layout::Ordered, isa).unwrap();
+            let accel = g.build_accel_on(k, &o, Layout::Ordered, isa).unwrap();
             (format!("{k} {}", accel.isa()), accel)
         })
         // Spatial splits put a triangle in several leaves of the wide tree too.
         .chain(std::iter::once_with(|| {
             let o = BuildOptions::new(BuilderKind::Sbvh);
-            let accel = Accel::build(AccelKind::Bvh8, g, &o).unwrap();
+            let accel = g
+                .build_accel(AccelKind::Bvh8, &o, Layout::default())
+                .unwrap();
             (format!("sbvh bvh8 {}", accel.isa()), accel)
         }))
         .collect();
-    let fastest = Accel::build(AccelKind::Bvh, g, &BuildOptions::default()).unwrap();
+    let fastest = g
+        .build_accel(AccelKind::Bvh, &BuildOptions::default(), Layout::default())
+        .unwrap();
     for (w, &(hash, hits, t_sum)) in Workload::ALL.into_iter().zip(reference) {
         let rays = generate(w, &frame);
         assert_eq!(ray_hash(&rays), hash, "{name} {w}: ray hash");

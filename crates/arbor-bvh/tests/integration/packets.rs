@@ -6,8 +6,8 @@
 use crate::common;
 
 use arbor_bvh::{
-    Accel, AccelKind, BatchError, BatchOptions, Brute, BuildOptions, Bvh, Hit, Indexed, Isa, Query,
-    Ray, Triangle, TriangleMesh, Vec3, WideBvh, PACKET_SIZES,
+    AccelKind, BatchError, BatchOptions, Brute, BuildOptions, Bvh, Hit, Indexed, Isa, Layout,
+    Query, Ray, Triangle, TriangleMesh, Vec3, WideBvh, PACKET_SIZES,
 };
 use common::soup;
 use proptest::prelude::*;
@@ -150,7 +150,9 @@ fn batches_in_packets_answer_as_single_rays() {
         29,
         &[5, 100, 301],
     );
-    let accel = Accel::build(AccelKind::Bvh, &mesh, &BuildOptions::default()).unwrap();
+    let accel = mesh
+        .build_accel(AccelKind::Bvh, &BuildOptions::default(), Layout::default())
+        .unwrap();
     let single = BatchOptions::threads(2);
     let want = accel.closest_hits(&mesh, &rays, &single).unwrap().answers;
     let want_any = accel.any_hits(&mesh, &rays, &single).unwrap().answers;

@@ -49,7 +49,7 @@ proptest! {
             (AccelKind::Brute, Layout::Ordered),
         ]
         .into_iter()
-        .map(|(k, l)| Accel::build_with_layout(k, &mesh, &o, l).unwrap())
+        .map(|(k, l)| mesh.build_accel(k, &o, l).unwrap())
         .collect();
         let mut structures: Vec<(String, &dyn Query<TriangleMesh>)> = vec![
             ("bvh".into(), &bvh),
@@ -137,7 +137,7 @@ proptest! {
     #[test]
     fn batches_answer_in_input_order(tris in soup(1, 200), rays in rays(300)) {
         let mesh = TriangleMesh::new(tris);
-        let accel = Accel::build(AccelKind::Bvh, &mesh, &BuildOptions::default()).unwrap();
+        let accel = mesh.build_accel(AccelKind::Bvh, &BuildOptions::default(), Layout::default()).unwrap();
         let closest: Vec<Option<Hit>> = rays.iter().map(|r| accel.closest_hit(&mesh, r)).collect();
         let any: Vec<bool> = rays.iter().map(|r| accel.any_hit(&mesh, r)).collect();
         let mut counted = None;
@@ -159,7 +159,9 @@ proptest! {
 #[test]
 fn a_batch_with_no_threads_is_an_error() {
     let mesh = common::closed_sphere(1);
-    let accel = Accel::build(AccelKind::Bvh, &mesh, &BuildOptions::default()).unwrap();
+    let accel = mesh
+        .build_accel(AccelKind::Bvh, &BuildOptions::default(), Layout::default())
+        .unwrap();
     let r = [Ray::new(Vec3::ZERO, Vec3::X)];
     let o = BatchOptions::threads(0);
     assert!(matches!(
@@ -218,7 +220,9 @@ fn validate_finds_a_child_stored_before_its_parent() {
 #[test]
 fn zero_direction_and_nan_rays_find_nothing() {
     let mesh = common::closed_sphere(2);
-    let accel = Accel::build(AccelKind::Bvh, &mesh, &BuildOptions::default()).unwrap();
+    let accel = mesh
+        .build_accel(AccelKind::Bvh, &BuildOptions::default(), Layout::default())
+        .unwrap();
     for r in [
         Ray::new(Vec3::ZERO, Vec3::ZERO),
         Ray::new(Vec3::new(f32::NAN, 0.0, 0.0), Vec3::X),
@@ -343,7 +347,13 @@ fn nan_triangle_is_refused_with_its_index() {
     ]);
     let err = Bvh::build_primitives(&mesh, &BuildOptions::default()).unwrap_err();
     assert!(err.to_string().contains("primitive 1"), "{err}");
-    assert!(Accel::build(AccelKind::Brute, &mesh, &BuildOptions::default()).is_err());
+    assert!(mesh
+        .build_accel(
+            AccelKind::Brute,
+            &BuildOptions::default(),
+            Layout::default()
+        )
+        .is_err());
 }
 
 proptest! {

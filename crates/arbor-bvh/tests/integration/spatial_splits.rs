@@ -4,8 +4,8 @@
 use crate::common;
 
 use arbor_bvh::{
-    Accel, AccelKind, Brute, BuildInput, BuildOptions, Builder, BuilderKind, Bvh, Isa, Layout,
-    Query, Ray, SahCosts, SplitMix64, Triangle, TriangleBlocks, TriangleMesh, Vec3, WideBvh,
+    AccelKind, Brute, BuildInput, BuildOptions, Builder, BuilderKind, Bvh, Isa, Layout, Query, Ray,
+    SahCosts, SplitMix64, Triangle, TriangleBlocks, TriangleMesh, Vec3, WideBvh,
 };
 use common::{boxes, rays};
 use proptest::prelude::*;
@@ -138,7 +138,7 @@ proptest! {
         ] {
             structures.push((
                 format!("{k:?} {l:?}"),
-                Box::new(Accel::build_with_layout(k, &mesh, &o, l).unwrap()),
+                Box::new(mesh.build_accel(k, &o, l).unwrap()),
             ));
         }
         for isa in Isa::ALL.into_iter().filter(|i| i.available()) {

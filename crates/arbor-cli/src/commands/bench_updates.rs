@@ -10,7 +10,7 @@ use arbor_bench::motion::{
 };
 use arbor_bench::trace::{agreement, trace_indexed, Answer};
 use arbor_bench::workloads::{generate, Frame, Workload};
-use arbor_bvh::{Accel, AccelKind, BuildOptions, Hit, Primitives, Query, Ray};
+use arbor_bvh::{AccelKind, BuildOptions, Hit, Layout, Primitives, Query, Ray};
 use arbor_render::{Scene, SceneGeometry};
 
 #[derive(clap::Args)]
@@ -123,10 +123,10 @@ fn short(spec: &str) -> String {
 /// mesh's tree plus 200 bytes an instance.
 fn memory_line(scene: &Scene) -> Result<String> {
     let g = &scene.geometry;
-    let top = Accel::build(
+    let top = g.build_accel(
         AccelKind::Bvh,
-        g,
         &g.top_level_options(&BuildOptions::default()),
+        Layout::default(),
     )?;
     let bottom = g.instances.bottom_bytes();
     let one = g.instances.bottom_levels()[0].bytes();
@@ -157,17 +157,18 @@ fn flat_comparison(a: &Args) -> Result<FlatComparison> {
     let mut rows = Vec::new();
     let start = std::time::Instant::now();
     let flat = g.flattened();
-    let flat_tree = Accel::build(AccelKind::Bvh, &flat, &BuildOptions::default())?;
+    let flat_tree =
+        flat.build_accel(AccelKind::Bvh, &BuildOptions::default(), Layout::default())?;
     let flat_ms = start.elapsed().as_secs_f64() * 1e3;
     let (flat_rates, flat_answers) =
         rates(&arbor(&flat_tree, &flat, &|h| h.prim), &workloads, a.runs);
     let start = std::time::Instant::now();
     let mut inst = g.clone();
     inst.rebuild_bottom_levels(AccelKind::Bvh, &BuildOptions::default())?;
-    let top = Accel::build(
+    let top = inst.build_accel(
         AccelKind::Bvh,
-        &inst,
         &inst.top_level_options(&BuildOptions::default()),
+        Layout::default(),
     )?;
     let inst_ms = start.elapsed().as_secs_f64() * 1e3;
     let (inst_rates, inst_answers) = rates(&arbor(&top, &inst, &index), &workloads, a.runs);

@@ -135,18 +135,19 @@ pub fn build_accel(scene: &mut Scene, args: &BuildArgs) -> Result<(Accel<SceneGe
                 scene.name
             )
         })?;
-    let accel = Accel::build_with_layout(
-        args.accel,
-        &scene.geometry,
-        &args.top_level_options(&scene.geometry),
-        args.layout,
-    )
-    .with_context(|| {
-        format!(
-            "cannot build an acceleration structure over `{}`",
-            scene.name
+    let accel = scene
+        .geometry
+        .build_accel(
+            args.accel,
+            &args.top_level_options(&scene.geometry),
+            args.layout,
         )
-    })?;
+        .with_context(|| {
+            format!(
+                "cannot build an acceleration structure over `{}`",
+                scene.name
+            )
+        })?;
     Ok((accel, start.elapsed().as_secs_f64() * 1e3))
 }
 

@@ -212,9 +212,8 @@ fn animate(
         let options = a.build.top_level_options(g);
         let image = match strategy {
             None => {
-                let accel = pool.install(|| {
-                    arbor_bvh::Accel::build_with_layout(a.build.accel, g, &options, a.build.layout)
-                })?;
+                let accel =
+                    pool.install(|| g.build_accel(a.build.accel, &options, a.build.layout))?;
                 pool.install(|| render(&posed, &accel, &opt))
             }
             Some(strategy) => {

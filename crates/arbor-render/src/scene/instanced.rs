@@ -3,7 +3,7 @@
 //! instance (its transforms and a top-level box), not of its triangles.
 
 use arbor_bvh::{
-    Accel, AccelKind, BottomLevel, BuildError, BuildOptions, Hit, Instance, Instances, Primitives,
+    AccelKind, BottomLevel, BuildError, BuildOptions, Hit, Instance, Instances, Layout, Primitives,
     SplitMix64, TriangleMesh, Vec3,
 };
 use glam::Affine3A;
@@ -38,7 +38,7 @@ pub fn instances_of(
     let bottom: Vec<BottomLevel<TriangleMesh>> = meshes
         .par_iter()
         .map(|m| {
-            let accel = Accel::build(kind, &m.mesh, options)?;
+            let accel = m.mesh.build_accel(kind, options, Layout::default())?;
             Ok(BottomLevel::new(m.mesh.clone(), accel))
         })
         .collect::<Result<_, BuildError>>()?;
@@ -67,7 +67,7 @@ impl SceneGeometry {
             .map(|b| {
                 Ok(BottomLevel::new(
                     b.prims.clone(),
-                    Accel::build(kind, &b.prims, options)?,
+                    b.prims.build_accel(kind, options, Layout::default())?,
                 ))
             })
             .collect::<Result<_, BuildError>>()?;

@@ -139,6 +139,31 @@ pub struct SceneGeometry {
 }
 
 impl SceneGeometry {
+    /// [`arbor_bvh::Accel::build_with_layout`] over this scene's primitives, compiled once
+    /// here rather than in every crate that builds one (as
+    /// [`TriangleMesh::build_accel`], which says why).
+    #[inline(never)]
+    pub fn build_accel(
+        &self,
+        kind: arbor_bvh::AccelKind,
+        options: &arbor_bvh::BuildOptions,
+        layout: arbor_bvh::Layout,
+    ) -> Result<arbor_bvh::Accel<Self>, arbor_bvh::BuildError> {
+        arbor_bvh::Accel::build_with_layout(kind, self, options, layout)
+    }
+
+    /// [`arbor_bvh::Accel::build_on`] over this scene's primitives, compiled once here.
+    #[inline(never)]
+    pub fn build_accel_on(
+        &self,
+        kind: arbor_bvh::AccelKind,
+        options: &arbor_bvh::BuildOptions,
+        layout: arbor_bvh::Layout,
+        isa: arbor_bvh::Isa,
+    ) -> Result<arbor_bvh::Accel<Self>, arbor_bvh::BuildError> {
+        arbor_bvh::Accel::build_on(kind, self, options, layout, isa)
+    }
+
     /// Loose triangles and spheres, no instances.
     pub fn new(triangles: Vec<Triangle>, spheres: Vec<Sphere>) -> Self {
         Self {

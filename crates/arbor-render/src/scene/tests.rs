@@ -457,7 +457,7 @@ keyframes = [ { time = 0 }, { time = 2, translate = [3, 5, 0] } ]
 
 #[test]
 fn scene_file_instances_place_a_named_mesh_from_one_tree() {
-    use arbor_bvh::{Accel, AccelKind, BuildOptions, Query, Ray};
+    use arbor_bvh::{AccelKind, BuildOptions, Layout, Query, Ray};
     let scene = Scene::from_toml(INSTANCED, std::path::Path::new("instanced.toml")).unwrap();
     let g = &scene.geometry;
     // The quad stays loose; the torus is drawn only where the instances place it.
@@ -471,8 +471,13 @@ fn scene_file_instances_place_a_named_mesh_from_one_tree() {
     assert_eq!(flat.geometry.triangles.len(), 2 + 3 * ring);
     assert_eq!(flat.material_of.len(), flat.geometry.triangles.len());
     assert_eq!(flat.material_of[2], 1);
-    let tree = Accel::build(AccelKind::Bvh, g, &BuildOptions::default()).unwrap();
-    let flat_tree = Accel::build(AccelKind::Bvh, &flat.geometry, &BuildOptions::default()).unwrap();
+    let tree = g
+        .build_accel(AccelKind::Bvh, &BuildOptions::default(), Layout::default())
+        .unwrap();
+    let flat_tree = flat
+        .geometry
+        .build_accel(AccelKind::Bvh, &BuildOptions::default(), Layout::default())
+        .unwrap();
     let index = g.flat_index();
     let mut hits = 0;
     for i in 0..400 {
