@@ -11,8 +11,8 @@ use crate::common;
 use arbor_bench::trace::{packet_options, strided, trace, trace_with};
 use arbor_bench::workloads::{generate, ray_hash, Frame, Workload, PRIMARY_SIDE};
 use arbor_bvh::{
-    Accel, AccelKind, BatchOptions, Brute, BuildOptions, BuilderKind, Bvh, Isa, Layout, Primitives,
-    PACKET_SIZES,
+    Accel, AccelKind, BatchOptions, Brute, BuildOptions, BuilderKind, Bvh, Isa, Layout, Permute,
+    Primitives, PACKET_SIZES,
 };
 use arbor_render::{Scene, SceneGeometry};
 
@@ -87,6 +87,10 @@ const REFERENCE: &[(&str, [Expected; 3])] = &[
     ),
 ];
 
+/// Scenes with fewer triangles than this build each builder's leaf-ordered tree apart from
+/// the validated one (igea and conference, the two over it, do not: see [`check_scene`]).
+const BUILD_TWICE: usize = 200_000;
+
 /// Rays per workload compared ray by ray against brute force.
 const BRUTE_SAMPLE: usize = 1024;
 
@@ -106,20 +110,36 @@ fn check_scene(dir: &std::path::Path, name: &str, reference: &[Expected; 3]) {
         .build_accel(AccelKind::Bvh2, &BuildOptions::default(), Layout::Indexed)
         .unwrap();
     default.bvh().unwrap().validate(&boxes).unwrap();
+    // Each builder's tree is validated over the scene's own primitives, and traced in the
+    // leaf-ordered layout. Below `BUILD_TWICE` triangles the leaf-ordered tree is built apart
+    // and must be the same tree, node for node; on the two largest scenes it is the validated
+    // tree's leaf-ordered copy, as the accelerator makes it, since building every builder
+    // twice took 25 s of the conference test's 61 (`lbvh --optimize` alone 9.7 s a build).
     let trees: Vec<(String, Accel<SceneGeometry>)> = BuilderKind::ALL
         .iter()
         .flat_map(|&b| [(b, false), (b, true)])
         .map(|(b, optimize)| {
             let mut o = BuildOptions::new(b);
             o.optimize = optimize;
-            let accel = g.build_accel(AccelKind::Bvh2, &o, Layout::Ordered).unwrap();
             let label = format!("{b}{}", if optimize { " --optimize" } else { "" });
-            // The leaf-ordered tree indexes the copy; validate it against the copy's boxes.
             let indexed = Bvh::build_primitives(g, &o).unwrap();
             indexed
                 .validate(&boxes)
                 .unwrap_or_else(|e| panic!("{name} {label}: {e}"));
-            assert_eq!(accel.bvh().unwrap().nodes, indexed.nodes, "{name} {label}");
+            let accel = if g.len() < BUILD_TWICE {
+                let accel = g.build_accel(AccelKind::Bvh2, &o, Layout::Ordered).unwrap();
+                assert_eq!(accel.bvh().unwrap().nodes, indexed.nodes, "{name} {label}");
+                accel
+            } else {
+                let nodes = indexed.nodes.clone();
+                let accel = Accel::from_structure(
+                    AccelKind::Bvh2,
+                    Layout::Ordered,
+                    g.leaf_ordered(indexed),
+                );
+                assert_eq!(accel.bvh().unwrap().nodes, nodes, "{name} {label}");
+                accel
+            };
             (label, accel)
         })
         .collect();
