@@ -57,8 +57,16 @@ pub fn optimize_rounds(bvh: &Bvh, costs: SahCosts, rounds: usize) -> Optimized {
             })
             .collect();
         let area = |i: u32| arena.nodes[i as usize].bounds.area();
-        candidates.sort_unstable_by(|&a, &b| area(b).total_cmp(&area(a)).then(a.cmp(&b)));
-        candidates.truncate(batch);
+        // Largest first, ties by index: a total order, so the batch and its order are the
+        // same as a sort of all the candidates would give. Only the batch is sorted: sorting
+        // every inner node each round had been 60 % of the time of `lbvh --optimize` on
+        // conference (perf; the build took 9.7 s).
+        let order = |&a: &u32, &b: &u32| area(b).total_cmp(&area(a)).then(a.cmp(&b));
+        if candidates.len() > batch {
+            candidates.select_nth_unstable_by(batch, order);
+            candidates.truncate(batch);
+        }
+        candidates.sort_unstable_by(order);
         for n in candidates {
             let node = arena.nodes[n as usize];
             if node.is_leaf() || node.parent == NONE {
