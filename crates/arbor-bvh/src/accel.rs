@@ -193,6 +193,14 @@ impl<P: Primitives + ?Sized> fmt::Debug for Accel<P> {
 
 impl<P: Permute + Send + Sync + 'static> Accel<P> {
     /// Build the chosen acceleration over `prims`, a tree in the default layout (leaf order).
+    ///
+    /// This is generic over the primitives, so each crate that calls it compiles every
+    /// structure's traversal for its `P` (a release build shares no generic code between
+    /// crates). A set of primitives used from several crates is best given one non-generic
+    /// function that calls this, in its own crate, as [`TriangleMesh::build_accel`] is: the
+    /// rest goes through the structure's table, made where it is built.
+    ///
+    /// [`TriangleMesh::build_accel`]: crate::TriangleMesh::build_accel
     pub fn build(kind: AccelKind, prims: &P, options: &BuildOptions) -> Result<Self, BuildError> {
         Self::build_with_layout(kind, prims, options, Layout::default())
     }
