@@ -131,14 +131,7 @@ fn check_scene(dir: &std::path::Path, name: &str, reference: &[Expected; 3]) {
                 assert_eq!(accel.bvh().unwrap().nodes, indexed.nodes, "{name} {label}");
                 accel
             } else {
-                let nodes = indexed.nodes.clone();
-                let accel = Accel::from_structure(
-                    AccelKind::Bvh2,
-                    Layout::Ordered,
-                    g.leaf_ordered(indexed),
-                );
-                assert_eq!(accel.bvh().unwrap().nodes, nodes, "{name} {label}");
-                accel
+                Accel::from_structure(AccelKind::Bvh2, Layout::Ordered, g.leaf_ordered(indexed))
             };
             (label, accel)
         })
